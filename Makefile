@@ -1,0 +1,35 @@
+# fo_quad: the two commands of the README.
+#   make run   - the main job (default scenario, analysed)
+#   make test  - the test suite (what .ci/run calls)
+# Both create their own virtual environment in .venv on first use.
+
+PYTHON ?= python3.11
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.deps-installed
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: run test install clean lint bench
+
+$(STAMP): setup.py
+	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=...)"; exit 2; }
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --disable-pip-version-check ".[test]"
+	touch $(STAMP)
+
+# Non-editable install, so the package's data files (config, ament index marker)
+# land in the environment exactly as a user gets them.
+install: $(STAMP)
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --force-reinstall .
+
+run: install
+	$(BIN)/fo-quad sim --config config/default.yaml
+
+test: install
+	$(BIN)/pytest -q -p no:cacheprovider test
+
+lint:
+	ruff check .
+
+clean:
+	rm -rf $(VENV) build *.egg-info

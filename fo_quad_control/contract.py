@@ -1,0 +1,142 @@
+"""The controller contract shared by every law, and the registry that names them.
+
+Two loops form the cascade of the paper (Section 3 and Section 6):
+
+* a **position controller** maps the state and the reference to the total thrust
+  u1 [N] and the attitude setpoint (phi_d, theta_d, psi_d) [rad];
+* an **attitude controller** maps the state and that setpoint to the torques
+  u2, u3, u4 [N m].
+
+Both are stepped once per control period ``dt`` with the sampled state (a sequence
+of 12 floats in the paper's ordering, see :mod:`fo_quad_sim.dynamics`).  ``reset()``
+returns a controller to its initial condition.  ``internals()`` returns a flat
+``dict[str, float]`` of whatever the law wants to expose for plotting.
+
+Controllers are registered by name (``lqr``, ``fopid``, ``rbf_adfobc``) so a node
+or the CLI builds one from a string with :func:`make_controllers`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, Mapping, NamedTuple, Protocol, Sequence, Tuple, runtime_checkable
+
+__all__ = [
+    "PositionCommand", "AttitudeSetpoint", "PositionController", "AttitudeController",
+    "ControllerSpec", "register", "available", "make_controllers", "REGISTRY",
+]
+
+
+class AttitudeSetpoint(NamedTuple):
+    """Desired attitude [rad] handed from the position loop to the attitude loop."""
+
+    phi: float
+    theta: float
+    psi: float
+
+
+class PositionCommand(NamedTuple):
+    """Output of a position controller: thrust [N], attitude setpoint, clip flag."""
+
+    u1: float
+    setpoint: AttitudeSetpoint
+    clipped: bool = False
+
+
+@runtime_checkable
+class PositionController(Protocol):
+    """Outer loop: ``step(t, x, ref) -> PositionCommand``.
+
+    ``t`` is the sample time [s], ``x`` the 12-state, ``ref`` a
+    :class:`fo_quad_sim.trajectories.RefSample`.
+    """
+
+    dt: float
+
+    def reset(self) -> None: ...
+
+    def step(self, t: float, x: Sequence[float], ref: Any) -> PositionCommand: ...
+
+    def internals(self) -> Dict[str, float]: ...
+
+
+@runtime_checkable
+class AttitudeController(Protocol):
+    """Inner loop: ``step(t, x, setpoint) -> (u2, u3, u4)`` in N m."""
+
+    dt: float
+
+    def reset(self) -> None: ...
+
+    def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]: ...
+
+    def internals(self) -> Dict[str, float]: ...
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """How to build the two loops of one named law.
+
+    ``config_type`` is a frozen dataclass with a ``from_dict`` classmethod; the
+    factories take ``(config, params, dt, inversion)`` and ``(config, params, dt)``.
+    """
+
+    name: str
+    config_type: type
+    position: Callable[..., PositionController]
+    attitude: Callable[..., AttitudeController]
+    description: str = ""
+
+
+REGISTRY: Dict[str, ControllerSpec] = {}
+
+
+def register(spec: ControllerSpec) -> ControllerSpec:
+    """Add a law to the registry (name must be new)."""
+    if spec.name in REGISTRY:
+        raise ValueError(f"controller {spec.name!r} is already registered")
+    REGISTRY[spec.name] = spec
+    return spec
+
+
+def _ensure_loaded() -> None:
+    # Importing the law modules registers them.
+    from . import fopid, lqr  # noqa: F401
+
+
+def available() -> list:
+    """Names of every registered controller."""
+    _ensure_loaded()
+    return sorted(REGISTRY)
+
+
+def get_spec(name: str) -> ControllerSpec:
+    """Look a law up by name, with a clear error for unknown names."""
+    _ensure_loaded()
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"controller must be one of {sorted(REGISTRY)}, got {name!r}") from None
+
+
+def make_controllers(name: str, *, params: Any, dt: float, inversion: Any,
+                     overrides: Mapping[str, Any] | None = None,
+                     ) -> Tuple[PositionController, AttitudeController]:
+    """Build the position and attitude loops of the law ``name``.
+
+    Parameters
+    ----------
+    name : str
+        Registered name (``lqr``, ``fopid``, ...).
+    params : QuadParams
+        The controller's *nominal* model (never the plant's true values).
+    dt : float
+        Control period [s].
+    inversion : InversionConfig
+        Limits of the Eq. 15 inversion.
+    overrides : mapping, optional
+        Gains and options of the law, keys of its config dataclass.
+    """
+    spec = get_spec(name)
+    cfg = spec.config_type.from_dict(dict(overrides or {}))
+    return spec.position(cfg, params, dt, inversion), spec.attitude(cfg, params, dt)

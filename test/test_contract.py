@@ -1,0 +1,60 @@
+"""Every registered controller honours the loop contract."""
+
+import math
+
+import pytest
+
+from fo_quad_control.contract import (AttitudeController, PositionCommand,
+                                      PositionController, available, make_controllers)
+from fo_quad_control.inversion import InversionConfig, invert
+from fo_quad_sim.params import NOMINAL
+from fo_quad_sim.trajectories import Hover
+
+
+@pytest.mark.parametrize("name", available())
+def test_contract(name):
+    pos, att = make_controllers(name, params=NOMINAL, dt=1e-3, inversion=InversionConfig())
+    assert isinstance(pos, PositionController) and isinstance(att, AttitudeController)
+    ref = Hover(z=0.0, yaw=0.0)(0.0)
+    x = [0.0] * 12
+    outs = []
+    for _rep in range(2):
+        pos.reset()
+        att.reset()
+        seq = []
+        for k in range(50):
+            cmd = pos.step(k * 1e-3, x, ref)
+            assert isinstance(cmd, PositionCommand)
+            tq = att.step(k * 1e-3, x, cmd.setpoint)
+            assert len(tq) == 3 and all(math.isfinite(v) for v in tq)
+            seq.append((cmd.u1, *cmd.setpoint, *tq))
+        outs.append(seq)
+        assert all(isinstance(v, float) for v in pos.internals().values())
+    assert outs[0] == outs[1], "reset() must restore the initial condition"
+    # At hover on the reference, the position loop asks for hover thrust and a level attitude.
+    assert outs[0][0][0] == pytest.approx(NOMINAL.m * NOMINAL.g, rel=1e-9)
+    assert outs[0][0][1:4] == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+
+
+def test_unknown_controller():
+    with pytest.raises(ValueError, match="controller must be one of"):
+        make_controllers("mpc", params=NOMINAL, dt=1e-3, inversion=InversionConfig())
+
+
+def test_inversion_round_trip_and_clipping():
+    # Forces built from a known attitude invert back to that attitude (Eq. 13 -> Eq. 15).
+    cfg = InversionConfig()
+    phi, theta, psi, u1 = 0.2, -0.3, math.pi, 7.0
+    ux = (math.sin(theta) * math.cos(phi) * math.cos(psi) + math.sin(phi) * math.sin(psi)) * u1
+    uy = (math.sin(theta) * math.cos(phi) * math.sin(psi) - math.sin(phi) * math.cos(psi)) * u1
+    uz = math.cos(theta) * math.cos(phi) * u1
+    r = invert(ux, uy, uz, phi, theta, psi, cfg)
+    assert (r.u1, r.phi_d, r.theta_d) == pytest.approx((u1, phi, theta), abs=1e-12)
+    assert not r.clipped
+    limited = InversionConfig(max_tilt=0.3, u1_min=0.0, u1_max=6.0)
+    r = invert(100.0, -100.0, 5.0, 0.0, 0.0, math.pi, limited)
+    assert r.clipped and abs(r.phi_d) <= 0.3 + 1e-12 and abs(r.theta_d) <= 0.3 + 1e-12
+    r = invert(0.0, 0.0, -5.0, 0.0, 0.0, math.pi, limited)
+    assert r.u1 == 0.0 and r.clipped
+    r = invert(float("nan"), 1.0, float("inf"), 0.0, 0.0, 0.0, cfg)
+    assert all(math.isfinite(v) for v in r[:3])
