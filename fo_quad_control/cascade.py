@@ -28,11 +28,13 @@ class CascadePosition:
         self.inversion = inversion
         self.clip_count = 0
         self._last: Dict[str, float] = {}
+        self.last_virtual = None
 
     def reset(self) -> None:
         """Return to the initial condition."""
         self.clip_count = 0
         self._last = {}
+        self.last_virtual = None
         self._reset()
 
     def _reset(self) -> None:  # pragma: no cover - overridden
@@ -48,6 +50,7 @@ class CascadePosition:
         res = invert(ux, uy, uz, x[6], x[8], psi, self.inversion)
         if res.clipped:
             self.clip_count += 1
+        self.last_virtual = (ux, uy, uz)
         self._last.update(ux=ux, uy=uy, uz=uz, clipped=float(res.clipped))
         return PositionCommand(res.u1, AttitudeSetpoint(res.phi_d, res.theta_d, ref.yaw), res.clipped)
 

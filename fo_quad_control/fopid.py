@@ -44,6 +44,10 @@ class FOPIDConfig:
     n, wb, wh : Oustaloup order and band [rad/s].
     gravity_ff : bool
         Add ``m g`` to the z virtual control.
+    setpoint_rate, setpoint_bandwidth : str, float
+        How the attitude loop estimates the setpoint rate (see
+        :class:`~fo_quad_control.cascade.SetpointRate`); default a 10 rad/s filtered
+        difference, the convention that brings Table 19's FOPID column within 3.5 %.
     """
 
     kp: float = 4.0124

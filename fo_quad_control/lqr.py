@@ -43,12 +43,17 @@ class LQRConfig:
         Input weight R.
     gravity_ff : bool
         Add ``m g`` to the z virtual control.
+    setpoint_rate, setpoint_bandwidth : str, float
+        How the attitude loop estimates the setpoint rate (see
+        :class:`~fo_quad_control.cascade.SetpointRate`); default a 50 rad/s filtered
+        difference.  The raw difference makes the first second chaotic (torques of
+        1e3 N m that flip the vehicle), so results would hang on round-off.
     """
 
     q: Tuple[float, float, float] = (1000.0, 20.0, 100.0)
     r: float = 3.0
     gravity_ff: bool = True
-    setpoint_rate: str = "difference"
+    setpoint_rate: str = "filtered"
     setpoint_bandwidth: float = 50.0
 
     def __post_init__(self) -> None:
@@ -89,6 +94,12 @@ class _Channels:
     def reset(self) -> None:
         self.xi = [0.0, 0.0, 0.0]
 
+    def prime(self, e: Sequence[float], edot: Sequence[float], target: Sequence[float]) -> None:
+        """Set the integrators so the next output equals ``target`` (bumpless transfer)."""
+        for i in range(3):
+            k1, k2, k3 = self.k[i]
+            self.xi[i] = -(target[i] + k1 * e[i] + k2 * edot[i]) / k3
+
     def __call__(self, e: Sequence[float], edot: Sequence[float]) -> list:
         out = []
         for i in range(3):
@@ -111,11 +122,20 @@ class LQRPosition(CascadePosition):
     def _reset(self) -> None:
         self._ch.reset()
 
+    @staticmethod
+    def _errors(x: Sequence[float], ref):
+        p, v = ref.pos, ref.vel
+        return (x[0] - p[0], x[2] - p[1], x[4] - p[2]), (x[1] - v[0], x[3] - v[1], x[5] - v[2])
+
+    def prime(self, t: float, x: Sequence[float], ref, virtual: Sequence[float]) -> None:
+        """Bumpless start: the first virtual controls equal ``virtual`` (ux, uy, uz) [N]."""
+        e, ed = self._errors(x, ref)
+        g = self.params.m * self.params.g if self.cfg.gravity_ff else 0.0
+        self._ch.prime(e, ed, (virtual[0], virtual[1], virtual[2] - g))
+
     def virtual(self, t: float, x: Sequence[float], ref) -> Tuple[float, float, float]:
         """Virtual controls (ux, uy, uz) [N]."""
-        p, v = ref.pos, ref.vel
-        e = (x[0] - p[0], x[2] - p[1], x[4] - p[2])
-        ed = (x[1] - v[0], x[3] - v[1], x[5] - v[2])
+        e, ed = self._errors(x, ref)
         ux, uy, uz = self._ch(e, ed)
         if self.cfg.gravity_ff:
             uz += self.params.m * self.params.g
@@ -123,7 +143,7 @@ class LQRPosition(CascadePosition):
 
 
 class LQRAttitude:
-    """LQR attitude loop on roll, pitch and yaw; setpoint rates by backward difference."""
+    """LQR attitude loop on roll, pitch and yaw (setpoint rate per ``cfg.setpoint_rate``)."""
 
     def __init__(self, cfg: LQRConfig, params, dt: float):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
@@ -136,6 +156,11 @@ class LQRAttitude:
         """Zero the integrators and forget the previous setpoint."""
         self._ch.reset()
         self._rate.reset()
+
+    def prime(self, t: float, x: Sequence[float], sp: AttitudeSetpoint, torques: Sequence[float]) -> None:
+        """Bumpless start: the first torques equal ``torques`` (the setpoint rate starts at 0)."""
+        e = (x[6] - sp[0], x[8] - sp[1], x[10] - sp[2])
+        self._ch.prime(e, (x[7], x[9], x[11]), torques)
 
     def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]:
         """Torques (u2, u3, u4) [N m]."""

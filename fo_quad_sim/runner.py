@@ -6,9 +6,13 @@ arrays.  Per plant step ``k`` (``t_k = k dt``):
 1. if ``k`` is a multiple of ``control_dt / dt``, the reference is sampled at
    ``t_k`` and the position then attitude controller compute u1..u4 from the
    state ``x_k`` (otherwise the last command is held);
-2. the delay line takes the command and returns the delayed one;
-3. the plant advances ``x_k -> x_{k+1}`` by RK4 with the delayed input and
-   ``d(t_k)`` held over the step.
+   The controllers see the state and the reference exactly as the node graph's
+   messages carry them (:mod:`fo_quad_sim.observation`);
+2. the :class:`~fo_quad_sim.plant.Plant` delays the command and advances
+   ``x_k -> x_{k+1}`` by RK4 with ``d(t_k)`` held over the step.
+
+``t_k = k * dt_ns / 1e9`` with ``dt_ns`` the step in integer nanoseconds, exactly
+as the nodes derive it from message stamps.
 
 Row ``k`` of the log holds ``t_k``, ``x_k``, the reference at ``t_k`` and the
 command applied over ``[t_k, t_{k+1})``.  A non-finite state or command, or a
@@ -27,15 +31,14 @@ import numpy as np
 from fo_quad_control.contract import make_controllers
 from fo_quad_control.inversion import InversionConfig
 
-from .delay import DelayLine
-from .disturbances import DisturbanceSet, make_disturbance
-from .dynamics import rk4_step
 from .metrics import control_rms, rmse
-from .params import NOMINAL, QuadParams
+from .observation import observe_reference, observe_state
+from .params import NOMINAL
+from .plant import Plant
 from .scenario import Scenario
 from .trajectories import make_trajectory
 
-__all__ = ["SimLog", "simulate", "build_world"]
+__all__ = ["SimLog", "simulate", "build_controllers"]
 
 
 @dataclass
@@ -77,27 +80,21 @@ class SimLog:
         }
 
 
-def build_world(sc: Scenario):
-    """Plant parameters, nominal model, trajectory, disturbances, delay line and controllers."""
-    plant = NOMINAL.with_mismatch(**sc.plant) if sc.plant else NOMINAL
-    nominal: QuadParams = NOMINAL
-    traj = make_trajectory(sc.trajectory, **sc.trajectory_params)
-    dist = DisturbanceSet([make_disturbance({"kind": "constant", "channel": 3, "value": sc.payload})]
-                          + [make_disturbance(d) for d in sc.disturbances])
-    taus = [sc.tau if (i + 1) in sc.delay_channels else 0.0 for i in range(4)]
-    delay = DelayLine(taus, sc.dt, initial=(plant.m * plant.g, 0.0, 0.0, 0.0))
+def build_controllers(sc: Scenario):
+    """The position and attitude loops of the scenario, on the nominal model."""
     inv = InversionConfig(max_tilt=sc.max_tilt, u1_max=sc.u1_max, yaw_source=sc.yaw_source, u1_min=sc.u1_min)
-    ctrl_overrides = dict(sc.gains)
+    overrides = dict(sc.gains)
     if sc.controller == "rbf_adfobc":
-        ctrl_overrides.setdefault("beta", sc.beta)
-    pos, att = make_controllers(sc.controller, params=nominal, dt=sc.control_dt,
-                                inversion=inv, overrides=ctrl_overrides)
-    return plant, traj, dist, delay, pos, att
+        overrides.setdefault("beta", sc.beta)
+    return make_controllers(sc.controller, params=NOMINAL, dt=sc.control_dt, inversion=inv,
+                            overrides=overrides)
 
 
 def simulate(sc: Scenario) -> SimLog:
     """Run one scenario in-process and return its log (see module docstring)."""
-    plant, traj, dist, delay, pos, att = build_world(sc)
+    plant = Plant(sc)
+    traj = make_trajectory(sc.trajectory, **sc.trajectory_params)
+    pos, att = build_controllers(sc)
     pos.reset()
     att.reset()
     n = int(round(sc.duration / sc.dt))
@@ -107,43 +104,37 @@ def simulate(sc: Scenario) -> SimLog:
     r_log = np.empty((n, 4))
     u_log = np.empty((n, 4))
     s_log = np.empty((n, 3))
-    x = list(sc.initial_state())
-    bound = sc.divergence_bound
     u = [0.0, 0.0, 0.0, 0.0]
     sp = (0.0, 0.0, 0.0)
     ref = None
     stable, cause, fail = True, "", None
     clips = 0
     isfinite = math.isfinite
-    k = 0
+    m = n
+    obs, ref_yaw = None, None
     for k in range(n):
-        t = k * sc.dt
+        t = plant.t
+        x = plant.x
         if k % every == 0:
             ref = traj(t)
-            cmd = pos.step(t, x, ref)
+            obs = observe_state(x, obs)
+            seen = observe_reference(ref, ref_yaw)
+            ref_yaw = seen.yaw
+            cmd = pos.step(t, obs, seen)
             sp = cmd.setpoint
-            tq = att.step(t, x, sp)
+            tq = att.step(t, obs, sp)
             u = [cmd.u1, tq[0], tq[1], tq[2]]
             clips += cmd.clipped
             if not all(isfinite(v) for v in u):
-                stable, cause, fail = False, f"non-finite command {u} at t={t:.6g} s", k
+                stable, cause, fail, m = False, f"non-finite command {u} at t={t:.6g} s", k, k
                 break
         t_log[k] = t
         x_log[k] = x
         r_log[k] = (ref.pos[0], ref.pos[1], ref.pos[2], ref.yaw)
         u_log[k] = u
         s_log[k] = sp
-        x = rk4_step(x, delay.step(u), dist(t), plant, sc.dt)
-        if not all(isfinite(v) for v in x):
-            stable, cause, fail = False, f"non-finite state at t={t + sc.dt:.6g} s", k + 1
-            k += 1
+        if not plant.step(u):
+            stable, cause, fail, m = False, plant.failure, k + 1, k + 1
             break
-        if abs(x[0]) > bound or abs(x[2]) > bound or abs(x[4]) > bound:
-            stable, cause, fail = False, (f"position beyond {bound} m at t={t + sc.dt:.6g} s"), k + 1
-            k += 1
-            break
-    else:
-        k = n
-    m = k
     return SimLog(sc, t_log[:m], x_log[:m], r_log[:m], u_log[:m], s_log[:m], stable, cause, fail,
-                  clips, np.array(x))
+                  clips, np.array(plant.x))

@@ -33,11 +33,10 @@ def test_fopid_table19_within_5_percent(run_cache, payload, tau):
 
 @pytest.mark.parametrize("payload", [2.0, 4.0])
 def test_lqr_delay_cliff(run_cache, payload):
-    r05 = _rmse(run_cache, "lqr", payload, 0.05)
-    r10 = _rmse(run_cache, "lqr", payload, 0.10)
-    r115 = _rmse(run_cache, "lqr", payload, 0.115)
-    assert r10 > r05
-    assert r115 > 1.3 * r10, "RMSE must rise steeply between 0.10 and 0.12 s"
+    taus = (0.05, 0.10, 0.11, 0.115, 0.117)
+    r = [_rmse(run_cache, "lqr", payload, tau) for tau in taus]
+    assert r == sorted(r), f"RMSE must grow with the delay: {dict(zip(taus, r))}"
+    assert r[-1] > 2.0 * r[1], "RMSE must rise steeply between 0.10 and 0.12 s"
     for tau in (0.12, 0.13):
         log = run_cache(controller="lqr", payload=payload, tau=tau, initial_yaw=0.0)
         assert not log.stable

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fo_quad_control.contract import (AttitudeController, PositionCommand,
+from fo_quad_control.contract import (AttitudeController, AttitudeSetpoint, PositionCommand,
                                       PositionController, available, make_controllers)
 from fo_quad_control.inversion import InversionConfig, invert
 from fo_quad_sim.params import NOMINAL
@@ -58,3 +58,16 @@ def test_inversion_round_trip_and_clipping():
     assert r.u1 == 0.0 and r.clipped
     r = invert(float("nan"), 1.0, float("inf"), 0.0, 0.0, 0.0, cfg)
     assert all(math.isfinite(v) for v in r[:3])
+
+
+def test_lqr_prime_is_bumpless():
+    from fo_quad_sim.trajectories import Helix
+    pos, att = make_controllers("lqr", params=NOMINAL, dt=1e-3, inversion=InversionConfig())
+    x = [0.3, 0.1, 3.5, -0.2, 0.4, 0.0, 0.05, 0.1, -0.02, 0.0, 2.5, 0.3]
+    ref = Helix()(1.0)
+    pos.prime(1.0, x, ref, (1.5, -2.0, 6.0))
+    pos.step(1.0, x, ref)
+    assert pos.last_virtual == pytest.approx((1.5, -2.0, 6.0), abs=1e-12)
+    sp = AttitudeSetpoint(0.1, -0.1, math.pi)
+    att.prime(1.0, x, sp, (0.2, -0.3, 0.4))
+    assert att.step(1.0, x, sp) == pytest.approx((0.2, -0.3, 0.4), abs=1e-12)
