@@ -9,12 +9,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.deps-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: run test install clean lint bench
+.PHONY: run sim test install clean lint bench
 
 $(STAMP): setup.py
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=...)"; exit 2; }
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --disable-pip-version-check ".[test]"
+	$(BIN)/python -m pip install -q --disable-pip-version-check ".[ros,test]"
 	touch $(STAMP)
 
 # Non-editable install, so the package's data files (config, ament index marker)
@@ -23,10 +23,16 @@ install: $(STAMP)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --force-reinstall .
 
 run: install
-	$(BIN)/fo-quad sim --config config/default.yaml
+	$(BIN)/fo-quad run --config config/default.yaml
 
 test: install
 	$(BIN)/pytest -q -p no:cacheprovider test
+
+sim: install
+	$(BIN)/fo-quad sim --config config/default.yaml
+
+bench: install
+	$(BIN)/fo-quad bench-graph
 
 lint:
 	ruff check .

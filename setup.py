@@ -14,10 +14,19 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+        # Executables where `ros2 run fo_quad <exe>` looks (lib/<package>); pip ignores
+        # setup.cfg's install_scripts, so they ship as data files too.
+        ("lib/" + package_name, sorted(glob("scripts/*"))),
     ],
     python_requires=">=3.10",
-    install_requires=["setuptools", "numpy", "scipy", "PyYAML"],
-    extras_require={"test": ["pytest", "hypothesis"]},
+    install_requires=["setuptools", "numpy", "scipy", "PyYAML", "rosbags>=0.10"],
+    extras_require={
+        # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",
+                "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
+                "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python"],
+        "test": ["pytest", "hypothesis"],
+    },
     zip_safe=True,
     maintainer="fo_quad maintainers",
     maintainer_email="maintainers@fo-quad.invalid",
@@ -27,6 +36,11 @@ setup(
     entry_points={
         "console_scripts": [
             "fo-quad = fo_quad_sim.cli:main",
+            "fo-quad-plant = fo_quad_sim.plant_node:main",
+            "fo-quad-reference = fo_quad_sim.reference_node:main",
+            "fo-quad-position-controller = fo_quad_control.position_node:main",
+            "fo-quad-attitude-controller = fo_quad_control.attitude_node:main",
+            "fo-quad-recorder = fo_quad_sim.recorder_node:main",
         ],
     },
 )

@@ -40,6 +40,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("sim", help="run one scenario in-process and print its metrics")
     _scenario_args(sim)
+    run = sub.add_parser("run", help="run the node graph (separate processes), record a bag, analyse it")
+    _scenario_args(run)
+    run.add_argument("--bag", metavar="DIR", help="bag directory to write (default bags/<time>-<controller>)")
+    run.add_argument("--compose", action="store_true", help="all nodes in one process, one executor")
+    run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
+    run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
+    run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")
+    bench = sub.add_parser("bench-graph", help="measure the node graph's lockstep real-time factor")
+    bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
+    bench.add_argument("--controller", default="lqr")
+    bench.add_argument("--json", action="store_true")
     sub.add_parser("controllers", help="list the registered controllers")
     return parser
 
@@ -60,7 +71,7 @@ def _fmt(v: Optional[float]) -> str:
     return "unstable" if v is None else f"{v:.4f}"
 
 
-def format_summary(s: Dict[str, Any]) -> str:
+def format_summary(s: Dict[str, Any], show_clips: bool = True) -> str:
     """Human-readable form of a run summary."""
     lines = [
         f"controller {s['controller']}  beta {s['beta']:g}  payload {s['payload']:g} m/s^2  "
@@ -68,8 +79,9 @@ def format_summary(s: Dict[str, Any]) -> str:
         f"stable      {'yes' if s['stable'] else 'NO: ' + str(s['cause'])}",
         f"RMSE        {_fmt(s['rmse'])} m  (3-D, window {s.get('window', [0, 30])})",
         "control RMS " + "  ".join(f"u{i + 1} {_fmt(v)}" for i, v in enumerate(s["u_rms"])),
-        f"clipped     {s['clip_steps']} of {s['steps']} steps (Eq. 15 tilt/thrust limits)",
     ]
+    if show_clips:
+        lines.append(f"clipped     {s['clip_steps']} of {s['steps']} steps (Eq. 15 tilt/thrust limits)")
     return "\n".join(lines)
 
 
@@ -91,6 +103,93 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_bag(sc) -> str:
+    import os
+
+    return os.path.join("bags", time.strftime("%Y%m%d-%H%M%S") + f"-{sc.controller}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run ``fo-quad run``: graph, bag, analysis.  Exit 0 done, 1 graph error, 3 unstable."""
+    import os
+
+    from .analysis import BagError, analyze
+    from .bringup import run_graph
+
+    sc = scenario_from_args(args)
+    bag = args.bag or _default_bag(sc)
+    if os.path.exists(bag):
+        raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
+    if not args.json:
+        print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
+              f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
+    res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
+                    log_dir=args.logs, progress=not args.json)
+    summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
+                               "codes": res.codes, "error": res.error or None}
+    try:
+        summary.update(analyze(bag))
+    except BagError as exc:
+        summary.update({"stable": False, "rmse": None, "u_rms": [None] * 4, "analysis_error": str(exc)})
+    summary["real_time_factor"] = round(sc.duration / res.wall_time, 3) if res.wall_time and summary.get(
+        "stable") else None
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        s = dict(summary)
+        for k in ("controller", "beta", "payload", "tau", "duration"):
+            if s.get(k) is None:
+                s[k] = getattr(sc, k)
+        print(format_summary(s, show_clips=False))
+        print(f"bag         {bag}")
+        print(f"wall time   {res.wall_time:.2f} s (real-time factor {summary['real_time_factor']})")
+        if res.error:
+            print(f"graph       {res.error}")
+    if res.error and res.error != "interrupted":
+        return 3 if "unstable" in res.error else 1
+    if res.error == "interrupted":
+        return 130
+    return 0 if summary.get("stable") else 3
+
+
+def cmd_bench_graph(args: argparse.Namespace) -> int:
+    """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
+    import shutil
+    import tempfile
+
+    from .bringup import run_graph
+    from .scenario import Scenario
+
+    sc = Scenario(controller=args.controller, duration=args.duration)
+    out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
+    for label, compose in (("processes", False), ("composed", True)):
+        tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
+        try:
+            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose)
+            if res.error:
+                raise RuntimeError(f"{label}: {res.error}")
+            from .analysis import read_run
+
+            stepping = float(read_run(f"{tmp}/bag").plant_status.get("wall_s") or res.wall_time)
+            out[f"{label}_wall_s"] = round(stepping, 3)
+            out[f"{label}_total_wall_s"] = round(res.wall_time, 3)
+            out[f"{label}_real_time_factor"] = round(args.duration / stepping, 3)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"lockstep at {out['control_rate_hz']} Hz, {args.duration:g} s simulated, recorder on "
+              "(wall time from the plant's first to last step; start-up excluded)")
+        print(f"separate processes: {out['processes_wall_s']:.2f} s wall, real-time factor "
+              f"{out['processes_real_time_factor']:.2f}x")
+        print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
+              f"{out['composed_real_time_factor']:.2f}x")
+        print(f"composed / processes: {out['composed_over_processes']:.2f}")
+    return 0
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``fo-quad``."""
     parser = build_parser()
@@ -98,6 +197,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         if args.command == "sim":
             return cmd_sim(args)
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "bench-graph":
+            return cmd_bench_graph(args)
         if args.command == "controllers":
             from fo_quad_control.contract import REGISTRY, available
             for name in available():

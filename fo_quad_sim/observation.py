@@ -103,7 +103,8 @@ def observe_state(x: Sequence[float], prev: Optional[Sequence[float]] = None) ->
 
 def observe_reference(ref, prev_yaw: Optional[float] = None):
     """The reference sample as a controller rebuilds it from the reference message
-    (yaw through a quaternion; jerk is not carried)."""
+    (yaw through a quaternion; jerk is not carried).
+    """
     from .trajectories import RefSample
 
     q = euler_to_quat(0.0, 0.0, ref.yaw)

@@ -1,0 +1,121 @@
+"""Shared machinery of the two controller nodes: the ``controller`` parameter, gains
+as parameters, validation, and run-time swaps.
+
+Every registered law's config fields are declared as ``<law>.<field>`` parameters
+(e.g. ``lqr.q``, ``fopid.kp``).  Setting ``controller`` or a gain builds the new law
+first; if that fails the set is rejected with the reason and the running law keeps
+going.  An accepted change takes effect at the next control step: the new law is
+reset and, where it supports it (``prime``), initialized so its first output equals
+the last output of the law it replaces (bumpless transfer).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any, Callable, Dict, Optional
+
+from fo_quad_msgs.node_util import FoQuadNode, declare, declare_dataclass, param_value
+
+__all__ = ["ControllerNodeMixin"]
+
+
+class ControllerNodeMixin(FoQuadNode):
+    """Mixin for a controller node; subclasses define ``_build_law(name, gains)``."""
+
+    loop: str = ""
+
+    def setup_controller(self, graph, extra_params: Callable[[], None]) -> None:
+        from fo_quad_control.contract import REGISTRY, available
+
+        from fo_quad_sim.scenario import Scenario
+
+        d = Scenario()
+        self.law_name = declare(self, "controller", d.controller, f"law of both loops: {', '.join(available())}")
+        self.control_dt = declare(self, "control_dt", d.control_dt, "control period [s]")
+        self.gains: Dict[str, Dict[str, Any]] = {}
+        for name in available():
+            self.gains[name] = declare_dataclass(self, name, REGISTRY[name].config_type)
+        extra_params()
+        self.setup_common(self.loop, graph)
+        try:
+            self.law = self._build_law(self.law_name, self.gains[self.law_name])
+        except ValueError as exc:
+            self.get_logger().error(f"bad parameters: {exc}")
+            raise SystemExit(2) from None
+        self.law.reset()
+        self.pending = None
+        self.last_output: Optional[tuple] = None
+        self.steps = 0
+        self.swaps = 0
+        self.add_on_set_parameters_callback(self._on_set)
+
+    def status_fields(self) -> Dict[str, Any]:
+        return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps}
+
+    # ---- parameter changes ---------------------------------------------------
+    def _on_set(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        name = self.law_name
+        gains = {k: dict(v) for k, v in self.gains.items()}
+        extra = dict(self.extra_values())
+        for p in params:
+            value = param_value(p.value)
+            if p.name == "controller":
+                name = value
+            elif "." in p.name and p.name.split(".", 1)[0] in gains:
+                law, field = p.name.split(".", 1)
+                gains[law][field] = value
+            elif p.name in extra:
+                extra[p.name] = value
+            elif p.name in ("control_dt", "graph_nodes", "use_sim_time"):
+                if p.name == "use_sim_time":
+                    continue
+                return SetParametersResult(successful=False, reason=f"{p.name} is fixed for a run")
+        try:
+            if name not in gains:
+                from fo_quad_control.contract import available
+                raise ValueError(f"controller must be one of {available()}, got {name!r}")
+            new = self._build_law(name, gains[name], extra)
+        except ValueError as exc:
+            self.get_logger().warning(f"rejected parameter change: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.pending = (name, gains, extra, new)
+        return SetParametersResult(successful=True)
+
+    def apply_pending(self, t: float, x, target) -> None:
+        """Swap in an accepted law before computing step ``t``."""
+        if self.pending is None:
+            return
+        name, gains, extra, new = self.pending
+        self.pending = None
+        new.reset()
+        if self.last_output is not None and hasattr(new, "prime"):
+            new.prime(t, x, target, self.last_output)
+        old = self.law_name
+        self.law, self.law_name, self.gains = new, name, gains
+        self.set_extra_values(extra)
+        self.swaps += 1
+        self.get_logger().info(f"controller {old} -> {name} at t={t:.6g} s")
+        self.publish_status(**self.status_fields())
+
+    # hooks for loop-specific parameters
+    def extra_values(self) -> Dict[str, Any]:
+        return {}
+
+    def set_extra_values(self, values: Dict[str, Any]) -> None:
+        pass
+
+
+def finite_or_none(v: float) -> Optional[float]:
+    """ROS parameters carry +-inf for 'unlimited'; the core wants None."""
+    return None if math.isinf(v) else v
+
+
+def as_json(obj: Any) -> str:
+    return json.dumps(obj, default=str)
+
+
+_ = time

@@ -1,0 +1,153 @@
+"""``position_controller`` node: the outer loop.
+
+Subscribes ``odom`` and ``reference``; for each control step (matched by stamp) runs
+the active law's position loop and the Eq. 15 inversion, and publishes u1 on
+``cmd/thrust`` (force.z), the attitude setpoint on ``cmd/attitude`` and the loop's
+internals on ``diagnostics/position``.  Parameters: ``controller`` (lqr | fopid | ...),
+every law's gains as ``<law>.<field>``, ``yaw_source``, ``max_tilt``, ``u1_min`` and
+``u1_max`` (-inf/+inf for unlimited), ``beta``, ``control_dt``, ``graph_nodes``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any, Dict, List, Optional
+
+from fo_quad_msgs.node_util import declare, prepare_environment, run_node
+
+__all__ = ["PositionControllerNode", "main"]
+
+
+def PositionControllerNode(**kwargs):  # noqa: N802
+    """Build the position controller node."""
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from fo_quad_control.contract import make_controllers
+    from fo_quad_control.inversion import InversionConfig
+    from fo_quad_msgs.contract import NODES
+    from fo_quad_msgs.convert import (fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state,
+                                      reference_from_msg, stamp_to_ns)
+    from fo_quad_msgs.qos import profile
+    from fo_quad_sim.params import NOMINAL
+    from fo_quad_sim.scenario import Scenario
+
+    from .controller_node import ControllerNodeMixin, finite_or_none
+
+    class _Position(ControllerNodeMixin, Node):
+        loop = "position_controller"
+
+        def __init__(self):
+            super().__init__("position_controller", **kwargs)
+            graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
+            d = Scenario()
+
+            def extra():
+                self.extra = {
+                    "yaw_source": declare(self, "yaw_source", d.yaw_source, "desired | measured (Eq. 15)"),
+                    "max_tilt": declare(self, "max_tilt", d.max_tilt, "tilt limit of Eq. 15 [rad]"),
+                    "u1_min": declare(self, "u1_min", float("-inf"), "thrust floor [N], -inf = none"),
+                    "u1_max": declare(self, "u1_max", float("inf"), "thrust ceiling [N], inf = none"),
+                    "beta": declare(self, "beta", d.beta, "fractional order of RBF-ADFOBC, in (-1, 1)"),
+                }
+
+            self.setup_controller(graph, extra)
+            self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", profile("control"))
+            self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", profile("control"))
+            self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/position", profile("control"))
+            for t, p in (("cmd/thrust", self.pub_thrust), ("cmd/attitude", self.pub_att),
+                         ("diagnostics/position", self.pub_diag)):
+                self.watch_ready(t, p)
+            self.odom: Dict[int, Any] = {}
+            self.refs: Dict[int, Any] = {}
+            self.prev_x = None
+            self.prev_yaw = None
+            self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
+            self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_ref, profile("control"))
+            self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
+            # Messages are reused: publish() serializes at once.
+            self._msgs = (WrenchStamped(), Vector3Stamped(), Float64MultiArray(), MultiArrayDimension)
+            self._msgs[0].header.frame_id = "base_link"
+            self._msgs[1].header.frame_id = "world"
+            self.publish_status(**self.status_fields())
+            self.create_timer(0.02, self._tick)
+
+        def extra_values(self):
+            return dict(self.extra)
+
+        def set_extra_values(self, values):
+            self.extra = dict(values)
+
+        def _build_law(self, name, gains, extra=None):
+            e = extra or self.extra
+            beta = e["beta"]
+            if not -1.0 < float(beta) < 1.0:
+                raise ValueError(f"beta must lie in (-1, 1), got {beta!r}")
+            inv = InversionConfig(max_tilt=float(e["max_tilt"]), yaw_source=e["yaw_source"],
+                                  u1_min=finite_or_none(float(e["u1_min"])),
+                                  u1_max=finite_or_none(float(e["u1_max"])))
+            g = dict(gains)
+            if name == "rbf_adfobc":
+                g.setdefault("beta", beta)
+            pos, _ = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=inv, overrides=g)
+            return pos
+
+        def _tick(self):
+            if not self._status.get("ready") and self.publishers_matched():
+                self.publish_status(ready=True)
+
+        def _on_plant(self, msg):
+            if json.loads(msg.data).get("state") in ("done", "error"):
+                self.finish(0)
+
+        def _on_odom(self, msg):
+            ns = stamp_to_ns(msg.header.stamp)
+            self.odom[ns] = msg
+            self._try(ns)
+
+        def _on_ref(self, msg):
+            ns = stamp_to_ns(msg.header.stamp)
+            self.refs[ns] = msg
+            self._try(ns)
+
+        def _try(self, ns):
+            if ns not in self.odom or ns not in self.refs:
+                return
+            x = odometry_to_state(self.odom.pop(ns), self.prev_x)
+            ref = reference_from_msg(self.refs.pop(ns), self.prev_yaw)
+            self.prev_x, self.prev_yaw = x, ref.yaw
+            t = ns_to_s(ns)
+            self.apply_pending(t, x, ref)
+            cmd = self.law.step(t, x, ref)
+            self.last_output = getattr(self.law, "last_virtual", None)
+            m, a, d, dim = self._msgs
+            ns_to_stamp(ns, m.header.stamp)
+            m.wrench.force.z = float(cmd.u1)
+            ns_to_stamp(ns, a.header.stamp)
+            a.vector.x, a.vector.y, a.vector.z = (float(s) for s in cmd.setpoint)
+            diag = dict(self.law.internals())
+            diag["t"] = t
+            diag["law"] = float(sorted(self.gains).index(self.law_name))
+            self.pub_thrust.publish(m)
+            self.pub_att.publish(a)
+            self.pub_diag.publish(fill_diagnostics(diag, d, dim))
+            self.steps += 1
+
+    return _Position()
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad position_controller``."""
+    prepare_environment()
+    try:
+        return run_node(PositionControllerNode, args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

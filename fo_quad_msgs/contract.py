@@ -1,0 +1,83 @@
+"""Topic names, message types, QoS classes and who publishes and subscribes, defined once.
+
+Every name is relative (a ``__ns`` remap runs a second vehicle), except ``/clock``,
+which ROS defines as global.  This module is plain data: it imports no ROS package,
+so the offline tools use it too.
+
+QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.qos`):
+
+* ``control``  -- reliable, volatile, keep-last 10000: the lockstep streams;
+* ``clock``    -- reliable, volatile, keep-last 10000: ``/clock`` from the plant;
+* ``latched``  -- reliable, transient-local, keep-last 1: scenario and status.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, Iterable, Tuple
+
+__all__ = ["TopicSpec", "TOPICS", "NODES", "BY_NAME", "STREAM_TOPICS", "expected_subscribers",
+           "topics_published_by"]
+
+NODES: Tuple[str, ...] = ("plant", "reference", "position_controller", "attitude_controller", "recorder")
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One topic of the graph."""
+
+    name: str
+    type: str                   # ROS 2 type name, e.g. "nav_msgs/msg/Odometry"
+    qos: str                    # "control" | "clock" | "latched"
+    publisher: str              # node that publishes it
+    subscribers: Tuple[str, ...]
+    description: str
+    per_step: bool = True       # one message per control step
+
+
+TOPICS: Tuple[TopicSpec, ...] = (
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", "plant", ("reference", "recorder"),
+              "simulated time, one tick per control step"),
+    TopicSpec("odom", "nav_msgs/msg/Odometry", "control", "plant",
+              ("position_controller", "attitude_controller", "recorder"),
+              "vehicle state: pose in 'world' (ENU, z up), twist in 'base_link' (REP 103/105)"),
+    TopicSpec("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "control", "reference",
+              ("position_controller", "recorder"),
+              "reference sample at the stamp: position, velocity, acceleration, yaw"),
+    TopicSpec("cmd/thrust", "geometry_msgs/msg/WrenchStamped", "control", "position_controller",
+              ("plant", "recorder"), "u1 [N] as force.z in base_link"),
+    TopicSpec("cmd/attitude", "geometry_msgs/msg/Vector3Stamped", "control", "position_controller",
+              ("attitude_controller", "recorder"), "attitude setpoint x=phi_d, y=theta_d, z=psi_d [rad] (ZYX)"),
+    TopicSpec("cmd/torque", "geometry_msgs/msg/WrenchStamped", "control", "attitude_controller",
+              ("plant", "recorder"), "u2, u3, u4 [N m] as torque.x/y/z in base_link"),
+    TopicSpec("diagnostics/position", "std_msgs/msg/Float64MultiArray", "control", "position_controller",
+              ("recorder",), "position-loop internals; layout.dim[i].label names data[i]"),
+    TopicSpec("diagnostics/attitude", "std_msgs/msg/Float64MultiArray", "control", "attitude_controller",
+              ("recorder",), "attitude-loop internals; layout.dim[i].label names data[i]"),
+    TopicSpec("scenario", "std_msgs/msg/String", "latched", "plant", ("recorder",),
+              "the run's scenario as JSON (self-describing bags)", per_step=False),
+    TopicSpec("status/plant", "std_msgs/msg/String", "latched", "plant", ("recorder",),
+              "plant state as JSON: waiting, running, done, error", per_step=False),
+    TopicSpec("status/position_controller", "std_msgs/msg/String", "latched", "position_controller",
+              ("recorder",), "active law, its gains and readiness as JSON", per_step=False),
+    TopicSpec("status/attitude_controller", "std_msgs/msg/String", "latched", "attitude_controller",
+              ("recorder",), "active law, its gains and readiness as JSON", per_step=False),
+    TopicSpec("status/reference", "std_msgs/msg/String", "latched", "reference", ("recorder",),
+              "trajectory and readiness as JSON", per_step=False),
+    TopicSpec("status/recorder", "std_msgs/msg/String", "latched", "recorder", (),
+              "recorder readiness and bag path as JSON", per_step=False),
+)
+
+BY_NAME: Dict[str, TopicSpec] = {t.name: t for t in TOPICS}
+STREAM_TOPICS: Tuple[str, ...] = tuple(t.name for t in TOPICS if t.per_step)
+
+
+def expected_subscribers(topic: str, graph_nodes: Iterable[str]) -> int:
+    """How many subscriptions a publisher of ``topic`` waits for, given the running nodes."""
+    nodes = set(graph_nodes)
+    return sum(1 for n in BY_NAME[topic].subscribers if n in nodes)
+
+
+def topics_published_by(node: str) -> Tuple[TopicSpec, ...]:
+    """The topics that ``node`` publishes."""
+    return tuple(t for t in TOPICS if t.publisher == node)

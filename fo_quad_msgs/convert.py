@@ -1,0 +1,138 @@
+"""Conversions between the core's arrays and ROS messages, exact both ways.
+
+Functions that read messages use attribute access only, so they accept rclpy
+messages and the dataclasses that :mod:`rosbags` deserializes alike; functions that
+build messages take the message class (or instance) to fill, so this module imports
+no ROS package itself.
+
+Odometry (REP 103/105): ``pose`` is in the world frame (ENU, z up) with the
+orientation the quaternion of the ZYX Euler angles (phi, theta, psi); ``twist`` is
+in the child frame ``base_link``: linear = R^T v_world, angular = the body rates
+``(p, q, r)`` of the Euler rates.  Converting back unwraps roll and yaw next to a
+previous state so the angles stay continuous (the core's state is not wrapped).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, Optional, Sequence
+
+from fo_quad_sim.observation import decode_state, encode_state, euler_to_quat, near, quat_to_euler
+
+__all__ = [
+    "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
+    "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
+    "fill_diagnostics", "diagnostics_from_msg",
+]
+
+WORLD_FRAME = "world"
+BODY_FRAME = "base_link"
+
+
+def ns_to_s(ns: int) -> float:
+    """Seconds of an integer-nanosecond time (the one conversion every node uses)."""
+    return ns / 1e9
+
+
+def ns_to_stamp(ns: int, stamp: Any) -> Any:
+    """Fill a builtin_interfaces/Time ``stamp`` from integer nanoseconds."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+    return stamp
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def state_to_odometry(x: Sequence[float], ns: int, msg: Any) -> Any:
+    """Fill a nav_msgs/Odometry ``msg`` from the 12-state at time ``ns``."""
+    ns_to_stamp(ns, msg.header.stamp)
+    if msg.child_frame_id != BODY_FRAME:
+        msg.header.frame_id = WORLD_FRAME
+        msg.child_frame_id = BODY_FRAME
+    e = encode_state(x)
+    p = msg.pose.pose
+    p.position.x, p.position.y, p.position.z = e[0], e[1], e[2]
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = e[3], e[4], e[5], e[6]
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = e[7], e[8], e[9]
+    t.angular.x, t.angular.y, t.angular.z = e[10], e[11], e[12]
+    return msg
+
+
+def odometry_to_state(msg: Any, prev: Optional[Sequence[float]] = None) -> list:
+    """The 12-state of a nav_msgs/Odometry (inverse of :func:`state_to_odometry`)."""
+    p = msg.pose.pose
+    o = p.orientation
+    t = msg.twist.twist
+    return decode_state((p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w,
+                         t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z), prev)
+
+
+def fill_reference(ref: Any, ns: int, msg: Any, point_cls: Any, transform_cls: Any, twist_cls: Any) -> Any:
+    """Fill a trajectory_msgs/MultiDOFJointTrajectory with one point: the sample ``ref``.
+
+    transform = position and yaw; velocities[0] = (velocity, yaw rate);
+    accelerations[0] = acceleration.  ``time_from_start`` is zero: the point holds
+    at the header stamp.
+    """
+    ns_to_stamp(ns, msg.header.stamp)
+    if not msg.points:  # first use: build the one point; later calls rewrite its values
+        msg.header.frame_id = WORLD_FRAME
+        msg.joint_names = ["base_link"]
+        pt = point_cls()
+        pt.transforms = [transform_cls()]
+        pt.velocities = [twist_cls()]
+        pt.accelerations = [twist_cls()]
+        msg.points = [pt]
+    pt = msg.points[0]
+    tf, vel, acc = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
+    tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in ref.pos)
+    qx, qy, qz, qw = euler_to_quat(0.0, 0.0, ref.yaw)
+    tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = qx, qy, qz, qw
+    vel.linear.x, vel.linear.y, vel.linear.z = (float(v) for v in ref.vel)
+    vel.angular.z = float(ref.yaw_rate)
+    acc.linear.x, acc.linear.y, acc.linear.z = (float(v) for v in ref.acc)
+    return msg
+
+
+def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
+    """The :class:`~fo_quad_sim.trajectories.RefSample` carried by a reference message.
+
+    Jerk is not carried (no law uses it across the graph) and comes back as zeros.
+    """
+    from fo_quad_sim.trajectories import RefSample
+
+    pt = msg.points[0]
+    tf = pt.transforms[0]
+    r = tf.rotation
+    yaw = near(quat_to_euler(r.x, r.y, r.z, r.w)[2], prev_yaw)
+    v = pt.velocities[0]
+    a = pt.accelerations[0]
+    return RefSample(pos=(tf.translation.x, tf.translation.y, tf.translation.z),
+                     vel=(v.linear.x, v.linear.y, v.linear.z),
+                     acc=(a.linear.x, a.linear.y, a.linear.z),
+                     jerk=(0.0, 0.0, 0.0), yaw=yaw, yaw_rate=v.angular.z)
+
+
+def fill_diagnostics(values: Dict[str, float], msg: Any, dim_cls: Any) -> Any:
+    """Fill a std_msgs/Float64MultiArray: one layout dimension per value, labelled.
+
+    A message reused with the same keys keeps its layout (only ``data`` is rewritten).
+    """
+    keys = sorted(values)
+    if [d.label for d in msg.layout.dim] != keys:
+        dims = []
+        for k in keys:
+            d = dim_cls()
+            d.label, d.size, d.stride = k, 1, 1
+            dims.append(d)
+        msg.layout.dim = dims
+        msg.layout.data_offset = 0
+    msg.data = [float(values[k]) for k in keys]
+    return msg
+
+
+def diagnostics_from_msg(msg: Any) -> Dict[str, float]:
+    """The labelled values of a diagnostics message."""
+    return {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}

@@ -1,0 +1,26 @@
+"""rclpy QoS profiles of the contract's QoS classes (imports rclpy)."""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ["profile"]
+
+#: Depth of the stream topics: 10 s of backlog at 1 kHz before a slow reader (the
+#: recorder) could lose a sample.  A depth of 100 lost about 0.1 % of the messages of a
+#: 30 s run at the recorder.
+STREAM_DEPTH = 10_000
+
+_PROFILES = {
+    "control": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
+    "clock": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
+    "latched": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+}
+
+
+def profile(kind: str) -> QoSProfile:
+    """The QoS profile of a contract QoS class (``control``, ``clock``, ``latched``)."""
+    return _PROFILES[kind]

@@ -1,0 +1,168 @@
+"""Offline analysis of recorded runs: read a rosbag2 (MCAP) bag with rosbags alone.
+
+No ROS runtime is needed.  :func:`read_run` aligns the streams by stamp:
+
+* ``odom`` -> state rows (one per control step);
+* ``reference`` -> reference position and yaw at the same stamps;
+* ``cmd/thrust`` (force.z) and ``cmd/torque`` -> u1..u4 at the same stamps.
+
+:func:`analyze` turns that into the same summary keys as ``fo-quad sim``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Optional, Tuple
+
+import numpy as np
+
+from fo_quad_msgs.convert import odometry_to_state, stamp_to_ns
+
+from .bagio import CUSTOM_SCENARIO_KEY
+from .metrics import DEFAULT_WINDOW, control_rms, rmse
+
+__all__ = ["BagError", "RunData", "read_run", "analyze"]
+
+
+class BagError(ValueError):
+    """A path is not a readable fo_quad bag; the message names the file and the problem."""
+
+
+@dataclass
+class RunData:
+    """Aligned arrays of one recorded run (``n`` control steps)."""
+
+    path: str
+    t: np.ndarray            # (n,) s
+    x: np.ndarray            # (n, 12)
+    ref: np.ndarray          # (n, 4) x, y, z, yaw
+    u: np.ndarray            # (n, 4)
+    odom: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # (n, 13) raw odometry fields
+    scenario: Dict[str, Any] = field(default_factory=dict)
+    plant_status: Dict[str, Any] = field(default_factory=dict)
+    counts: Dict[str, int] = field(default_factory=dict)
+    diagnostics: Dict[str, Dict[str, np.ndarray]] = field(default_factory=dict)
+
+
+def _open_reader(path: Path):
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for malformed input
+        raise BagError(f"{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
+    return reader
+
+
+def read_run(path: str | Path) -> RunData:
+    """Read a bag written by the recorder into aligned arrays."""
+    path = Path(path)
+    reader = _open_reader(path)
+    odom: Dict[int, Any] = {}
+    refs: Dict[int, Tuple[float, float, float, float]] = {}
+    thrust: Dict[int, float] = {}
+    torque: Dict[int, Tuple[float, float, float]] = {}
+    diags: Dict[str, Dict[int, Dict[str, float]]] = {}
+    scenario: Dict[str, Any] = {}
+    status: Dict[str, Any] = {}
+    counts: Dict[str, int] = {}
+    try:
+        for conn in reader.connections:
+            counts[conn.topic] = 0
+        custom = None
+        for r in reader.readers if hasattr(reader, "readers") else []:
+            meta = getattr(r, "metadata", None)
+            if isinstance(meta, dict):
+                custom = (meta.get("custom_data") or {}).get(CUSTOM_SCENARIO_KEY)
+        if custom:
+            scenario = json.loads(custom)
+        for conn, _ts, raw in reader.messages():
+            counts[conn.topic] += 1
+            topic, mt = conn.topic, conn.msgtype
+            if mt == "nav_msgs/msg/Odometry":
+                msg = reader.deserialize(raw, conn.msgtype)
+                odom[stamp_to_ns(msg.header.stamp)] = msg
+            elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
+                msg = reader.deserialize(raw, conn.msgtype)
+                tf = msg.points[0].transforms[0]
+                q = tf.rotation
+                yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+                refs[stamp_to_ns(msg.header.stamp)] = (tf.translation.x, tf.translation.y, tf.translation.z, yaw)
+            elif topic.endswith("cmd/thrust"):
+                msg = reader.deserialize(raw, conn.msgtype)
+                thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
+            elif topic.endswith("cmd/torque"):
+                msg = reader.deserialize(raw, conn.msgtype)
+                tq = msg.wrench.torque
+                torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
+            elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
+                msg = reader.deserialize(raw, conn.msgtype)
+                vals = {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}
+                key = topic.rsplit("diagnostics/", 1)[1]
+                diags.setdefault(key, {})[int(round(vals.get("t", 0.0) * 1e9))] = vals
+            elif mt == "std_msgs/msg/String" and topic.rsplit("/", 1)[-1] == "scenario":
+                if not scenario:
+                    scenario = json.loads(reader.deserialize(raw, conn.msgtype).data)
+            elif mt == "std_msgs/msg/String" and topic.endswith("status/plant"):
+                status = json.loads(reader.deserialize(raw, conn.msgtype).data)
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
+    finally:
+        reader.close()
+    if not odom:
+        raise BagError(f"{path}: the bag holds no odometry (topic 'odom'); is it a fo_quad run?")
+    stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
+    xs, raw_rows, prev = [], [], None
+    for ns in stamps:
+        m = odom[ns]
+        prev = odometry_to_state(m, prev)
+        xs.append(prev)
+        p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+        raw_rows.append((p.x, p.y, p.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y, tw.linear.z,
+                         tw.angular.x, tw.angular.y, tw.angular.z))
+    n = len(stamps)
+    ref = np.array([refs[ns] for ns in stamps]).reshape(n, 4)
+    u = np.array([(thrust[ns],) + torque[ns] for ns in stamps]).reshape(n, 4)
+    diag_arrays: Dict[str, Dict[str, np.ndarray]] = {}
+    for key, per in diags.items():
+        keys = sorted({k for v in per.values() for k in v})
+        rows = [per[ns] for ns in sorted(per)]
+        diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
+    return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
+                   np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
+                   counts, diag_arrays)
+
+
+def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
+    """Metrics of a recorded run, with the same keys as ``fo-quad sim --json``."""
+    run = read_run(path)
+    sc = run.scenario
+    w = tuple(window or sc.get("window") or DEFAULT_WINDOW)
+    state = run.plant_status.get("state")
+    stable = state == "done" if state else True
+    cause = None
+    if state == "error":
+        cause = run.plant_status.get("error")
+    out = {
+        "bag": str(path), "controller": sc.get("controller"), "beta": sc.get("beta"),
+        "payload": sc.get("payload"), "tau": sc.get("tau"), "duration": sc.get("duration"),
+        "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
+    }
+    expected = run.plant_status.get("steps")
+    if expected is not None and int(expected) != len(run.t):
+        out["warning"] = (f"{path}: {int(expected) - len(run.t)} of {int(expected)} control steps are "
+                          f"missing from the bag; metrics use the {len(run.t)} complete ones")
+    if stable and len(run.t):
+        out["rmse"] = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], w)
+        out["u_rms"] = control_rms(run.t, run.u, w)
+    else:
+        out["rmse"], out["u_rms"] = None, [None] * 4
+    return out

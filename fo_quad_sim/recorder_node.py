@@ -1,0 +1,129 @@
+"""``recorder`` node: writes every topic of the graph to a rosbag2 directory (MCAP).
+
+It subscribes with serialized (raw) subscriptions, so messages are stored exactly as
+they travelled, with their ros2msg schemas, and ``ros2 bag info``, Foxglove and
+rosbags read the bag without this package.  Each message is stamped with the
+simulated time it carries (its header stamp; the latest such stamp for unstamped
+messages).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
+
+When the plant reports ``done`` or ``error`` the recorder waits until every stream
+has as many messages as the plant ran steps (or ``finish_grace`` seconds), then
+closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
+Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
+``finish_grace``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from typing import List, Optional
+
+from fo_quad_msgs.node_util import FoQuadNode, declare, prepare_environment, run_node
+
+__all__ = ["RecorderNode", "main"]
+
+
+def RecorderNode(**kwargs):  # noqa: N802
+    """Build the recorder node."""
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from fo_quad_msgs.contract import NODES, TOPICS
+    from fo_quad_msgs.qos import profile
+    from fo_quad_msgs.types import msg_class
+
+    from .bagio import CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, open_writer, rosbags_qos
+
+    class _Recorder(FoQuadNode, Node):
+        def __init__(self):
+            super().__init__("recorder", **kwargs)
+            default_bag = os.path.join("bags", time.strftime("run-%Y%m%d-%H%M%S"))
+            self.bag = declare(self, "bag", default_bag, "output rosbag2 directory (must not exist)")
+            graph = declare(self, "graph_nodes", list(NODES), "nodes of the graph")
+            self.grace = declare(self, "finish_grace", 5.0, "seconds to wait for in-flight messages at the end")
+            self.setup_common("recorder", graph)
+            if os.path.exists(self.bag):
+                self.get_logger().error(f"bag directory {self.bag!r} already exists")
+                raise SystemExit(2) from None
+            os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
+            self.writer, ts = open_writer(self.bag)
+            self.closed = False
+            self.last_ns = 0
+            self.counts = {}
+            self.stream = []
+            for spec in TOPICS:
+                if spec.publisher == "recorder" or spec.publisher not in graph:
+                    continue
+                name = self.resolve_topic_name(spec.name)
+                conn = self.writer.add_connection(name, spec.type, typestore=ts,
+                                                  offered_qos_profiles=[rosbags_qos(spec.qos)])
+                stamped = spec.type in STAMPED_TYPES
+                self.counts[spec.name] = 0
+                if spec.per_step:
+                    self.stream.append(spec.name)
+                self.create_subscription(msg_class(spec.type), spec.name, self._make_cb(spec.name, conn, stamped),
+                                         profile(spec.qos), raw=True)
+            self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
+            self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
+            self.expected = None
+            self.done_at = None
+            self.publish_status(ready=True, bag=os.path.abspath(self.bag))
+            self.create_timer(0.05, self._tick)
+
+        def _make_cb(self, topic, conn, stamped):
+            def cb(data):
+                ns = cdr_stamp_ns(data) if stamped else None
+                if ns is None:
+                    ns = self.last_ns
+                elif ns > self.last_ns:
+                    self.last_ns = ns
+                if not self.closed:
+                    self.writer.write(conn, ns, bytes(data))
+                    self.counts[topic] += 1
+            return cb
+
+        def _on_scenario(self, msg):
+            if not self.closed:
+                self.writer.set_custom_data(CUSTOM_SCENARIO_KEY, msg.data)
+
+        def _on_plant(self, msg):
+            st = json.loads(msg.data)
+            if st.get("state") in ("done", "error") and self.expected is None:
+                self.expected = int(st.get("steps", 0))
+                self.done_at = time.monotonic()
+
+        def _tick(self):
+            if self.expected is None or self.closed:
+                return
+            complete = all(self.counts[t] >= self.expected for t in self.stream)
+            if complete or time.monotonic() - self.done_at > self.grace:
+                if not complete:
+                    short = {t: c for t, c in self.counts.items() if t in self.stream and c < self.expected}
+                    self.get_logger().warning(f"closing with streams short of {self.expected}: {short}")
+                self.close()
+                self.finish(0)
+
+        def close(self):
+            """Finish the bag (metadata.yaml); safe to call twice."""
+            if not self.closed:
+                self.closed = True
+                self.writer.close()
+                self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages)")
+
+    return _Recorder()
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad recorder``."""
+    prepare_environment()
+    try:
+        return run_node(RecorderNode, args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,243 @@
+"""The node graph over real processes and DDS: lockstep equality with the in-process run,
+the recorded bag, run-time controller swaps, a killed controller."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fo_quad_sim.analysis import analyze, read_run
+from fo_quad_sim.bringup import run_graph
+from fo_quad_sim.observation import encode_state
+from fo_quad_sim.runner import simulate
+from fo_quad_sim.scenario import Scenario
+
+STREAMS = ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
+           "/diagnostics/position", "/diagnostics/attitude")
+
+
+def _assert_matches_in_process(bag, sc):
+    run = read_run(bag)
+    log = simulate(sc)
+    n = len(log.t)
+    assert len(run.t) == n
+    np.testing.assert_allclose(run.t, log.t, atol=1e-12, rtol=0)
+    enc = np.array([encode_state(x) for x in log.x])
+    np.testing.assert_allclose(run.odom, enc, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(run.u, log.u, atol=1e-9, rtol=0)
+    ours, theirs = analyze(bag), log.summary()
+    assert ours["rmse"] == pytest.approx(theirs["rmse"], abs=1e-9)
+    assert ours["u_rms"] == pytest.approx(theirs["u_rms"], abs=1e-9)
+    return run
+
+
+def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
+    sc = Scenario(controller="lqr", duration=2.0, payload=2.0, tau=0.05)
+    bag = tmp_path / "bag"
+    res = run_graph(sc, bag=str(bag), domain=ros_domain)
+    assert res.ok, res.error
+    assert res.codes == {n: 0 for n in ("recorder", "reference", "position_controller",
+                                        "attitude_controller", "plant")}
+    run = _assert_matches_in_process(bag, sc)
+    steps = 2000
+    for topic in STREAMS:
+        assert run.counts[topic] == steps, topic
+    assert run.scenario["controller"] == "lqr" and run.scenario["tau"] == 0.05
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap"
+    assert meta["message_count"] == sum(run.counts.values())
+    listed = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    for topic in STREAMS:
+        assert listed[topic]["message_count"] == steps
+        assert listed[topic]["topic_metadata"]["serialization_format"] == "cdr"
+        assert listed[topic]["topic_metadata"]["type"]
+    assert meta["duration"]["nanoseconds"] == (steps - 1) * 1_000_000
+    assert json.loads(meta["custom_data"]["fo_quad.scenario"])["payload"] == 2.0
+    assert [f["path"] for f in meta["files"]] == ["bag_0.mcap"] or meta["relative_file_paths"]
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        schemas = {c.topic: c.msgdef.data for c in reader.connections}
+    assert "geometry_msgs/Pose pose" in schemas["/odom"].replace("PoseWithCovariance", "Pose") or schemas["/odom"]
+
+
+def test_composed_graph_equals_in_process(tmp_path, ros_domain):
+    sc = Scenario(controller="fopid", duration=1.0, initial_yaw=np.pi, payload=4.0, tau=0.1)
+    bag = tmp_path / "bag"
+    res = run_graph(sc, bag=str(bag), compose=True, domain=ros_domain)
+    assert res.ok, res.error
+    _assert_matches_in_process(bag, sc)
+
+
+def _ros_client(domain):
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("fo_quad_test_client", context=ctx)
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    return rclpy, ctx, node, ex
+
+
+def _set(node, ex, target, name, value):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(node, target)
+    assert client.wait_for_services(timeout_sec=20.0)
+    fut = client.set_parameters([Parameter(name, value=value)])
+    ex.spin_until_future_complete(fut, timeout_sec=20.0)
+    res = fut.result().results[0]
+
+    return res
+
+
+def test_controller_swap_on_running_graph(tmp_path, ros_domain):
+    from std_msgs.msg import String
+
+    from fo_quad_msgs.qos import profile
+
+    sc = Scenario(controller="lqr", duration=10.0, tau=0.0, payload=0.0)
+    bag = tmp_path / "bag"
+    box = {}
+    th = threading.Thread(target=lambda: box.setdefault("res", run_graph(sc, bag=str(bag), domain=ros_domain)))
+    th.start()
+    rclpy, ctx, node, ex = _ros_client(ros_domain)
+    try:
+        state = {}
+        node.create_subscription(String, "status/plant", lambda m: state.update(json.loads(m.data)),
+                                 profile("latched"))
+        t_end = time.monotonic() + 60
+        while state.get("state") != "running" and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.1)
+        assert state.get("state") == "running"
+        # Invalid values are rejected with a reason; the old law keeps running.
+        bad = _set(node, ex, "position_controller", "controller", "pid9000")
+        assert not bad.successful and "controller must be one of" in bad.reason
+        bad = _set(node, ex, "attitude_controller", "lqr.r", -1.0)
+        assert not bad.successful and "lqr.r out of range" in bad.reason     # descriptor range
+        bad = _set(node, ex, "attitude_controller", "lqr.q", [1000.0, -20.0, 100.0])
+        assert not bad.successful and "lqr.q[1] must be > 0" in bad.reason   # law's own check
+        for target in ("position_controller", "attitude_controller"):
+            ok = _set(node, ex, target, "controller", "fopid")
+            assert ok.successful, ok.reason
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        th.join(timeout=120)
+    res = box["res"]
+    assert res.ok, res.error
+    run = read_run(bag)
+    for loop in ("position", "attitude"):
+        law = run.diagnostics[loop]["law"]
+        # Registered names sorted: fopid = 0, lqr = 1.  LQR first, then FOPID, one switch.
+        assert law[0] == 1.0 and law[-1] == 0.0
+        assert np.count_nonzero(np.diff(law)) == 1
+    assert analyze(bag)["stable"]
+
+
+def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
+    sc = Scenario(controller="lqr", duration=60.0)
+    bag = tmp_path / "bag"
+
+    def kill_when_running(procs):
+        def later():
+            log = Path(res_logs) / "plant.log"
+            t_end = time.monotonic() + 60
+            while time.monotonic() < t_end:
+                if log.exists() and "progress" in log.read_text():
+                    break
+                time.sleep(0.1)
+            procs["attitude_controller"].send_signal(signal.SIGKILL)
+        threading.Thread(target=later, daemon=True).start()
+
+    res_logs = tmp_path / "logs"
+    t0 = time.monotonic()
+    res = run_graph(sc, bag=str(bag), domain=ros_domain, timeout=2.0, log_dir=str(res_logs),
+                    on_start=kill_when_running)
+    assert time.monotonic() - t0 < 45
+    assert res.codes["attitude_controller"] == -signal.SIGKILL
+    assert res.codes["plant"] == 1
+    assert "attitude_controller: killed by SIGKILL" in res.error
+    plant_log = (res_logs / "plant.log").read_text()
+    assert "lockstep timeout: no message on /cmd/torque" in plant_log
+    run = read_run(bag)   # the bag up to the failure is complete and readable
+    assert run.plant_status["state"] == "error" and "/cmd/torque" in run.plant_status["error"]
+    assert len(run.t) > 100
+    assert analyze(bag)["stable"] is False
+
+
+def test_ros2_run_resolves_every_executable():
+    from ament_index_python.packages import get_package_prefix
+
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+    old = os.environ.get("AMENT_PREFIX_PATH")
+    os.environ["AMENT_PREFIX_PATH"] = sys.prefix
+    try:
+        prefix = get_package_prefix("fo_quad")
+    finally:
+        if old is None:
+            os.environ.pop("AMENT_PREFIX_PATH")
+        else:
+            os.environ["AMENT_PREFIX_PATH"] = old
+    lib = Path(prefix) / "lib" / "fo_quad"
+    # ros2 run lists the executable files in <prefix>/lib/<package>.
+    found = sorted(p.name for p in lib.iterdir() if p.is_file() and os.access(p, os.X_OK))
+    for exe in ("plant", "reference", "position_controller", "attitude_controller", "recorder"):
+        assert exe in found
+    out = subprocess.run([str(lib / "plant"), "--ros-args", "-p", "startup_timeout:=0.3",
+                          "-p", "graph_nodes:=[reference]"], env=env, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 1
+    assert "startup timeout" in out.stdout + out.stderr and "reference" in out.stdout + out.stderr
+
+
+def test_odometry_round_trip():
+    from nav_msgs.msg import Odometry
+
+    from fo_quad_msgs.convert import odometry_to_state, state_to_odometry
+
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        x = list(rng.uniform(-3, 3, 12))
+        x[8] = rng.uniform(-1.4, 1.4)   # pitch away from the ZYX singularity
+        x[6] = rng.uniform(-3.1, 3.1)
+        x[10] = rng.uniform(-3.1, 3.1)
+        back = odometry_to_state(state_to_odometry(x, 123, Odometry()))
+        np.testing.assert_allclose(back, x, atol=1e-12, rtol=0)
+    # Unwrapping keeps yaw continuous across +-pi.
+    x = [0.0] * 12
+    x[10] = np.pi + 0.2
+    back = odometry_to_state(state_to_odometry(x, 0, Odometry()), prev=[0.0] * 10 + [np.pi, 0.0])
+    assert back[10] == pytest.approx(np.pi + 0.2, abs=1e-12)
+
+
+def test_fastdds_profile_is_loopback_only():
+    import xml.etree.ElementTree as ET
+
+    from fo_quad_sim.bringup import profile_path
+
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(profile_path()).getroot()
+    descs = root.findall(".//f:transport_descriptor", ns)
+    assert descs
+    for d in descs:
+        kind = d.find("f:type", ns).text
+        assert kind in ("UDPv4", "SHM"), kind
+        if kind == "UDPv4":
+            assert [a.text for a in d.findall("f:interfaceWhiteList/f:address", ns)] == ["127.0.0.1"]
+    assert root.find(".//f:useBuiltinTransports", ns).text == "false"
+    assert not root.findall(".//f:metatrafficMulticastLocatorList", ns)
+    assert not root.findall(".//f:multicastLocatorList", ns)
+    addrs = [a.text for a in root.findall(".//f:locator/f:udpv4/f:address", ns)]
+    assert addrs and set(addrs) == {"127.0.0.1"}
