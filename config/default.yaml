@@ -2,7 +2,7 @@
 # Every key is optional; the values below are the built-in defaults.
 # Units: s, m, rad, N, m/s^2.
 scenario:
-  controller: lqr          # lqr | fopid (rbf_adfobc once it is registered)
+  controller: rbf_adfobc   # rbf_adfobc | fopid | lqr (both loops)
   beta: 0.5                # fractional order of RBF-ADFOBC, in (-1, 1)
   payload: 2.0             # the paper's payload = constant d3 [m/s^2]
   tau: 0.05                # transport delay [s], multiple of dt

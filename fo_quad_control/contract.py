@@ -101,7 +101,7 @@ def register(spec: ControllerSpec) -> ControllerSpec:
 
 def _ensure_loaded() -> None:
     # Importing the law modules registers them.
-    from . import fopid, lqr  # noqa: F401
+    from . import fopid, lqr, rbf_adfobc  # noqa: F401
 
 
 def available() -> list:

@@ -97,8 +97,8 @@ def declare_dataclass(node, prefix: str, cls: type) -> Dict[str, Any]:
         if f.name.startswith("_"):
             continue
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
-        if isinstance(default, float) and default != default:
-            continue
+        if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):
+            continue  # no ROS parameter type (per-channel maps live in the scenario YAML)
         out[f.name] = declare(node, f"{prefix}.{f.name}", default, f"{cls.__name__}.{f.name} (see docs)")
     return out
 

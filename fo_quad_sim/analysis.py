@@ -24,7 +24,7 @@ from fo_quad_msgs.convert import odometry_to_state, stamp_to_ns
 from .bagio import CUSTOM_SCENARIO_KEY
 from .metrics import DEFAULT_WINDOW, control_rms, rmse
 
-__all__ = ["BagError", "RunData", "read_run", "analyze"]
+__all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table"]
 
 
 class BagError(ValueError):
@@ -166,3 +166,51 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     else:
         out["rmse"], out["u_rms"] = None, [None] * 4
     return out
+
+
+def export_csv(path: str | Path, out_dir: str | Path) -> list:
+    """Write ``run.csv`` (t, the 12-state, reference, u1..u4, one row per control step) and
+    ``diagnostics_<loop>.csv`` for a bag; return the files written.
+    """
+    import csv
+
+    run = read_run(path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    head = (["t"] + ["x", "vx", "y", "vy", "z", "vz", "phi", "dphi", "theta", "dtheta", "psi", "dpsi"]
+            + ["x_ref", "y_ref", "z_ref", "yaw_ref", "u1", "u2", "u3", "u4"])
+    f = out / "run.csv"
+    with open(f, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(head)
+        for i in range(len(run.t)):
+            w.writerow([repr(float(v)) for v in (run.t[i], *run.x[i], *run.ref[i], *run.u[i])])
+    files.append(f)
+    for loop, cols in run.diagnostics.items():
+        keys = sorted(cols)
+        f = out / f"diagnostics_{loop}.csv"
+        with open(f, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(keys)
+            for i in range(len(cols[keys[0]]) if keys else 0):
+                w.writerow([repr(float(cols[k][i])) for k in keys])
+        files.append(f)
+    return files
+
+
+def format_table(rows: list) -> str:
+    """Markdown table of several analysed runs, in the layout of Tables 19-20."""
+    lines = ["| bag | controller | β | payload | τ | stable | RMSE | u1 | u2 | u3 | u4 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def f(v, fmt="{:.4f}"):
+        return "–" if v is None else fmt.format(v)
+
+    for r in rows:
+        u = r.get("u_rms") or [None] * 4
+        lines.append(f"| {Path(str(r['bag'])).name} | {r.get('controller')} | {f(r.get('beta'), '{:g}')} | "
+                     f"{f(r.get('payload'), '{:g}')} | {f(r.get('tau'), '{:g}')} | "
+                     f"{'yes' if r.get('stable') else 'NO'} | {f(r.get('rmse'))} | "
+                     + " | ".join(f(v) for v in u) + " |")
+    return "\n".join(lines)

@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from fo_quad_control.config_util import ConfigError
@@ -47,6 +48,27 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
     run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
     run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")
+    an = sub.add_parser("analyze", help="metrics (and plots) of recorded bags, read with rosbags alone")
+    an.add_argument("bags", nargs="+", metavar="BAG")
+    an.add_argument("--window", default=None, help="metrics window T0:T1 in s (default the bag's, 0:30)")
+    an.add_argument("--json", action="store_true", help="JSON: an object for one bag, a list for several")
+    an.add_argument("--csv", metavar="FILE", help="also write the comparison table as CSV")
+    an.add_argument("--plot", metavar="DIR", help="write figures (3-D track, error, controls, internals)")
+    an.add_argument("--svg", action="store_true", help="figures as SVG instead of PNG")
+    ex = sub.add_parser("export", help="export a bag to CSV (run.csv, diagnostics_*.csv)")
+    ex.add_argument("bag", metavar="BAG")
+    ex.add_argument("--csv", metavar="DIR", required=True, help="output directory")
+    rp = sub.add_parser("replay", help="republish a bag with its /clock, as ros2 bag play does")
+    rp.add_argument("bag", metavar="BAG")
+    rp.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0)")
+    rp.add_argument("--topics", nargs="+", help="only these topics (recorded names, e.g. /odom)")
+    rp.add_argument("--loop", action="store_true", help="start over at the end")
+    rp.add_argument("--wait-for-subscribers", type=int, default=0, dest="wait_subscribers",
+                    help="wait until every topic has this many subscribers before starting")
+    b = sub.add_parser("bench", help="per-step cost of each controller and in-process speed (benchmark)")
+    b.add_argument("--steps", type=int, default=2000, help="control steps timed per controller")
+    b.add_argument("--graph", action="store_true", help="also measure the node graph (see bench-graph)")
+    b.add_argument("--json", action="store_true")
     bench = sub.add_parser("bench-graph", help="measure the node graph's lockstep real-time factor")
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
@@ -152,6 +174,105 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0 if summary.get("stable") else 3
 
 
+def _window(text: Optional[str]):
+    if text is None:
+        return None
+    try:
+        a, b = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"--window must be T0:T1 in seconds, got {text!r}") from None
+    if not (0 <= a < b):
+        raise ConfigError(f"--window must satisfy 0 <= T0 < T1, got {text!r}")
+    return (a, b)
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """``fo-quad analyze``: table of metrics, optional CSV and figures."""
+    import csv
+
+    from .analysis import analyze, format_table, read_run
+
+    window = _window(args.window)
+    rows = [analyze(b, window) for b in args.bags]
+    for r in rows:
+        if r.get("warning"):
+            print(f"fo-quad: warning: {r['warning']}", file=sys.stderr)
+    if args.csv:
+        keys = ["bag", "controller", "beta", "payload", "tau", "stable", "rmse", "u1", "u2", "u3", "u4"]
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(keys)
+            for r in rows:
+                u = r.get("u_rms") or [None] * 4
+                w.writerow([r["bag"], r.get("controller"), r.get("beta"), r.get("payload"), r.get("tau"),
+                            r.get("stable"), r.get("rmse"), *u])
+    if args.plot:
+        from .plots import plot_all, run_label
+
+        runs = [read_run(b) for b in args.bags]
+        labels = [run_label(r) for r in runs]
+        if len(set(labels)) < len(labels):
+            labels = [f"{lab} ({Path(b).name})" for lab, b in zip(labels, args.bags)]
+        files = plot_all(list(zip(labels, runs)), args.plot, "svg" if args.svg else "png")
+        if not args.json:
+            print("figures: " + ", ".join(str(f) for f in files), file=sys.stderr)
+    if args.json:
+        print(json.dumps(rows[0] if len(rows) == 1 else rows))
+    else:
+        print(format_table(rows))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Controller step cost and in-process speed, measured now on this machine."""
+    from fo_quad_control.contract import available
+
+    from .observation import observe_state
+    from .runner import build_controllers, simulate
+    from .scenario import Scenario
+    from .trajectories import Helix
+
+    out: Dict[str, Any] = {"controllers": {}}
+    traj = Helix()
+    for name in available():
+        sc = Scenario(controller=name, duration=1.0)
+        pos, att = build_controllers(sc)
+        pos.reset()
+        att.reset()
+        log = simulate(Scenario(controller=name, duration=args.steps * sc.control_dt, tau=0.0))
+        states = [observe_state(x) for x in log.x]
+        t0 = time.perf_counter()
+        for k, x in enumerate(states):
+            t = k * sc.control_dt
+            cmd = pos.step(t, x, traj(t))
+            att.step(t, x, cmd.setpoint)
+        per = (time.perf_counter() - t0) / len(states) * 1e6
+        t0 = time.perf_counter()
+        simulate(Scenario(controller=name, duration=3.0))
+        wall = time.perf_counter() - t0
+        out["controllers"][name] = {"step_us": round(per, 1), "sim_steps_per_s": round(3000 / wall),
+                                    "sim_real_time_factor": round(3.0 / wall, 2)}
+    if args.graph:
+        import io
+        from contextlib import redirect_stdout
+        buf = io.StringIO()
+        with redirect_stdout(buf):
+            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True))
+        out["graph"] = json.loads(buf.getvalue())
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print("per control step (both loops), in-process closed loop at 1 ms (plant step 1 ms):")
+    for name, r in out["controllers"].items():
+        print(f"  {name:11s} {r['step_us']:8.1f} us/step   {r['sim_steps_per_s']:7d} sim steps/s   "
+              f"real-time factor {r['sim_real_time_factor']:.2f}x")
+    if "graph" in out:
+        g = out["graph"]
+        print(f"node graph (lqr, 10 s): processes {g['processes_real_time_factor']:.2f}x, composed "
+              f"{g['composed_real_time_factor']:.2f}x real time")
+    return 0
+
+
 def cmd_bench_graph(args: argparse.Namespace) -> int:
     """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
     import shutil
@@ -201,12 +322,34 @@ def main(argv: Optional[List[str]] = None) -> int:
             return cmd_run(args)
         if args.command == "bench-graph":
             return cmd_bench_graph(args)
+        if args.command == "bench":
+            return cmd_bench(args)
+        if args.command == "analyze":
+            return cmd_analyze(args)
+        if args.command == "export":
+            from .analysis import export_csv
+            for f in export_csv(args.bag, args.csv):
+                print(f)
+            return 0
+        if args.command == "replay":
+            from .replay import replay
+            n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
+                       wait_subscribers=args.wait_subscribers,
+                       log=lambda m: print(m, file=sys.stderr))
+            print(f"replayed {n} messages from {args.bag}", file=sys.stderr)
+            return 0
         if args.command == "controllers":
             from fo_quad_control.contract import REGISTRY, available
             for name in available():
                 print(f"{name:12s} {REGISTRY[name].description}")
             return 0
     except ConfigError as exc:
+        print(f"fo-quad: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # BagError and other input errors
+        from .analysis import BagError
+        if not isinstance(exc, BagError):
+            raise
         print(f"fo-quad: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -72,7 +72,10 @@ class Plant:
         """Advance one plant step with command ``u`` (delayed by the queue); False if diverged."""
         applied = self.delay.step(u)
         self.last_applied = applied
-        self.x = rk4_step(self.x, applied, self.dist(self.t), self.params, self.dt)
+        try:
+            self.x = rk4_step(self.x, applied, self.dist(self.t), self.params, self.dt)
+        except (ValueError, OverflowError):  # math.sin(inf) inside an RK4 stage
+            self.x = [math.nan] * 12
         self.k += 1
         x = self.x
         if not all(math.isfinite(v) for v in x):

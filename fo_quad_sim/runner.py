@@ -117,12 +117,17 @@ def simulate(sc: Scenario) -> SimLog:
         x = plant.x
         if k % every == 0:
             ref = traj(t)
-            obs = observe_state(x, obs)
-            seen = observe_reference(ref, ref_yaw)
-            ref_yaw = seen.yaw
-            cmd = pos.step(t, obs, seen)
-            sp = cmd.setpoint
-            tq = att.step(t, obs, sp)
+            try:
+                obs = observe_state(x, obs)
+                seen = observe_reference(ref, ref_yaw)
+                ref_yaw = seen.yaw
+                cmd = pos.step(t, obs, seen)
+                sp = cmd.setpoint
+                tq = att.step(t, obs, sp)
+            except (OverflowError, ZeroDivisionError, ValueError) as exc:
+                # A law whose internal states ran away: a result, not a crash.
+                stable, cause, fail, m = False, f"controller fault at t={t:.6g} s: {exc!r}", k, k
+                break
             u = [cmd.u1, tq[0], tq[1], tq[2]]
             clips += cmd.clipped
             if not all(isfinite(v) for v in u):

@@ -84,7 +84,7 @@ class Scenario:
         Seed for random disturbances.
     """
 
-    controller: str = "lqr"
+    controller: str = "rbf_adfobc"
     beta: float = 0.5
     payload: float = 2.0
     tau: float = 0.05

@@ -77,3 +77,12 @@ def test_vectorized_derivatives_match_scalar():
 def test_bad_params():
     with pytest.raises(ValueError, match="QuadParams.m"):
         QuadParams(m=-1.0)
+
+
+def test_huge_input_marks_failure_not_crash():
+    from fo_quad_sim.plant import Plant
+    from fo_quad_sim.scenario import Scenario
+
+    pl = Plant(Scenario(tau=0.0))
+    assert not pl.step([1e308, 1e308, 0.0, 0.0])
+    assert pl.failure and "non-finite" in pl.failure

@@ -29,7 +29,7 @@ from fo_quad_sim.scenario import ConfigError, Scenario, load_scenario, scenario_
     ("delay_channels", (5,), r"scenario\.delay_channels"),
     ("payload", "heavy", r"scenario\.payload must be a number"),
     ("plant", {"mass": 1.0}, r"scenario\.plant has unknown key 'mass'"),
-    ("gains", {"kp": 1.0}, r"unknown LQRConfig key"),
+    ("gains", {"kp": 1.0}, r"unknown RBFADFOBCConfig key"),
     ("window", (5.0, 1.0), r"scenario\.window"),
 ])
 def test_bad_value_names_the_field(field, value, match):

@@ -1,0 +1,135 @@
+"""Figures of recorded or simulated runs (matplotlib, no display needed).
+
+Each function takes a list of ``(label, RunData)`` and overlays the runs on one figure,
+in the manner of the paper's Figures 9 and 10: 3-D track against the reference,
+position error over time, u1..u4 over time, and the RBF-ADFOBC internals (adaptive
+estimates and fractional terms) where the runs recorded them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Sequence, Tuple
+
+import numpy as np
+
+__all__ = ["plot_track", "plot_error", "plot_controls", "plot_internals", "plot_all", "run_label"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def run_label(run) -> str:
+    """Label of a run from the scenario it recorded: controller, beta, payload, tau."""
+    sc = run.scenario or {}
+    ctrl = sc.get("controller", "?")
+    beta = f" β={sc.get('beta'):g}" if ctrl == "rbf_adfobc" and sc.get("beta") is not None else ""
+    pl, tau = sc.get("payload"), sc.get("tau")
+    extra = f" d3={pl:g} τ={tau:g}" if pl is not None and tau is not None else ""
+    return f"{ctrl}{beta}{extra}"
+
+
+def plot_track(runs: Sequence[Tuple[str, object]]):
+    """3-D track of each run against the (first run's) reference."""
+    plt = _plt()
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    ref = runs[0][1].ref
+    ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=1.2, label="reference")
+    for label, run in runs:
+        ax.plot(run.x[:, 0], run.x[:, 2], run.x[:, 4], lw=1.0, label=label)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("3-D track")
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def plot_error(runs):
+    """Position error |p - p_d| and its components over time."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    names = ("x", "y", "z")
+    for label, run in runs:
+        err = run.x[:, [0, 2, 4]] - run.ref[:, :3]
+        for i in range(3):
+            axes[i].plot(run.t, err[:, i], lw=0.9, label=label)
+        axes[3].plot(run.t, np.linalg.norm(err, axis=1), lw=0.9, label=label)
+    for i, n in enumerate(names):
+        axes[i].set_ylabel(f"e_{n} [m]")
+    axes[3].set_ylabel("|e| [m]")
+    axes[3].set_xlabel("t [s]")
+    axes[0].set_title("position error")
+    axes[0].legend(fontsize=8)
+    for a in axes:
+        a.grid(alpha=0.3)
+    return fig
+
+
+def plot_controls(runs):
+    """u1 [N] and u2..u4 [N m] over time."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    units = ("u1 [N]", "u2 [N m]", "u3 [N m]", "u4 [N m]")
+    for label, run in runs:
+        for i in range(4):
+            axes[i].plot(run.t, run.u[:, i], lw=0.8, label=label)
+    for i, u in enumerate(units):
+        axes[i].set_ylabel(u)
+        axes[i].grid(alpha=0.3)
+    axes[3].set_xlabel("t [s]")
+    axes[0].set_title("control inputs")
+    axes[0].legend(fontsize=8)
+    return fig
+
+
+def plot_internals(runs):
+    """RBF-ADFOBC internals: mass estimates, fractional terms E and z1 of the position loop."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    drawn = 0
+    for label, run in runs:
+        d = (run.diagnostics or {}).get("position", {})
+        if "t" not in d:
+            continue
+        for ch in ("x", "y", "z"):
+            for ax, key in zip(axes, ("theta2", "E", "z1")):
+                if f"{ch}.{key}" in d:
+                    ax.plot(d["t"], d[f"{ch}.{key}"], lw=0.8, label=f"{label} {ch}")
+                    drawn += 1
+    axes[0].set_ylabel("mass estimate θ̂2 [kg]")
+    axes[1].set_ylabel("fractional term E [m]")
+    axes[2].set_ylabel("z1 [m]")
+    axes[2].set_xlabel("t [s]")
+    axes[0].set_title("RBF-ADFOBC internals (position loop)")
+    if drawn:
+        axes[0].legend(fontsize=7, ncol=2)
+    for a in axes:
+        a.grid(alpha=0.3)
+    return fig if drawn else None
+
+
+def plot_all(runs, out_dir: str | Path, fmt: str = "png") -> List[Path]:
+    """Write every figure for ``runs`` into ``out_dir``; return the files written."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for name, fn in (("track3d", plot_track), ("error", plot_error), ("controls", plot_controls),
+                     ("internals", plot_internals)):
+        fig = fn(runs)
+        if fig is None:
+            continue
+        path = out / f"{name}.{fmt}"
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files

@@ -1,0 +1,187 @@
+"""Offline analysis: hand-built bags with known signals, plots, export, bad inputs, replay."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fo_quad_sim import cli
+from fo_quad_sim.analysis import BagError, analyze, export_csv, read_run
+
+N = 1000
+DT = 0.001
+
+
+def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N):
+    """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    Time = T["builtin_interfaces/msg/Time"]
+    Header = T["std_msgs/msg/Header"]
+    V3, Q = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+    P, Pose = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Pose"]
+    PWC, TW, TWC = T["geometry_msgs/msg/PoseWithCovariance"], T["geometry_msgs/msg/Twist"], \
+        T["geometry_msgs/msg/TwistWithCovariance"]
+    Odom = T["nav_msgs/msg/Odometry"]
+    Wr, WrS = T["geometry_msgs/msg/Wrench"], T["geometry_msgs/msg/WrenchStamped"]
+    Tf = T["geometry_msgs/msg/Transform"]
+    Pt, Traj = T["trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"], T["trajectory_msgs/msg/MultiDOFJointTrajectory"]
+    Dur = T["builtin_interfaces/msg/Duration"]
+    Str = T["std_msgs/msg/String"]
+    cov = np.zeros(36)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = {name: w.add_connection(name, typ, typestore=ts) for name, typ in (
+            ("/odom", "nav_msgs/msg/Odometry"), ("/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
+            ("/cmd/thrust", "geometry_msgs/msg/WrenchStamped"), ("/cmd/torque", "geometry_msgs/msg/WrenchStamped"),
+            ("/scenario", "std_msgs/msg/String"), ("/status/plant", "std_msgs/msg/String"))}
+        sc = {"controller": controller, "beta": 0.5, "payload": 2.0, "tau": 0.05, "duration": n * DT}
+        w.write(c["/scenario"], 0, ts.serialize_cdr(Str(json.dumps(sc)), "std_msgs/msg/String"))
+        for k in range(n):
+            ns = k * 1_000_000
+            hd = Header(Time(ns // 10**9, ns % 10**9), "world")
+            t = ns / 1e9
+            ref = (4 * math.sin(0.5 * t), 4 * math.cos(0.5 * t), 0.2 * t)
+            pos = P(ref[0] + offset[0], ref[1] + offset[1], ref[2] + offset[2])
+            odom = Odom(hd, "base_link", PWC(Pose(pos, Q(0.0, 0.0, 0.0, 1.0)), cov),
+                        TWC(TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0)), cov))
+            w.write(c["/odom"], ns, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
+            tf = Tf(V3(*ref), Q(0.0, 0.0, 1.0, 0.0))
+            pt = Pt([tf], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))],
+                    Dur(0, 0))
+            w.write(c["/reference"], ns, ts.serialize_cdr(Traj(hd, ["base_link"], [pt]),
+                                                          "trajectory_msgs/msg/MultiDOFJointTrajectory"))
+            w.write(c["/cmd/thrust"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, u1), V3(0.0, 0.0, 0.0))),
+                                                           "geometry_msgs/msg/WrenchStamped"))
+            tq = V3(amp * math.sin(2 * math.pi * t), 0.0, 0.0)
+            w.write(c["/cmd/torque"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, 0.0), tq)),
+                                                           "geometry_msgs/msg/WrenchStamped"))
+        st = {"state": "done", "steps": n}
+        w.write(c["/status/plant"], (n - 1) * 1_000_000, ts.serialize_cdr(Str(json.dumps(st)), "std_msgs/msg/String"))
+    return path
+
+
+def test_hand_built_bag_gives_hand_computed_metrics(tmp_path):
+    bag = _write_known_bag(tmp_path / "known")
+    out = analyze(bag)
+    assert out["rmse"] == pytest.approx(0.5, abs=1e-12)          # |(0.3, 0.4, 0)| = 0.5
+    t = np.arange(N) * DT
+    u2 = 2.0 * np.sin(2 * np.pi * t)
+    assert out["u_rms"][0] == pytest.approx(5.0, abs=1e-12)
+    assert out["u_rms"][1] == pytest.approx(float(np.sqrt(np.mean(u2 ** 2))), abs=1e-12)
+    assert out["u_rms"][2:] == [0.0, 0.0]
+    assert out["controller"] == "lqr" and out["stable"] is True and out["steps"] == N
+    # A window selects samples: t in [0.5, 1.0) only.
+    half = analyze(bag, (0.5, 1.0))
+    assert half["u_rms"][1] == pytest.approx(float(np.sqrt(np.mean(u2[500:] ** 2))), abs=1e-12)
+
+
+def test_cli_table_json_csv_and_plots(tmp_path, capsys):
+    a = _write_known_bag(tmp_path / "a", offset=(0.3, 0.4, 0.0), controller="lqr")
+    b = _write_known_bag(tmp_path / "b", offset=(0.0, 1.0, 0.0), controller="fopid")
+    assert cli.main(["analyze", str(a), str(b), "--json", "--csv", str(tmp_path / "t.csv"),
+                     "--plot", str(tmp_path / "fig")]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["controller"] for r in rows] == ["lqr", "fopid"]
+    assert [round(r["rmse"], 9) for r in rows] == [0.5, 1.0]
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("bag,controller")
+    figs = sorted(p.name for p in (tmp_path / "fig").iterdir())
+    assert figs == ["controls.png", "error.png", "track3d.png"]  # no RBF internals recorded
+    assert all((tmp_path / "fig" / f).stat().st_size > 10_000 for f in figs)
+    assert cli.main(["analyze", str(a)]) == 0
+    table = capsys.readouterr().out
+    assert "| a | lqr |" in table and "0.5000" in table
+
+
+def test_track_plot_spans_the_helix(tmp_path):
+    from fo_quad_sim.plots import plot_track
+
+    run = read_run(_write_known_bag(tmp_path / "a", n=13000))  # 13 s: more than a half turn
+    fig = plot_track([("a", run)])
+    ax = fig.axes[0]
+    ref_line = ax.get_lines()[0]
+    xs, ys, _ = ref_line.get_data_3d()
+    assert max(xs) - min(xs) == pytest.approx(8.0, abs=0.1)   # helix radius 4 m
+    assert max(np.hypot(xs, ys)) == pytest.approx(4.0, abs=1e-9)
+    track = ax.get_lines()[1].get_data_3d()
+    assert np.allclose(np.hypot(track[0] - xs, track[1] - ys), 0.5)
+
+
+def test_export_csv(tmp_path):
+    bag = _write_known_bag(tmp_path / "a", n=50)
+    files = export_csv(bag, tmp_path / "csv")
+    rows = (tmp_path / "csv" / "run.csv").read_text().splitlines()
+    assert files[0].name == "run.csv" and len(rows) == 51
+    head = rows[0].split(",")
+    first = dict(zip(head, (float(v) for v in rows[1].split(","))))
+    assert first["x"] == pytest.approx(0.3) and first["y"] == pytest.approx(4.4) and first["u1"] == 5.0
+
+
+def test_bad_bag_paths_give_clear_errors(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    notbag = tmp_path / "notes.txt"
+    notbag.write_text("hello")
+    good = _write_known_bag(tmp_path / "good", n=200)
+    trunc = tmp_path / "trunc"
+    trunc.mkdir()
+    mcap = next(good.glob("*.mcap"))
+    data = mcap.read_bytes()
+    (trunc / mcap.name).write_bytes(data[: len(data) // 2])
+    for p in (tmp_path / "missing", empty, notbag, trunc):
+        with pytest.raises(BagError, match=str(p.name)):
+            read_run(p)
+        assert cli.main(["analyze", str(p)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("fo-quad: error:") and p.name in err and "Traceback" not in err
+
+
+def test_cli_subprocess_exit_code_2_without_traceback(tmp_path):
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    out = subprocess.run([str(exe), "analyze", str(tmp_path / "nope")], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr and "nope" in out.stderr
+
+
+def test_replay_round_trip(tmp_path, ros_domain):
+    """Replay a graph bag and record it again: counts, stamps and payloads match."""
+    from fo_quad_sim.bringup import graph_env, run_graph
+    from fo_quad_sim.scenario import Scenario
+
+    src = tmp_path / "src"
+    res = run_graph(Scenario(controller="lqr", duration=0.5), bag=str(src), domain=ros_domain)
+    assert res.ok, res.error
+    again = tmp_path / "again"
+    env = graph_env(ros_domain)
+    rec = subprocess.Popen([sys.executable, "-m", "fo_quad_sim.recorder_node", "--ros-args", "-p", f"bag:={again}"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        from fo_quad_sim.replay import replay
+        n = replay(src, rate=4.0, wait_subscribers=1, wait_timeout=30.0)
+        assert rec.wait(timeout=60) == 0, rec.stdout.read()
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    from rosbags.highlevel import AnyReader
+
+    def dump(path):
+        with AnyReader([path]) as r:
+            out = {}
+            for c, ts, raw in r.messages():
+                out.setdefault(c.topic, []).append((ts, bytes(raw)))
+            return out
+
+    a, b = dump(src), dump(again)
+    assert n == sum(len(v) for v in a.values())
+    for topic in ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
+                  "/diagnostics/position", "/diagnostics/attitude"):
+        assert len(a[topic]) == len(b[topic]) == 500, topic
+        assert [ts for ts, _ in a[topic]] == [ts for ts, _ in b[topic]], topic
+        assert [d for _, d in a[topic]] == [d for _, d in b[topic]], topic
+    assert analyze(again)["rmse"] == pytest.approx(analyze(src)["rmse"], abs=1e-12)
