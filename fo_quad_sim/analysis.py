@@ -45,6 +45,7 @@ class RunData:
     plant_status: Dict[str, Any] = field(default_factory=dict)
     counts: Dict[str, int] = field(default_factory=dict)
     diagnostics: Dict[str, Dict[str, np.ndarray]] = field(default_factory=dict)
+    warning: Optional[str] = None    # set when the bag was salvaged (not closed / truncated)
 
 
 def _open_reader(path: Path):
@@ -60,63 +61,119 @@ def _open_reader(path: Path):
     return reader
 
 
+def _salvage(path: Path):
+    """Messages of an MCAP file read as a stream, up to its last complete chunk.
+
+    For bags whose recorder died before closing them (no ``metadata.yaml``, no summary).
+    Returns ``(messages, deserialize, warning)``.
+    """
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Channel, Message, Schema
+    from rosbags.typesys import Stores, get_typestore
+
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    if not files:
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    msgs, schemas, chans, stop = [], {}, {}, None
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                for rec in StreamReader(fh, skip_magic=False).records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec.name
+                    elif isinstance(rec, Channel):
+                        chans[rec.id] = (rec.topic, schemas.get(rec.schema_id))
+                    elif isinstance(rec, Message) and rec.channel_id in chans:
+                        topic, typ = chans[rec.channel_id]
+                        msgs.append((topic, typ, rec.log_time, rec.data))
+        except Exception as exc:  # truncated or corrupt: keep what was complete
+            stop = f"{type(exc).__name__}"
+            if not msgs and not chans:
+                raise BagError(f"{f}: not a readable MCAP file ({stop})") from None
+    msgs.sort(key=lambda m: m[2])
+    warning = (f"{path}: bag was not closed (recorder killed?) or is truncated; read {len(msgs)} messages "
+               f"up to the last complete chunk" + (f" (stopped at {stop})" if stop else ""))
+    return [(t, ty, raw) for t, ty, _, raw in msgs], (lambda raw, typ: ts.deserialize_cdr(raw, typ)), warning
+
+
+def _messages(path: Path):
+    """``(messages, deserialize, custom_scenario, warning)`` of a bag, salvaging if needed."""
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    if path.is_dir() and not (path / "metadata.yaml").exists() and not any(path.glob("*.mcap")):
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
+    try:
+        reader = _open_reader(path)
+    except BagError:
+        if path.is_file() and path.suffix != ".mcap":
+            raise
+        return _salvaged(path)
+    custom = None
+    for r in getattr(reader, "readers", []):
+        meta = getattr(r, "metadata", None)
+        if isinstance(meta, dict):
+            custom = (meta.get("custom_data") or {}).get(CUSTOM_SCENARIO_KEY)
+    try:
+        msgs = [(c.topic, c.msgtype, bytes(raw)) for c, _ts, raw in reader.messages()]
+    except Exception:
+        reader.close()
+        return _salvaged(path)
+    reader.close()
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)  # the graph uses standard Jazzy types only
+    return msgs, (lambda raw, typ: ts.deserialize_cdr(raw, typ)), custom, None
+
+
+def _salvaged(path: Path):
+    msgs, des, warning = _salvage(path)
+    return msgs, des, None, warning
+
+
 def read_run(path: str | Path) -> RunData:
-    """Read a bag written by the recorder into aligned arrays."""
+    """Read a bag written by the recorder into aligned arrays (salvaging an unclosed one)."""
     path = Path(path)
-    reader = _open_reader(path)
+    msgs, deserialize, custom, warning = _messages(path)
     odom: Dict[int, Any] = {}
     refs: Dict[int, Tuple[float, float, float, float]] = {}
     thrust: Dict[int, float] = {}
     torque: Dict[int, Tuple[float, float, float]] = {}
     diags: Dict[str, Dict[int, Dict[str, float]]] = {}
-    scenario: Dict[str, Any] = {}
+    scenario: Dict[str, Any] = json.loads(custom) if custom else {}
     status: Dict[str, Any] = {}
     counts: Dict[str, int] = {}
     try:
-        for conn in reader.connections:
-            counts[conn.topic] = 0
-        custom = None
-        for r in reader.readers if hasattr(reader, "readers") else []:
-            meta = getattr(r, "metadata", None)
-            if isinstance(meta, dict):
-                custom = (meta.get("custom_data") or {}).get(CUSTOM_SCENARIO_KEY)
-        if custom:
-            scenario = json.loads(custom)
-        for conn, _ts, raw in reader.messages():
-            counts[conn.topic] += 1
-            topic, mt = conn.topic, conn.msgtype
+        for topic, mt, raw in msgs:
+            counts[topic] = counts.get(topic, 0) + 1
             if mt == "nav_msgs/msg/Odometry":
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = deserialize(raw, mt)
                 odom[stamp_to_ns(msg.header.stamp)] = msg
             elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = deserialize(raw, mt)
                 tf = msg.points[0].transforms[0]
                 q = tf.rotation
                 yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
                 refs[stamp_to_ns(msg.header.stamp)] = (tf.translation.x, tf.translation.y, tf.translation.z, yaw)
             elif topic.endswith("cmd/thrust"):
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = deserialize(raw, mt)
                 thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
             elif topic.endswith("cmd/torque"):
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = deserialize(raw, mt)
                 tq = msg.wrench.torque
                 torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
             elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = deserialize(raw, mt)
                 vals = {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}
                 key = topic.rsplit("diagnostics/", 1)[1]
                 diags.setdefault(key, {})[int(round(vals.get("t", 0.0) * 1e9))] = vals
             elif mt == "std_msgs/msg/String" and topic.rsplit("/", 1)[-1] == "scenario":
                 if not scenario:
-                    scenario = json.loads(reader.deserialize(raw, conn.msgtype).data)
+                    scenario = json.loads(deserialize(raw, mt).data)
             elif mt == "std_msgs/msg/String" and topic.endswith("status/plant"):
-                status = json.loads(reader.deserialize(raw, conn.msgtype).data)
-    except BagError:
-        raise
+                status = json.loads(deserialize(raw, mt).data)
     except Exception as exc:
         raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
-    finally:
-        reader.close()
     if not odom:
         raise BagError(f"{path}: the bag holds no odometry (topic 'odom'); is it a fo_quad run?")
     stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
@@ -138,7 +195,7 @@ def read_run(path: str | Path) -> RunData:
         diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
     return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
                    np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
-                   counts, diag_arrays)
+                   counts, diag_arrays, warning)
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
@@ -157,7 +214,14 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
         "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
     }
     expected = run.plant_status.get("steps")
-    if expected is not None and int(expected) != len(run.t):
+    if run.warning:
+        out["warning"] = run.warning
+        out["truncated"] = True
+        if run.plant_status.get("state") not in ("done", "error"):
+            stable = False
+            out["stable"] = False
+            out["cause"] = "the run did not finish in the bag (truncated)"
+    if expected is not None and int(expected) != len(run.t) and not run.warning:
         out["warning"] = (f"{path}: {int(expected) - len(run.t)} of {int(expected)} control steps are "
                           f"missing from the bag; metrics use the {len(run.t)} complete ones")
     if stable and len(run.t):

@@ -3,8 +3,8 @@
 It subscribes with serialized (raw) subscriptions, so messages are stored exactly as
 they travelled, with their ros2msg schemas, and ``ros2 bag info``, Foxglove and
 rosbags read the bag without this package.  Each message is stamped with the
-simulated time it carries (its header stamp; the latest such stamp for unstamped
-messages).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
+simulated time it carries (its header stamp, a diagnostics message's ``t`` value,
+else the latest stamp seen).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
 
 When the plant reports ``done`` or ``error`` the recorder waits until every stream
 has as many messages as the plant ran steps (or ``finish_grace`` seconds), then
@@ -37,6 +37,17 @@ def RecorderNode(**kwargs):  # noqa: N802
 
     from .bagio import CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, open_writer, rosbags_qos
 
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    def _diag_ns(data):
+        """Stamp of a diagnostics message: its value labelled 't' (the step it describes)."""
+        m = deserialize_message(bytes(data), Float64MultiArray)
+        for d, v in zip(m.layout.dim, m.data):
+            if d.label == "t":
+                return int(round(v * 1e9))
+        return None
+
     class _Recorder(FoQuadNode, Node):
         def __init__(self):
             super().__init__("recorder", **kwargs)
@@ -64,8 +75,9 @@ def RecorderNode(**kwargs):  # noqa: N802
                 self.counts[spec.name] = 0
                 if spec.per_step:
                     self.stream.append(spec.name)
-                self.create_subscription(msg_class(spec.type), spec.name, self._make_cb(spec.name, conn, stamped),
-                                         profile(spec.qos), raw=True)
+                diag = spec.type == "std_msgs/msg/Float64MultiArray"
+                self.create_subscription(msg_class(spec.type), spec.name,
+                                         self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
             self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
             self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
             self.expected = None
@@ -73,9 +85,9 @@ def RecorderNode(**kwargs):  # noqa: N802
             self.publish_status(ready=True, bag=os.path.abspath(self.bag))
             self.create_timer(0.05, self._tick)
 
-        def _make_cb(self, topic, conn, stamped):
+        def _make_cb(self, topic, conn, stamped, diag):
             def cb(data):
-                ns = cdr_stamp_ns(data) if stamped else None
+                ns = cdr_stamp_ns(data) if stamped else (_diag_ns(data) if diag else None)
                 if ns is None:
                     ns = self.last_ns
                 elif ns > self.last_ns:

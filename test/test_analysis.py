@@ -129,18 +129,33 @@ def test_bad_bag_paths_give_clear_errors(tmp_path, capsys):
     empty.mkdir()
     notbag = tmp_path / "notes.txt"
     notbag.write_text("hello")
-    good = _write_known_bag(tmp_path / "good", n=200)
-    trunc = tmp_path / "trunc"
-    trunc.mkdir()
-    mcap = next(good.glob("*.mcap"))
-    data = mcap.read_bytes()
-    (trunc / mcap.name).write_bytes(data[: len(data) // 2])
-    for p in (tmp_path / "missing", empty, notbag, trunc):
+    garbage = tmp_path / "garbage"
+    garbage.mkdir()
+    (garbage / "garbage.mcap").write_bytes(np.random.default_rng(0).bytes(5000))
+    for p in (tmp_path / "missing", empty, notbag, garbage):
         with pytest.raises(BagError, match=str(p.name)):
             read_run(p)
         assert cli.main(["analyze", str(p)]) == 2
         err = capsys.readouterr().err
         assert err.startswith("fo-quad: error:") and p.name in err and "Traceback" not in err
+
+
+def test_truncated_bag_is_read_up_to_last_complete_chunk(tmp_path, capsys):
+    good = _write_known_bag(tmp_path / "good", n=20000)
+    trunc = tmp_path / "trunc"
+    trunc.mkdir()
+    mcap = next(good.glob("*.mcap"))
+    data = mcap.read_bytes()
+    (trunc / mcap.name).write_bytes(data[: len(data) // 2])    # and no metadata.yaml
+    out = analyze(trunc)
+    assert out["truncated"] and "last complete chunk" in out["warning"] and "trunc" in out["warning"]
+    assert 0 < out["steps"] < 20000
+    run = read_run(trunc)
+    full = read_run(good)
+    n = len(run.t)
+    np.testing.assert_array_equal(run.x, full.x[:n])           # what was read is exact
+    assert cli.main(["analyze", str(trunc)]) == 0
+    assert "warning" in capsys.readouterr().err
 
 
 def test_cli_subprocess_exit_code_2_without_traceback(tmp_path):
