@@ -44,4 +44,11 @@ def from_mapping(cls: type, data: Mapping[str, Any]) -> Any:
             if isinstance(value, list):
                 value = tuple(value)
             kwargs[f.name] = value
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError, AttributeError, KeyError) as exc:
+        # A value of the wrong shape (None for a list, a string for a number, ...).
+        bad = {k: v for k, v in kwargs.items()}
+        raise ConfigError(f"invalid {cls.__name__} value(s) {bad}: {exc}") from None

@@ -58,9 +58,12 @@ class ControllerNodeMixin(FoQuadNode):
     def _on_set(self, params):
         from rcl_interfaces.msg import SetParametersResult
 
+        from fo_quad_control.contract import REGISTRY
+
         name = self.law_name
         gains = {k: dict(v) for k, v in self.gains.items()}
         extra = dict(self.extra_values())
+        touched = set()
         for p in params:
             value = param_value(p.value)
             if p.name == "controller":
@@ -68,6 +71,7 @@ class ControllerNodeMixin(FoQuadNode):
             elif "." in p.name and p.name.split(".", 1)[0] in gains:
                 law, field = p.name.split(".", 1)
                 gains[law][field] = value
+                touched.add(law)
             elif p.name in extra:
                 extra[p.name] = value
             elif p.name in ("control_dt", "graph_nodes", "use_sim_time"):
@@ -78,6 +82,8 @@ class ControllerNodeMixin(FoQuadNode):
             if name not in gains:
                 from fo_quad_control.contract import available
                 raise ValueError(f"controller must be one of {available()}, got {name!r}")
+            for law in touched - {name}:   # gains of an inactive law are checked too
+                REGISTRY[law].config_type.from_dict(gains[law])
             new = self._build_law(name, gains[name], extra)
         except ValueError as exc:
             self.get_logger().warning(f"rejected parameter change: {exc}")

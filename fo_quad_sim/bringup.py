@@ -29,7 +29,7 @@ import yaml
 
 from .scenario import Scenario
 
-__all__ = ["node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
+__all__ = ["stale_shm_files", "clean_stale_shm", "node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
            "GraphResult", "NODE_MODULES"]
 
 NODE_MODULES: Dict[str, str] = {
@@ -40,6 +40,47 @@ NODE_MODULES: Dict[str, str] = {
     "plant": "fo_quad_sim.plant_node",
 }
 START_ORDER = ("recorder", "reference", "position_controller", "attitude_controller", "plant")
+
+
+def stale_shm_files(shm_dir: str = "/dev/shm") -> List[Path]:
+    """Fast DDS shared-memory files that no running process has open or mapped.
+
+    A process killed with SIGKILL cannot remove its segments; these are they.
+    """
+    root = Path(shm_dir)
+    files = [p for p in root.glob("fastrtps*")] if root.is_dir() else []
+    if not files:
+        return []
+    used = set()
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            for line in (proc / "maps").read_text().splitlines():
+                if shm_dir in line:
+                    used.add(line.rsplit(" ", 1)[-1].replace(" (deleted)", ""))
+            for fd in (proc / "fd").iterdir():
+                try:
+                    target = os.readlink(fd)
+                except OSError:
+                    continue
+                if target.startswith(shm_dir):
+                    used.add(target)
+        except OSError:
+            continue
+    return [p for p in files if str(p) not in used]
+
+
+def clean_stale_shm(shm_dir: str = "/dev/shm") -> int:
+    """Remove stale Fast DDS shared-memory files (see :func:`stale_shm_files`); return how many."""
+    n = 0
+    for p in stale_shm_files(shm_dir):
+        try:
+            p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
 
 
 def profile_path() -> str:
@@ -273,6 +314,8 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         result.codes = {n: p.returncode for n, p in procs.items()}
         result.stopped = sorted(stopped)
         result.wall_time = time.monotonic() - t0
+        if any(c is not None and c < 0 for c in result.codes.values()):
+            clean_stale_shm()  # a killed node leaves its Fast DDS segments behind
     if not interrupted:
         bad = {n: c for n, c in result.codes.items() if c != 0 and not (n in stopped and n != "plant")}
         if bad:

@@ -73,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
     bench.add_argument("--json", action="store_true")
+    so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
+    so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
+    so.add_argument("--controller", default="lqr")
+    so.add_argument("--json", action="store_true")
     sub.add_parser("controllers", help="list the registered controllers")
     return parser
 
@@ -273,6 +277,64 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rss_kib(pid: int) -> Optional[int]:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    """Long lockstep run with the recorder: RSS of every process at start and end, dropped steps."""
+    import tempfile
+    import threading
+
+    from .analysis import read_run
+    from .bringup import run_graph
+    from .scenario import Scenario
+
+    sc = Scenario(controller=args.controller, duration=args.duration)
+    tmp = tempfile.mkdtemp(prefix="fo_quad_soak_")
+    samples: Dict[str, list] = {}
+    stop = threading.Event()
+
+    def on_start(procs):
+        def sample():
+            time.sleep(3.0)  # past start-up
+            while not stop.is_set():
+                for name, p in procs.items():
+                    r = _rss_kib(p.pid)
+                    if r is not None:
+                        samples.setdefault(name, []).append(r)
+                stop.wait(2.0)
+        threading.Thread(target=sample, daemon=True).start()
+
+    res = run_graph(sc, bag=f"{tmp}/bag", log_dir=f"{tmp}/logs", on_start=on_start, progress=not args.json)
+    stop.set()
+    run = read_run(f"{tmp}/bag")
+    steps = int(round(sc.duration / sc.control_dt))
+    out = {"duration": sc.duration, "steps_expected": steps, "steps_in_bag": int(len(run.t)),
+           "dropped": {t: steps - c for t, c in run.counts.items() if t.startswith(("/odom", "/cmd", "/clock",
+                                                                                   "/reference", "/diagnostics"))},
+           "rss_kib": {n: {"start": v[0], "end": v[-1], "max": max(v)} for n, v in samples.items() if v},
+           "wall_s": round(res.wall_time, 1), "error": res.error or None, "bag": f"{tmp}/bag"}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"soak: {sc.duration:g} s simulated in {res.wall_time:.0f} s wall; steps in bag "
+              f"{out['steps_in_bag']}/{steps}; dropped per topic: {out['dropped']}")
+        for n, r in out["rss_kib"].items():
+            print(f"  {n:20s} RSS start {r['start'] / 1024:7.1f} MiB  end {r['end'] / 1024:7.1f} MiB  "
+                  f"max {r['max'] / 1024:7.1f} MiB")
+        if res.error:
+            print(f"  error: {res.error}")
+    return 0 if not res.error and all(v == 0 for v in out["dropped"].values()) else 1
+
+
 def cmd_bench_graph(args: argparse.Namespace) -> int:
     """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
     import shutil
@@ -324,6 +386,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             return cmd_bench_graph(args)
         if args.command == "bench":
             return cmd_bench(args)
+        if args.command == "soak":
+            return cmd_soak(args)
         if args.command == "analyze":
             return cmd_analyze(args)
         if args.command == "export":

@@ -97,3 +97,21 @@ def test_fuzz_only_config_error(data):
         scenario_from_mapping(data)
     except ConfigError:
         pass
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(["lqr", "fopid", "rbf_adfobc"]),
+       data=st.dictionaries(st.sampled_from(
+           ["q", "r", "kp", "ki", "kd", "lam", "mu", "n", "wb", "wh", "gravity_ff", "setpoint_rate",
+            "setpoint_bandwidth", "beta", "variant", "tau_hat", "substeps", "estimate_bounds", "y1_leak",
+            "tilt_limit", "fo_start", "per_channel", "c1", "gamma2", "eps", "rho_term", "bogus"]),
+           _values, max_size=4))
+def test_fuzz_controller_configs_only_config_error(name, data):
+    """What a parameter set reaches: only ConfigError ever comes out of a law's config."""
+    from fo_quad_control.config_util import ConfigError as CE
+    from fo_quad_control.contract import get_spec
+
+    try:
+        get_spec(name).config_type.from_dict(data)
+    except CE:
+        pass

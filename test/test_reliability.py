@@ -1,0 +1,152 @@
+"""Faults injected on purpose: dead nodes, Ctrl-C, a diverging run, two graphs at once."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fo_quad_sim.analysis import analyze, read_run
+from fo_quad_sim.bringup import run_graph
+from fo_quad_sim.runner import simulate
+from fo_quad_sim.scenario import Scenario
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _kill_when_running(name, logs, sig=signal.SIGKILL):
+    def hook(procs):
+        def later():
+            log = Path(logs) / "plant.log"
+            t_end = time.monotonic() + 60
+            while time.monotonic() < t_end:
+                if log.exists() and "progress" in log.read_text():
+                    break
+                time.sleep(0.05)
+            procs[name].send_signal(sig)
+        hook.pids = {n: p.pid for n, p in procs.items()}
+        threading.Thread(target=later, daemon=True).start()
+    return hook
+
+
+@pytest.mark.parametrize("victim", ["plant", "recorder", "reference"])
+def test_any_node_killed(tmp_path, ros_domain, victim):
+    logs = tmp_path / "logs"
+    hook = _kill_when_running(victim, logs)
+    res = run_graph(Scenario(controller="lqr", duration=60.0), bag=str(tmp_path / "bag"), domain=ros_domain,
+                    timeout=2.0, log_dir=str(logs), on_start=hook)
+    assert res.codes[victim] == -signal.SIGKILL
+    assert f"{victim}: killed by SIGKILL" in res.error
+    assert not any(_alive(pid) for pid in hook.pids.values()), "a child outlived the run"
+    from fo_quad_sim.bringup import stale_shm_files
+    assert stale_shm_files() == [], "Fast DDS shared-memory files left behind"
+    out = analyze(tmp_path / "bag")          # the bag up to that point is readable
+    assert out["steps"] > 50
+    if victim == "recorder":
+        assert out["truncated"] and "last complete chunk" in out["warning"]
+    if victim == "reference":
+        # The position loop starves, so the plant's timeout names the topic that went silent.
+        assert "lockstep timeout: no message on /cmd/thrust" in (logs / "plant.log").read_text()
+        assert res.codes["plant"] == 1
+
+
+def test_sigint_to_bringup_stops_children_and_finalizes_bag(tmp_path, ros_domain):
+    bag = tmp_path / "bag"
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    proc = subprocess.Popen([str(exe), "run", "--controller", "lqr", "--duration", "60", "--bag", str(bag),
+                             "--logs", str(tmp_path / "logs")], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    plant_log = tmp_path / "logs" / "plant.log"
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and not (plant_log.exists() and "progress" in plant_log.read_text()):
+        time.sleep(0.1)
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert len(children) == 5
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert not any(_alive(int(c)) for c in children)
+    assert (bag / "metadata.yaml").exists()
+    run = read_run(bag)
+    assert run.warning is None and len(run.t) > 50
+
+
+def test_diverging_graph_run_exits_nonzero_with_cause(tmp_path, ros_domain):
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    bag = tmp_path / "bag"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    out = subprocess.run([str(exe), "run", "--controller", "lqr", "--tau", "0.13", "--duration", "30",
+                          "--bag", str(bag), "--json"], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 3, out.stderr
+    import json
+    summary = json.loads(out.stdout)
+    assert summary["stable"] is False and "beyond" in summary["cause"]
+    assert (bag / "metadata.yaml").exists()
+    log = simulate(Scenario(controller="lqr", tau=0.13))
+    assert summary["steps"] == len(log.t)            # same failing step as in-process
+
+
+def test_two_graphs_at_once_are_isolated(tmp_path):
+    scs = [Scenario(controller="lqr", duration=1.0, payload=0.0), Scenario(controller="fopid", duration=1.0,
+                                                                            payload=4.0, initial_yaw=np.pi)]
+    results = [None, None]
+
+    def go(i):
+        results[i] = run_graph(scs[i], bag=str(tmp_path / f"bag{i}"))
+
+    threads = [threading.Thread(target=go, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=300)
+    for i in range(2):
+        assert results[i].ok, results[i].error
+        run = read_run(tmp_path / f"bag{i}")
+        assert run.counts["/odom"] == 1000 and run.scenario["controller"] == scs[i].controller
+        np.testing.assert_array_equal(run.u, simulate(scs[i]).u)
+
+
+def test_rejected_parameter_keeps_old_value(ros_domain):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from fo_quad_control.position_node import PositionControllerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    try:
+        node = PositionControllerNode(context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        for name, value, needle in (("controller", "mpc", "controller must be one of"),
+                                    ("beta", 1.0, "beta must lie in (-1, 1)"),
+                                    ("fopid.lam", 2.5, "out of range"),
+                                    ("rbf_adfobc.variant", "wild", "variant must be 'paper' or 'stable'"),
+                                    ("lqr.q", [1.0, float("nan"), 2.0], "lqr.q[1] must be finite")):
+            before = node.get_parameter(name).value
+            res = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not res.successful and needle in res.reason, (name, res.reason)
+            after = node.get_parameter(name).value
+            if hasattr(before, "tolist") or isinstance(before, (list, tuple)):
+                assert list(after) == list(before)
+            else:
+                assert after == before
+        ok = node.set_parameters([Parameter("controller", value="fopid")])[0]
+        assert ok.successful and node.get_parameter("controller").value == "fopid"
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
