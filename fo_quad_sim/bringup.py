@@ -29,7 +29,8 @@ import yaml
 
 from .scenario import Scenario
 
-__all__ = ["stale_shm_files", "clean_stale_shm", "node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
+__all__ = ["stale_shm_files", "clean_stale_shm",
+           "node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
            "GraphResult", "NODE_MODULES"]
 
 NODE_MODULES: Dict[str, str] = {
