@@ -38,6 +38,9 @@ scenario:
     rbf_nodes: 5
     rbf_width: 2.0
     substeps: 10            # Euler substeps of compensator/adaptive states per control period
+    theta1_init: 0.0        # initial estimates: network weights theta1, theta3 ...
+    theta3_init: 0.0
+    theta2_init_scale: 1.0  # ... and m, I estimates as a multiple of the nominal values
     gravity_ff: true        # uz = theta2 (Q + g)
     setpoint_rate: filtered # attitude-setpoint rate: filtered | difference | zero
     setpoint_bandwidth: 50.0

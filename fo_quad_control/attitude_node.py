@@ -56,6 +56,8 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
             self.prev_x = None
             self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
             self.create_subscription(Vector3Stamped, "cmd/attitude", self._on_sp, profile("control"))
+            self.watch_subscription("odom")
+            self.watch_subscription("cmd/attitude")
             self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
             # Messages are reused: publish() serializes at once.
             self._msgs = (WrenchStamped(), Float64MultiArray(), MultiArrayDimension)

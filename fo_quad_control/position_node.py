@@ -68,6 +68,8 @@ def PositionControllerNode(**kwargs):  # noqa: N802
             self.prev_yaw = None
             self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
             self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_ref, profile("control"))
+            self.watch_subscription("odom")
+            self.watch_subscription("reference")
             self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
             # Messages are reused: publish() serializes at once.
             self._msgs = (WrenchStamped(), Vector3Stamped(), Float64MultiArray(), MultiArrayDimension)

@@ -95,6 +95,10 @@ class RBFADFOBCConfig:
         Run the Pade compensation system (off: y1 = y2 = 0).
     estimate_bounds : [lo, hi], "none" or "auto"
         Projection of the inertia estimates onto [lo, hi] x nominal ("none": unbounded).
+    theta1_init, theta3_init : float
+        Initial network-weight estimates (>= 0; default 0).
+    theta2_init_scale : float
+        Initial inertia estimate as a multiple of the nominal m or I (> 0; default 1).
     y1_leak : float or "auto"
         Extra leak [1/s] of the compensator state y1 (``- y1_leak * y1`` in its equation);
         0 is the paper's.  Without it y1 integrates the steady control and becomes a
@@ -147,6 +151,9 @@ class RBFADFOBCConfig:
     fractional_attitude: object = "auto"
     compensator: object = "auto"
     estimate_bounds: object = "auto"
+    theta1_init: float = 0.0
+    theta3_init: float = 0.0
+    theta2_init_scale: float = 1.0
     y1_leak: object = "auto"
     tilt_limit: object = "auto"
     gravity_ff: bool = True
@@ -167,7 +174,8 @@ class RBFADFOBCConfig:
         for name in ("a1", "a2", "b1", "b2", "c1", "c2", "gamma1", "gamma2", "gamma3", "lam", "eps",
                      "tau_hat", "fo_wb", "fo_wh", "rbf_width", "setpoint_bandwidth"):
             check_positive(o, name, getattr(self, name))
-        for name in ("nu1", "nu2", "nu3", "h", "r"):
+        check_positive(o, "theta2_init_scale", self.theta2_init_scale)
+        for name in ("nu1", "nu2", "nu3", "h", "r", "theta1_init", "theta3_init"):
             check_positive(o, name, getattr(self, name), allow_zero=True)
         b = check_finite(o, "beta", self.beta)
         if not -1.0 < b < 1.0:
@@ -254,9 +262,9 @@ class Channel:
 
     def reset(self, theta_y: float = 0.0, theta_z: float = 0.0) -> None:
         self.y1 = self.y2 = 0.0
-        self.th1 = 0.0
-        self.th2 = self.J
-        self.th3 = 0.0
+        self.th1 = self.cfg.theta1_init
+        self.th2 = self.J * self.cfg.theta2_init_scale
+        self.th3 = self.cfg.theta3_init
         self.th2y, self.th2z = theta_y, theta_z
         self._nom_yz = (abs(theta_y), abs(theta_z))
         self.z1_0 = None

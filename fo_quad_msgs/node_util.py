@@ -127,6 +127,7 @@ class FoQuadNode:
         self._status: Dict[str, Any] = {"node": node_name, "ready": False}
         self._String = String
         self._watch: List[tuple] = []
+        self._watch_sub: List[str] = []
         self._by_name = BY_NAME
 
     def watch_ready(self, topic: str, publisher) -> None:
@@ -135,14 +136,29 @@ class FoQuadNode:
 
         self._watch.append((topic, publisher, expected_subscribers(topic, self._graph_nodes)))
 
+    def watch_subscription(self, topic: str) -> None:
+        """Count a subscription among those that must see their publisher before ready.
+
+        A writer can see a reader before the reader sees the writer; samples sent in
+        that window are lost to a volatile reader, so both sides are waited for.
+        """
+        spec = self._by_name[topic]
+        if spec.publisher in self._graph_nodes:
+            self._watch_sub.append(topic)
+
     def publishers_matched(self) -> bool:
-        """True when every watched publisher has its expected subscriptions."""
-        return all(p.get_subscription_count() >= n for _, p, n in self._watch)
+        """True when every watched publisher has its expected subscriptions and every
+        watched subscription has discovered its publisher.
+        """
+        return not self.unmatched()
 
     def unmatched(self) -> List[str]:
-        """Watched topics still short of subscriptions."""
-        return [f"{t} ({p.get_subscription_count()}/{n})" for t, p, n in self._watch
-                if p.get_subscription_count() < n]
+        """Watched topics still short of subscriptions (or of their publisher)."""
+        out = [f"{t} ({p.get_subscription_count()}/{n})" for t, p, n in self._watch
+               if p.get_subscription_count() < n]
+        out += [f"{t} (no publisher yet)" for t in self._watch_sub
+                if self.count_publishers(self.resolve_topic_name(t)) < 1]
+        return out
 
     def publish_status(self, **fields_: Any) -> None:
         """Publish the node's status (latched JSON) with ``fields_`` merged in."""

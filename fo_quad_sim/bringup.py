@@ -273,7 +273,13 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         if on_start:
             on_start(procs)
         last = 0.0
+        others_done_at = None
         while plant.poll() is None:
+            if all(p.poll() is not None for n, p in procs.items() if n != "plant"):
+                # Everyone else left (the run is over); a plant that lingers is stopped below.
+                others_done_at = others_done_at or time.monotonic()
+                if time.monotonic() - others_done_at > 10.0:
+                    break
             dead = [n for n, p in procs.items() if n != "plant" and p.poll() not in (None, 0)]
             if dead:
                 # The plant's lockstep timeout names the silent topic; give it time to say so.
@@ -290,7 +296,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                       file=sys.stderr, flush=True)
         if "recorder" in procs:
             try:
-                procs["recorder"].wait(timeout=15.0)
+                procs["recorder"].wait(timeout=120.0)  # it leaves by itself after finish_grace of silence
             except subprocess.TimeoutExpired:
                 procs["recorder"].send_signal(signal.SIGINT)
     except KeyboardInterrupt:

@@ -73,6 +73,21 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
     bench.add_argument("--json", action="store_true")
+    pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
+    pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")
+    pp.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
+    pp.add_argument("--out", default="report", help="report folder")
+    pp.add_argument("--executor", choices=("local", "dask"), default="local")
+    pp.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    pp.add_argument("--no-margins", action="store_true", help="skip the delay margins")
+    pp.add_argument("--duration", type=float, default=None, help="override the 30 s run length (quick looks)")
+    pp.add_argument("--json", action="store_true", help="print results.json to stdout")
+    mg = sub.add_parser("margin", help="delay margin by bisection on the thrust-path delay (1 ms)")
+    mg.add_argument("--controller", required=True)
+    mg.add_argument("--beta", type=float, default=0.5)
+    mg.add_argument("--payload", type=float, default=2.0)
+    mg.add_argument("--factor", type=float, default=2.0, help="allowed RMSE growth over tau = 0")
+    mg.add_argument("--json", action="store_true")
     so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
     so.add_argument("--controller", default="lqr")
@@ -277,6 +292,58 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_paper(args: argparse.Namespace) -> int:
+    """``fo-quad paper``: the grids, the margins and the report."""
+    from .report import write_report
+    from .sweep import controller_margin, grid_runs, progress_bar, run_specs
+
+    grids = [g.strip().upper() for g in args.grids.split(",") if g.strip()]
+    bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
+    if bad:
+        raise ConfigError(f"--grids must list A, B, C, D; got {bad}")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    specs = grid_runs(grids)
+    overrides = {} if args.duration is None else {"duration": args.duration,
+                                                  "window": (0.0, min(30.0, args.duration))}
+    t0 = time.perf_counter()
+    res, traces = run_specs(specs, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                            overrides=overrides, keep_logs=True, progress=None if args.json else progress_bar)
+    margins = {}
+    if not args.no_margins:
+        for c in ("lqr", "fopid", "rbf_adfobc"):
+            if not args.json:
+                print(f"delay margin of {c} ...", file=sys.stderr, flush=True)
+            m, base, evals = controller_margin(c)
+            margins[c] = {"margin": m, "rmse_tau0": base, "evaluations": len(evals)}
+    obj = write_report(res, traces, margins, args.out, wall_time=time.perf_counter() - t0,
+                       duration=30.0 if args.duration is None else args.duration)
+    if args.json:
+        print(json.dumps(obj, default=str))
+    else:
+        print(f"report: {Path(args.out) / 'report.md'} ({len(res)} runs, {obj['wall_time']:.1f} s)")
+        for c in obj["claims"]:
+            print(f"  - {c}")
+    return 0
+
+
+def cmd_margin(args: argparse.Namespace) -> int:
+    """``fo-quad margin``."""
+    from .sweep import controller_margin
+
+    log = (lambda m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
+    m, base, evals = controller_margin(args.controller, beta=args.beta, payload=args.payload,
+                                       factor=args.factor, log=log)
+    out = {"controller": args.controller, "beta": args.beta, "payload": args.payload, "factor": args.factor,
+           "margin": m, "rmse_tau0": base, "evaluations": len(evals)}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"delay margin of {args.controller}: " + (f"{m:.3f} s" if m is not None else "none") +
+              f" (RMSE at tau = 0: {base:.4f} m, limit {args.factor:g}x; {len(evals)} runs)")
+    return 0
+
+
 def _rss_kib(pid: int) -> Optional[int]:
     try:
         with open(f"/proc/{pid}/status") as fh:
@@ -373,10 +440,25 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sigterm_as_interrupt() -> None:
+    """SIGTERM takes the same clean path as Ctrl-C (children stopped, bag finalized)."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not in the main thread (e.g. called from a test thread)
+        pass
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``fo-quad``."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command in ("run", "soak", "replay", "paper", "bench-graph"):
+        _sigterm_as_interrupt()
     try:
         if args.command == "sim":
             return cmd_sim(args)
@@ -388,6 +470,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             return cmd_bench(args)
         if args.command == "soak":
             return cmd_soak(args)
+        if args.command == "paper":
+            return cmd_paper(args)
+        if args.command == "margin":
+            return cmd_margin(args)
         if args.command == "analyze":
             return cmd_analyze(args)
         if args.command == "export":

@@ -90,6 +90,8 @@ def _make_node_class():
             self.torque: Dict[int, tuple] = {}
             self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"))
             self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"))
+            self.watch_subscription("cmd/thrust")
+            self.watch_subscription("cmd/torque")
             self.ready_nodes: Dict[str, bool] = {}
             for n in self.others:
                 self.create_subscription(String, f"status/{n}", self._status_cb(n), profile("latched"))

@@ -7,8 +7,8 @@ simulated time it carries (its header stamp, a diagnostics message's ``t`` value
 else the latest stamp seen).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
 
 When the plant reports ``done`` or ``error`` the recorder waits until every stream
-has as many messages as the plant ran steps (or ``finish_grace`` seconds), then
-closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
+has as many messages as the plant ran steps (or until no message arrived for
+``finish_grace`` seconds), then closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
 Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
 ``finish_grace``.
 """
@@ -78,11 +78,13 @@ def RecorderNode(**kwargs):  # noqa: N802
                 diag = spec.type == "std_msgs/msg/Float64MultiArray"
                 self.create_subscription(msg_class(spec.type), spec.name,
                                          self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
+                self.watch_subscription(spec.name)
             self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
             self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
             self.expected = None
             self.done_at = None
-            self.publish_status(ready=True, bag=os.path.abspath(self.bag))
+            self.last_rx = time.monotonic()
+            self.publish_status(ready=False, bag=os.path.abspath(self.bag))
             self.create_timer(0.05, self._tick)
 
         def _make_cb(self, topic, conn, stamped, diag):
@@ -95,6 +97,7 @@ def RecorderNode(**kwargs):  # noqa: N802
                 if not self.closed:
                     self.writer.write(conn, ns, bytes(data))
                     self.counts[topic] += 1
+                    self.last_rx = time.monotonic()
             return cb
 
         def _on_scenario(self, msg):
@@ -108,10 +111,14 @@ def RecorderNode(**kwargs):  # noqa: N802
                 self.done_at = time.monotonic()
 
         def _tick(self):
+            if not self._status.get("ready") and self.publishers_matched():
+                self.publish_status(ready=True)
             if self.expected is None or self.closed:
                 return
             complete = all(self.counts[t] >= self.expected for t in self.stream)
-            if complete or time.monotonic() - self.done_at > self.grace:
+            # Wait while messages still arrive (a loaded machine can put the recorder seconds
+            # behind the plant); give up only after finish_grace seconds of silence.
+            if complete or time.monotonic() - max(self.done_at, self.last_rx) > self.grace:
                 if not complete:
                     short = {t: c for t, c in self.counts.items() if t in self.stream and c < self.expected}
                     self.get_logger().warning(f"closing with streams short of {self.expected}: {short}")

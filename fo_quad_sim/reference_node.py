@@ -57,6 +57,7 @@ def ReferenceNode(**kwargs):  # noqa: N802
             self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("control"))
             self.watch_ready("reference", self.pub)
             self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
+            self.watch_subscription("/clock")
             self._cls = (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint, Transform, Twist)
             self._msg = MultiDOFJointTrajectory()  # reused: publish() serializes at once
             self.sent_first = False

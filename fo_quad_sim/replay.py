@@ -23,7 +23,9 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     """Replay ``bag``; return the number of messages published.
 
     ``wait_subscribers``: before starting, wait (up to ``wait_timeout`` s) until every
-    publisher has matched that many subscriptions.
+    publisher has matched that many subscriptions and, when a fo_quad recorder is on the
+    graph, until it reports ready (it does so once its readers have seen these writers:
+    a reader that has not yet seen a writer loses that writer's first samples).
     """
     if not (rate > 0):
         raise BagError(f"--rate must be > 0, got {rate!r}")
@@ -56,10 +58,26 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             pubs[c.id] = node.create_publisher(msg_class(c.msgtype), c.topic, qos)
         if wait_subscribers:
+            import json
+
+            from std_msgs.msg import String
+
+            from fo_quad_msgs.qos import profile
+
+            rec = {}
+            node.create_subscription(String, "status/recorder", lambda m: rec.update(json.loads(m.data)),
+                                     profile("latched"))
+            from rclpy.executors import SingleThreadedExecutor
+
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
             t_end = time.monotonic() + wait_timeout
-            while time.monotonic() < t_end and any(p.get_subscription_count() < wait_subscribers
-                                                   for p in pubs.values()):
-                time.sleep(0.02)
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.02)
+                matched = all(p.get_subscription_count() >= wait_subscribers for p in pubs.values())
+                recorder_ok = rec.get("ready", True) if node.count_publishers("status/recorder") else True
+                if matched and recorder_ok and (rec or not node.count_publishers("status/recorder")):
+                    break
         while True:
             t_wall0, t_bag0 = None, None
             for conn, ts, raw in reader.messages(connections=conns):

@@ -1,0 +1,72 @@
+"""The paper sweep: report contents, delay margins, and the dask executor."""
+
+import csv
+import json
+import math
+
+import pytest
+
+from fo_quad_sim import cli
+from fo_quad_sim.sweep import delay_margin, grid_runs, run_specs
+
+
+def test_grids_have_the_papers_run_counts():
+    assert [len(grid_runs(g)) for g in "ABCD"] == [28, 14, 28, 12]
+    assert len({(s.controller, s.beta, s.payload, s.tau) for s in grid_runs("ABCD")}) == 78  # C/D share 4
+
+
+def test_small_grid_report_has_every_table_and_figure(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert cli.main(["paper", "--grids", "D", "--duration", "2", "--out", str(out), "--no-margins",
+                     "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    files = sorted(p.name for p in out.iterdir())
+    assert files == ["fig10_grid_d_controls.png", "fig9_grid_d_tracks.png", "report.md", "results.json",
+                     "table19.csv", "table20.csv"]
+    text = (out / "report.md").read_text()
+    assert "## Table 19" in text and "## Table 20" in text and "0.5155" in text   # published value beside ours
+    assert any("32 %" in c for c in obj["claims"])
+    with open(out / "table19.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4
+    for row in rows:
+        pl, tau = (float(v) for v in row["payload, tau"].split(","))
+        for c in ("fopid", "lqr", "rbf_adfobc"):
+            run = obj["runs"][f"D/{c}/0.5/{pl:g}/{tau:g}"]
+            assert float(row[c]) == pytest.approx(run["rmse"], rel=1e-12)   # the JSON matches the table
+    assert json.loads((out / "results.json").read_text())["runs"] == obj["runs"]
+
+
+@pytest.mark.parametrize("true_margin", [0.0, 0.0007, 0.0737, 0.2, 0.4999])
+def test_margin_bisection_synthetic(true_margin):
+    calls = []
+
+    def ok(tau):
+        calls.append(tau)
+        return tau <= true_margin + 1e-12
+
+    m = delay_margin(ok, resolution=1e-3, hi=0.5)
+    assert m == pytest.approx(math.floor(true_margin * 1000 + 1e-9) / 1000, abs=1e-12)
+    assert len(calls) <= 12   # bisection, not a scan
+    assert delay_margin(lambda tau: False) is None
+    assert delay_margin(lambda tau: True, hi=0.3) == pytest.approx(0.3)
+
+
+def test_lqr_margin_is_the_cliff(capsys):
+    assert cli.main(["margin", "--controller", "lqr", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 0.10 < out["margin"] < 0.12
+
+
+def test_dask_matches_local():
+    from distributed import Client, LocalCluster
+
+    specs = grid_runs("D")[::3]   # one run of each law and cell mix, 4 runs
+    over = {"duration": 1.0}
+    local, _ = run_specs(specs, jobs=2, overrides=over)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        remote, _ = run_specs(specs, executor="dask", scheduler=client, overrides=over)
+    assert set(local) == set(remote)
+    for k in local:
+        assert remote[k]["rmse"] == local[k]["rmse"] and remote[k]["u_rms"] == local[k]["u_rms"]
