@@ -13,7 +13,7 @@ import json
 import sys
 from typing import Any, Dict, List, Optional
 
-from fo_quad_msgs.node_util import declare, prepare_environment, run_node
+from fo_quad_msgs.node_util import declare, run_node
 
 __all__ = ["AttitudeControllerNode", "main"]
 
@@ -126,11 +126,7 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
 
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad attitude_controller``."""
-    prepare_environment()
-    try:
-        return run_node(AttitudeControllerNode, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(AttitudeControllerNode, args)
 
 
 if __name__ == "__main__":

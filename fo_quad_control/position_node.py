@@ -14,7 +14,7 @@ import json
 import sys
 from typing import Any, Dict, List, Optional
 
-from fo_quad_msgs.node_util import declare, prepare_environment, run_node
+from fo_quad_msgs.node_util import declare, run_node
 
 __all__ = ["PositionControllerNode", "main"]
 
@@ -144,11 +144,7 @@ def PositionControllerNode(**kwargs):  # noqa: N802
 
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad position_controller``."""
-    prepare_environment()
-    try:
-        return run_node(PositionControllerNode, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(PositionControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -205,6 +205,8 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         code = node.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
+    except SystemExit as exc:  # a node rejects its parameters at start-up with SystemExit(2)
+        code = int(exc.code or 0)
     finally:
         if node is not None:
             try:

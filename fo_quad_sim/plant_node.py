@@ -23,7 +23,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
-from fo_quad_msgs.node_util import FoQuadNode, declare, prepare_environment, run_node
+from fo_quad_msgs.node_util import FoQuadNode, declare, run_node
 
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
@@ -237,11 +237,7 @@ def PlantNode(**kwargs):  # noqa: N802 - factory that looks like the class
 
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad plant``."""
-    prepare_environment()
-    try:
-        return run_node(PlantNode, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(PlantNode, args)
 
 
 if __name__ == "__main__":

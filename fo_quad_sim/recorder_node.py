@@ -21,7 +21,7 @@ import sys
 import time
 from typing import List, Optional
 
-from fo_quad_msgs.node_util import FoQuadNode, declare, prepare_environment, run_node
+from fo_quad_msgs.node_util import FoQuadNode, declare, run_node
 
 __all__ = ["RecorderNode", "main"]
 
@@ -137,11 +137,7 @@ def RecorderNode(**kwargs):  # noqa: N802
 
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad recorder``."""
-    prepare_environment()
-    try:
-        return run_node(RecorderNode, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(RecorderNode, args)
 
 
 if __name__ == "__main__":

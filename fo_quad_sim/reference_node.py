@@ -14,7 +14,7 @@ import json
 import sys
 from typing import List, Optional
 
-from fo_quad_msgs.node_util import FoQuadNode, declare, prepare_environment, run_node
+from fo_quad_msgs.node_util import FoQuadNode, declare, run_node
 
 __all__ = ["ReferenceNode", "main"]
 
@@ -93,11 +93,7 @@ def ReferenceNode(**kwargs):  # noqa: N802
 
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad reference``."""
-    prepare_environment()
-    try:
-        return run_node(ReferenceNode, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(ReferenceNode, args)
 
 
 if __name__ == "__main__":
