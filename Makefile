@@ -32,7 +32,7 @@ sim: install
 	$(BIN)/fo-quad sim --config config/default.yaml
 
 bench: install
-	$(BIN)/fo-quad bench-graph
+	$(BIN)/fo-quad bench
 
 lint:
 	ruff check .

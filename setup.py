@@ -19,7 +19,7 @@ setup(
         ("lib/" + package_name, sorted(glob("scripts/*"))),
     ],
     python_requires=">=3.10",
-    install_requires=["setuptools", "numpy", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "matplotlib",
+    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "matplotlib",
                       "dask[distributed]"],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.

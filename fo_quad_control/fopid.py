@@ -86,11 +86,14 @@ class FOPIDConfig:
 
 
 class _FOPIDChannels:
-    """Three FOPID channels sharing vectorized Oustaloup operators."""
+    """Three FOPID channels sharing vectorized Oustaloup operators.
 
-    def __init__(self, cfg: FOPIDConfig, dt: float):
+    With ``batch`` they filter that many runs at once (inputs of shape ``(3, batch)``).
+    """
+
+    def __init__(self, cfg: FOPIDConfig, dt: float, batch=None):
         self.cfg = cfg
-        kw = dict(channels=3, n=cfg.n, wb=cfg.wb, wh=cfg.wh)
+        kw = dict(channels=3, n=cfg.n, wb=cfg.wb, wh=cfg.wh, batch=batch)
         # Integral s^-lam: orders in (-1, 0) use the floor rule directly; lam in [1, 2)
         # integrates once more by hand.
         self._extra_int = cfg.lam >= 1.0
@@ -105,9 +108,8 @@ class _FOPIDChannels:
         for op in (self.integ, self.deriv):
             if op is not None:
                 op.reset()
-        self._acc = np.zeros(3)
-        self.last_i = np.zeros(3)
-        self.last_d = np.zeros(3)
+        self._acc = 0.0
+        self.last_i = self.last_d = 0.0
 
     def __call__(self, e: Sequence[float], edot: Sequence[float]) -> np.ndarray:
         e = np.asarray(e, dtype=float)
@@ -123,13 +125,18 @@ class _FOPIDChannels:
         return c.kp * e + c.ki * i_term + c.kd * d_term
 
 
+def _rows(u: np.ndarray):
+    """Three floats of a single run, or three arrays of a batch."""
+    return u.tolist() if u.ndim == 1 else (u[0], u[1], u[2])
+
+
 class FOPIDPosition(CascadePosition):
     """FOPID position loop on x, y, z with ``m g`` feed-forward on z."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None):  # noqa: D107
         super().__init__(params, dt, inversion)
         self.cfg = cfg
-        self._ch = _FOPIDChannels(cfg, self.dt)
+        self._ch = _FOPIDChannels(cfg, self.dt, batch)
 
     def _reset(self) -> None:
         self._ch.reset()
@@ -139,17 +146,16 @@ class FOPIDPosition(CascadePosition):
         p, v = ref.pos, ref.vel
         e = (p[0] - x[0], p[1] - x[2], p[2] - x[4])
         ed = (v[0] - x[1], v[1] - x[3], v[2] - x[5])
-        u = self._ch(e, ed)
-        uz = float(u[2]) + (self.params.m * self.params.g if self.cfg.gravity_ff else 0.0)
-        return float(u[0]), float(u[1]), uz
+        ux, uy, uz = _rows(self._ch(e, ed))
+        return ux, uy, uz + (self.params.m * self.params.g if self.cfg.gravity_ff else 0.0)
 
 
 class FOPIDAttitude:
     """FOPID attitude loop on roll, pitch and yaw."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
-        self._ch = _FOPIDChannels(cfg, self.dt)
+        self._ch = _FOPIDChannels(cfg, self.dt, batch)
         self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)
         self._last: Dict[str, float] = {}
 
@@ -163,9 +169,9 @@ class FOPIDAttitude:
         rd = self._rate(sp)
         e = (sp[0] - x[6], sp[1] - x[8], sp[2] - x[10])
         ed = (rd[0] - x[7], rd[1] - x[9], rd[2] - x[11])
-        u = self._ch(e, ed)
+        u = _rows(self._ch(e, ed))
         self._last = {"e_phi": e[0], "e_theta": e[1], "e_psi": e[2]}
-        return float(u[0]), float(u[1]), float(u[2])
+        return u[0], u[1], u[2]
 
     def internals(self) -> Dict[str, float]:
         """Last attitude errors."""

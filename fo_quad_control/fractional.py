@@ -33,7 +33,7 @@ conditioned, and vectorizable across channels and runs).
 from __future__ import annotations
 
 import math
-from typing import Sequence, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
@@ -111,44 +111,62 @@ class Oustaloup:
     """
 
     def __init__(self, beta: ArrayLike, dt: float, channels: int = 1, n: int = 5,
-                 wb: float = 1e-3, wh: float = 1e3):
+                 wb: float = 1e-3, wh: float = 1e3, batch: Optional[int] = None):
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a positive finite number, got {dt!r}")
-        betas = np.broadcast_to(np.asarray(beta, dtype=float), (channels,)).copy()
+        shape = (channels,) if batch is None else (channels, int(batch))
+        b = np.asarray(beta, dtype=float)
+        if batch is not None and b.ndim == 1 and b.shape[0] == channels:
+            b = b[:, None]
+        betas = np.broadcast_to(b, shape).copy()
         self.beta = betas
+        self.shape = shape
         self.dt = float(dt)
         self.n, self.wb, self.wh = n, wb, wh
-        modes = [oustaloup_modes(float(b), n, wb, wh) for b in betas]
-        width = max(len(m[1]) for m in modes)
-        self.direct = np.array([m[0] for m in modes], dtype=float)
-        self.res = np.zeros((channels, width))
-        self.a = np.zeros((channels, width))
-        self.g = np.zeros((channels, width))
-        for c, (_, r, p) in enumerate(modes):
+        cache: dict = {}
+        modes = {}
+        for idx in np.ndindex(*shape):
+            bv = float(betas[idx])
+            if bv not in cache:
+                cache[bv] = oustaloup_modes(bv, n, wb, wh)
+            modes[idx] = cache[bv]
+        width = max(len(m[1]) for m in modes.values())
+        self.direct = np.zeros(shape)
+        self.res = np.zeros(shape + (width,))
+        self.a = np.zeros(shape + (width,))
+        self.g = np.zeros(shape + (width,))
+        half = 0.5 * self.dt
+        for idx, (d, r, p) in modes.items():
             k = len(r)
-            half = 0.5 * self.dt
-            self.res[c, :k] = r
-            self.a[c, :k] = (1.0 - p * half) / (1.0 + p * half)
-            self.g[c, :k] = half / (1.0 + p * half)
+            self.direct[idx] = d
+            self.res[idx][:k] = r
+            self.a[idx][:k] = (1.0 - p * half) / (1.0 + p * half)
+            self.g[idx][:k] = half / (1.0 + p * half)
         self.channels = channels
         self.reset()
 
     def reset(self) -> None:
         """Return to rest: zero mode states and zero previous input."""
         self.w = np.zeros_like(self.a)
-        self.u_prev = np.zeros(self.channels)
+        self.u_prev = np.zeros(self.shape)
 
     def step(self, u: ArrayLike) -> np.ndarray:
-        """Filter one sample per channel and return the outputs (shape ``(channels,)``)."""
-        u = np.asarray(u, dtype=float).reshape(self.channels)
-        self.w = self.a * self.w + self.g * (u + self.u_prev)[:, None]
+        """Filter one sample per channel (and per run with ``batch``); returns shape ``(channels[, batch])``.
+
+        Modes are summed in index order along the last axis, the same order for one run
+        or many, so batched and single-run outputs agree bit for bit.
+        """
+        u = np.asarray(u, dtype=float).reshape(self.shape)
+        self.w = self.a * self.w + self.g * (u + self.u_prev)[..., None]
         self.u_prev = u
-        return self.direct * u + np.einsum("ij,ij->i", self.res, self.w)
+        return self.direct * u + (self.res * self.w).sum(axis=-1)
 
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
         """Discrete frequency response at ``z = exp(j omega dt)``, shape ``(channels, len(omega))``."""
         z = np.exp(1j * np.asarray(omega) * self.dt)
         zi = 1.0 / z
+        if len(self.shape) != 1:
+            raise ValueError("frequency_response is defined for an operator without batch")
         h = np.repeat(self.direct[:, None].astype(complex), len(z), axis=1)
         for c in range(self.channels):
             for r, a, g in zip(self.res[c], self.a[c], self.g[c]):

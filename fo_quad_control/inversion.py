@@ -19,6 +19,10 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
+import numpy as np
+
+from .jit import jit
+
 __all__ = ["InversionConfig", "InversionResult", "invert"]
 
 _EPS = 1e-9
@@ -100,3 +104,72 @@ def invert(ux: float, uy: float, uz: float, phi: float, theta: float, psi: float
         arg_th = max(-lim, min(lim, arg_th)) if math.isfinite(arg_th) else 0.0
         clipped = True
     return InversionResult(u1, math.asin(arg_phi), math.asin(arg_th), clipped)
+
+
+def _invert1(ux, uy, uz, phi, theta, psi, lo, hi, max_tilt):
+    """:func:`invert` on plain floats (compiled below); returns (u1, phi_d, theta_d, clipped)."""
+    clipped = False
+    cphi = math.cos(phi)
+    den = math.cos(theta) * cphi
+    if abs(den) < _EPS or not math.isfinite(uz):
+        u1 = 0.0 if not math.isfinite(uz) else uz / math.copysign(_EPS, den)
+    else:
+        u1 = uz / den
+    if u1 != u1:
+        u1, clipped = 0.0, True
+    elif u1 < lo:
+        u1, clipped = lo, True
+    elif u1 > hi:
+        u1, clipped = hi, True
+    lim = math.sin(max_tilt)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    if abs(u1) < _EPS:
+        return u1, 0.0, 0.0, True
+    arg_phi = (ux * spsi - uy * cpsi) / u1
+    if not (-lim <= arg_phi <= lim):
+        if math.isfinite(arg_phi):
+            m = arg_phi if arg_phi < lim else lim          # min(lim, arg_phi)
+            arg_phi = m if m > -lim else -lim              # max(-lim, .)
+        else:
+            arg_phi = 0.0
+        clipped = True
+    den_t = u1 * cphi * cpsi
+    arg_th = (ux - u1 * math.sin(phi) * spsi) / den_t if abs(den_t) > _EPS else math.copysign(lim, ux)
+    if not (-lim <= arg_th <= lim):
+        if math.isfinite(arg_th):
+            m = arg_th if arg_th < lim else lim
+            arg_th = m if m > -lim else -lim
+        else:
+            arg_th = 0.0
+        clipped = True
+    return u1, math.asin(arg_phi), math.asin(arg_th), clipped
+
+
+_invert1_c = jit(_invert1)
+
+
+def _invert_many(ux, uy, uz, phi, theta, psi, lo, hi, max_tilt, out, clipped):
+    for r in range(ux.shape[0]):
+        a, b, c, k = _invert1_c(ux[r], uy[r], uz[r], phi[r], theta[r], psi[r], lo, hi, max_tilt)
+        out[0, r], out[1, r], out[2, r] = a, b, c
+        clipped[r] = k
+
+
+_invert_many_c = jit(_invert_many)
+
+
+def invert_batch(ux, uy, uz, phi, theta, psi, cfg: InversionConfig):
+    """:func:`invert` of many runs at once (arrays of shape ``(runs,)``; ``psi`` may be a float).
+
+    Returns ``(u1, phi_d, theta_d, clipped)`` arrays, each element bit-identical to
+    :func:`invert` of that run (same branches, compiled).
+    """
+    n = len(ux)
+    out = np.empty((3, n))
+    clipped = np.empty(n, dtype=np.bool_)
+    psi = np.broadcast_to(np.asarray(psi, dtype=float), (n,))
+    _invert_many_c(np.ascontiguousarray(ux, dtype=float), np.ascontiguousarray(uy, dtype=float),
+                   np.ascontiguousarray(uz, dtype=float), np.ascontiguousarray(phi, dtype=float),
+                   np.ascontiguousarray(theta, dtype=float), np.ascontiguousarray(psi), float(cfg._lo), float(cfg._hi),
+                   float(cfg.max_tilt), out, clipped)
+    return out[0], out[1], out[2], clipped

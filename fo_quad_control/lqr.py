@@ -112,7 +112,8 @@ class _Channels:
 class LQRPosition(CascadePosition):
     """LQR position loop: ``u_i = -K [e, edot, xi]`` per axis, plus ``m g`` on z."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float, inversion):  # noqa: D107
+    def __init__(self, cfg: LQRConfig, params, dt: float, inversion, batch=None):  # noqa: D107
+        # ``batch``: the law is plain arithmetic, so it runs on arrays of runs unchanged.
         super().__init__(params, dt, inversion)
         self.cfg = cfg
         g = lqr_gain(params.m, cfg.q, cfg.r)
@@ -145,7 +146,7 @@ class LQRPosition(CascadePosition):
 class LQRAttitude:
     """LQR attitude loop on roll, pitch and yaw (setpoint rate per ``cfg.setpoint_rate``)."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float):  # noqa: D107
+    def __init__(self, cfg: LQRConfig, params, dt: float, batch=None):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self.gains = tuple(lqr_gain(j, cfg.q, cfg.r) for j in (params.Ix, params.Iy, params.Iz))
         self._ch = _Channels(self.gains, self.dt)

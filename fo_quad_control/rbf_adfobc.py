@@ -48,14 +48,17 @@ import math
 from dataclasses import dataclass
 from typing import Dict, Sequence, Tuple
 
+import numpy as np
 
 from .cascade import CascadePosition, SetpointRate
 from .config_util import ConfigError, check_finite, check_positive, from_mapping
 from .contract import AttitudeSetpoint, ControllerSpec, register
 from .fractional import Oustaloup
 from .rbf import RBFNet
+from .rbf_kernel import C_ROWS, OUT_ROWS, step_kernel, warm_up
 
-__all__ = ["RBFADFOBCConfig", "RBFPosition", "RBFAttitude", "Channel"]
+__all__ = ["RBFADFOBCConfig", "RBFPosition", "RBFAttitude", "Channel", "RBFBatchLoop", "RBFPositionBatch",
+           "RBFAttitudeBatch", "BatchError"]
 
 
 @dataclass(frozen=True)
@@ -247,63 +250,129 @@ class RBFADFOBCConfig:
             raise ConfigError(f"rbf_adfobc.per_channel.{name}: {exc}") from None
 
 
+def _consts(cfg: RBFADFOBCConfig, inertia: float, kind: str, g: float, dt: float, theta_yz=(0.0, 0.0)) -> dict:
+    """The kernel's constants (:data:`~fo_quad_control.rbf_kernel.C_ROWS`) of one channel."""
+    c = cfg
+    J = float(inertia)
+    hb1, hb2 = c.b1 / (2 * c.a1), c.b2 / (2 * c.a2)
+    grav = g if (kind == "z" and c.gravity_ff) else 0.0          # gravity in u and in theta2'
+    bounded = c.estimate_bounds is not None
+    lo, hi = c.estimate_bounds if bounded else (0.0, 0.0)
+    ny, nz = abs(theta_yz[0]), abs(theta_yz[1])
+    return dict(
+        J=J, nc1=-(c.c1 + 1.5), nc2=-(c.c2 + 1.5), hb1=hb1, hb2=hb2, g1=c.gamma1 * hb1, g3=c.gamma3 * hb2,
+        nu1=c.nu1, nu2=c.nu2, nu3=c.nu3, gamma2=c.gamma2, ng2=-c.gamma2, h=c.h, eps=c.eps, tau_hat=c.tau_hat,
+        tc=c.tau_hat / (2.0 * J), leak=c.lam * c.tau_hat / 2 + c.y1_leak, m2t=-2.0 / c.tau_hat,
+        p4t=4.0 / c.tau_hat, gz=grav, gc=0.0 if c.gravity_free_compensator else grav,
+        lo2=lo * J, hi2=hi * J, loy=lo * ny, hiy=hi * ny, loz=lo * nz, hiz=hi * nz,
+        compensator=float(bool(c.compensator)), nominal_coords=float(bool(c.nominal_coords)),
+        rho_term=float(bool(c.rho_term)), bounded=float(bounded), nodes=float(c.rbf_nodes),
+        substeps=float(c.substeps), hstep=float(dt) / c.substeps)
+
+
+_WARM = []
+
+
+def _warm() -> None:
+    """Compile (or load) the kernel when the first law is built, not on its first control step."""
+    if not _WARM:
+        warm_up()
+        _WARM.append(True)
+
+
+class BatchError(ValueError):
+    """The runs asked for cannot share one batch (a setting differs between them)."""
+
+
+class _Bank:
+    """The law for ``channels x runs`` elements; ``grid[channel][run]`` is each element's config.
+
+    State and inputs are arrays of shape (channels, runs); :func:`rbf_kernel.step_kernel`
+    does the arithmetic element by element, so one run alone and the same run inside a
+    batch get the same numbers.
+    """
+
+    def __init__(self, grid, inertias, kinds, dt: float, g: float, fractional: bool, extra):
+        C, R = len(grid), len(grid[0])
+        self.shape = (C, R)
+        rows = [[_consts(cf, j, kd, g, dt, e) for cf in row] for row, j, kd, e in zip(grid, inertias, kinds, extra)]
+        self.c = np.array([[[r[name] for r in row] for row in rows] for name in C_ROWS], dtype=float)
+        nodes = max(cf.rbf_nodes for row in grid for cf in row)
+        self.centers = np.zeros((nodes, C, R))
+        self.w2 = np.ones((nodes, C, R))
+        for ci, row in enumerate(grid):
+            for ri, cf in enumerate(row):
+                net = RBFNet.evenly(cf.rbf_nodes, cf.rbf_lo, cf.rbf_hi, cf.rbf_width)
+                self.centers[:len(net.centers), ci, ri] = net.centers
+                self.w2[:len(net.widths), ci, ri] = [w * w for w in net.widths]
+        self.r = np.array([[cf.r for cf in row] for row in grid], dtype=float)
+        self.frac = np.array([[fractional and cf.beta != 0.0 for cf in row] for row in grid])
+        self.caputo = np.array([[cf.fo_start == "caputo" for cf in row] for row in grid])
+        self.beta = np.array([[cf.beta for cf in row] for row in grid], dtype=float)
+        self.init = np.zeros((7, C, R))
+        for ci, (row, j, e) in enumerate(zip(grid, inertias, extra)):
+            for ri, cf in enumerate(row):
+                self.init[2:, ci, ri] = (cf.theta1_init, j * cf.theta2_init_scale, cf.theta3_init, e[0], e[1])
+        M = C * R
+        self._c2 = self.c.reshape(len(C_ROWS), M)
+        self._cen2, self._w22 = self.centers.reshape(nodes, M), self.w2.reshape(nodes, M)
+        self._held = np.empty((4, C, R))
+        self._out = np.empty((len(OUT_ROWS), C, R))
+        _warm()
+        self.reset()
+
+    def reset(self) -> None:
+        self.st = self.init.copy()
+        self.dz = np.zeros(self.shape)
+
+    def step(self, t: float, e0, vv, dbeta, cp) -> np.ndarray:
+        """Outputs (``OUT_ROWS``, channels, runs) of this step; the state advances one period."""
+        with np.errstate(all="ignore"):
+            dz = np.where(self.frac, (dbeta - (e0 - self.st[0])) * np.exp(-self.r * t), 0.0)
+        held = self._held
+        held[0], held[1], held[2], held[3] = e0, vv, dz, cp
+        self.dz = dz
+        M = self.shape[0] * self.shape[1]
+        step_kernel(self._c2, self._cen2, self._w22, self.st.reshape(7, M), held.reshape(4, M),
+                    self._out.reshape(len(OUT_ROWS), M))
+        return self._out
+
+
+def _rows3(a, b, c, runs: int) -> np.ndarray:
+    out = np.empty((3, runs))
+    out[0], out[1], out[2] = a, b, c
+    return out
+
+
 class Channel:
     """One backstepping channel (second-order, inertia ``J``); see the module docstring.
 
     ``kind`` is ``pos``, ``z`` (gravity) or ``att`` (gyroscopic terms, two extra estimates).
+    A one-element :class:`_Bank`: the same compiled arithmetic the loops use.
     """
+
+    _STATE = ("y1", "y2", "th1", "th2", "th3", "th2y", "th2z")
 
     def __init__(self, cfg: RBFADFOBCConfig, inertia: float, kind: str, dt: float, g: float = 9.8,
                  fractional: bool = True):
         self.cfg, self.J, self.kind, self.dt, self.g = cfg, float(inertia), kind, float(dt), g
         self.fractional = fractional and cfg.beta != 0.0
-        self.net = RBFNet.evenly(cfg.rbf_nodes, cfg.rbf_lo, cfg.rbf_hi, cfg.rbf_width)
         self.reset()
 
     def reset(self, theta_y: float = 0.0, theta_z: float = 0.0) -> None:
-        self.y1 = self.y2 = 0.0
-        self.th1 = self.cfg.theta1_init
-        self.th2 = self.J * self.cfg.theta2_init_scale
-        self.th3 = self.cfg.theta3_init
-        self.th2y, self.th2z = theta_y, theta_z
-        self._nom_yz = (abs(theta_y), abs(theta_z))
+        self._bank = _Bank([[self.cfg]], (self.J,), (self.kind,), self.dt, self.g, self.fractional,
+                           ((theta_y, theta_z),))
         self.z1_0 = None
         self.last: Dict[str, float] = {}
 
-    # ------------------------------------------------------------------
-    def _coords_j(self) -> float:
-        return self.J if self.cfg.nominal_coords else self.th2
-
-    def _algebra(self, t: float, p: float, v: float, pd: float, vd: float, dz: float, coupling: float):
-        """z1, alpha, z2, Q, u and the network activations for the current internal state.
-
-        ``dz`` is the fractional term E (held over the control step).
-        """
-        c = self.cfg
-        z1 = p - pd - self.y1
-        s1 = self.net.sts(self.y1)
-        alpha = -(c.c1 + 1.5) * z1 - (c.b1 * z1 / (2 * c.a1)) * self.th1 * s1 - c.h * dz
-        jc = self._coords_j()
-        z2 = v - alpha - vd + (c.tau_hat / (2 * jc)) * self.y2 if c.compensator else v - alpha - vd
-        s2 = self.net.sts(alpha)
-        q = -(c.c2 + 1.5) * z2 - (c.b2 * z2 / (2 * c.a2)) * self.th3 * s2
-        if c.rho_term and dz != 0.0:
-            rho = 1.0 / z2 if abs(z2) > c.eps else 1.0 / c.eps
-            q += c.h * z1 * rho * dz
-        if self.kind == "z" and c.gravity_ff:
-            u = self.th2 * (q + self.g)
-            u_comp = self.th2 * q if c.gravity_free_compensator else u
-        elif self.kind == "att":
-            u = self.th2 * q - (self.th2y - self.th2z) * coupling
-            u_comp = u
-        else:
-            u = self.th2 * q
-            u_comp = u
-        return z1, s1, alpha, z2, s2, q, u, u_comp
+    def __getattr__(self, name):
+        if name in Channel._STATE:
+            return float(self.__dict__["_bank"].st[Channel._STATE.index(name), 0, 0])
+        raise AttributeError(name)
 
     def fractional_input(self, p: float, pd: float) -> float:
         """Signal fed to D^beta this step (Caputo: z1 - z1(0))."""
-        z1 = p - pd - self.y1
+        z1 = (p - pd) - self.y1
         if self.z1_0 is None:
             self.z1_0 = z1
         return z1 - self.z1_0 if self.cfg.fo_start == "caputo" else z1
@@ -313,103 +382,153 @@ class Channel:
 
         ``dbeta`` is D^beta of :meth:`fractional_input` (ignored when not fractional).
         """
-        c = self.cfg
-        z1 = p - pd - self.y1
-        dz = (dbeta - z1) * math.exp(-c.r * t) if self.fractional else 0.0
-        z1, s1, alpha, z2, s2, q, u, u_comp = self._algebra(t, p, v, pd, vd, dz, coupling)
-        self.last = {"z1": z1, "z2": z2, "alpha": alpha, "E": dz, "Q": q, "y1": self.y1, "y2": self.y2,
-                     "theta1": self.th1, "theta2": self.th2, "theta3": self.th3}
-        if self.kind == "att":
-            self.last.update(theta2y=self.th2y, theta2z=self.th2z)
-        # Advance compensator and estimates, measurement held, in Euler substeps.
-        h = self.dt / c.substeps
-        bounds = c.estimate_bounds
-        for i in range(c.substeps):
-            if i:
-                z1, s1, alpha, z2, s2, q, _u, u_comp = self._algebra(t + i * h, p, v, pd, vd, dz, coupling)
-            d_th1 = c.gamma1 * (c.b1 * z1 * z1 / (2 * c.a1)) * s1 - c.nu1 * self.th1
-            d_th2 = -c.gamma2 * z2 * (q + (self.g if self.kind == "z" and c.gravity_ff else 0.0)) \
-                - c.nu2 * self.th2
-            d_th3 = c.gamma3 * (c.b2 * z2 * z2 / (2 * c.a2)) * s2 - c.nu3 * self.th3
-            if c.compensator:
-                jc = self._coords_j()
-                d_y1 = -(c.tau_hat / (2 * jc)) * self.y2 - (c.lam * c.tau_hat / 2 + c.y1_leak) * self.y1
-                d_y2 = -(2 / c.tau_hat) * self.y2 + (4 / c.tau_hat) * u_comp
-                self.y1 += h * d_y1
-                self.y2 += h * d_y2
-            if self.kind == "att":
-                self.th2y += h * (c.gamma2 * z2 * coupling - c.nu2 * self.th2y)
-                self.th2z += h * (-c.gamma2 * z2 * coupling - c.nu2 * self.th2z)
-            self.th1 += h * d_th1
-            self.th2 += h * d_th2
-            self.th3 += h * d_th3
-            if bounds is not None:
-                lo, hi = bounds
-                self.th2 = min(max(self.th2, lo * self.J), hi * self.J)
-                if self.kind == "att":
-                    ny, nz = self._nom_yz
-                    self.th2y = min(max(self.th2y, lo * ny), hi * ny)
-                    self.th2z = min(max(self.th2z, lo * nz), hi * nz)
-        return u
+        pre = self._bank.st[:, 0, 0].tolist()
+        out = self._bank.step(t, np.full((1, 1), p - pd), np.full((1, 1), v - vd), np.full((1, 1), dbeta),
+                              np.full((1, 1), coupling))
+        self.last = _last(out[:, 0, 0].tolist(), float(self._bank.dz[0, 0]), pre, self.kind == "att")
+        return float(out[0, 0, 0])
 
 
-class _Loop:
-    """Three channels sharing one vectorized Oustaloup operator."""
+def _last(o, dz, pre, att: bool) -> Dict[str, float]:
+    d = {"z1": o[1], "z2": o[2], "alpha": o[3], "E": dz, "Q": o[4], "y1": pre[0], "y2": pre[1],
+         "theta1": pre[2], "theta2": pre[3], "theta3": pre[4]}
+    if att:
+        d.update(theta2y=pre[5], theta2z=pre[6])
+    return d
 
-    def __init__(self, cfg: RBFADFOBCConfig, inertias: Sequence[float], kinds: Sequence[str], dt: float,
-                 g: float, fractional: bool, names: Sequence[str]):
-        self.cfg = cfg
-        cfgs = [cfg.for_channel(n) for n in names]
-        self.ch = [Channel(c, j, k, dt, g, fractional) for c, j, k in zip(cfgs, inertias, kinds)]
-        betas = [c.beta if ch.fractional else 0.0 for c, ch in zip(cfgs, self.ch)]
-        self.fractional = any(b != 0.0 for b in betas)
-        c0 = cfgs[0]
-        self.op = Oustaloup(betas, dt, channels=3, n=c0.fo_n, wb=c0.fo_wb, wh=c0.fo_wh) \
-            if self.fractional else None
 
-    def reset(self, extra=((0.0, 0.0),) * 3) -> None:
-        for c, e in zip(self.ch, extra):
-            c.reset(*e)
+class RBFBatchLoop:
+    """Three channels of ``len(cfgs)`` runs sharing one Oustaloup operator; run ``r`` uses ``cfgs[r]``.
+
+    The single-run loops are this class with one run, so element ``[channel, run]`` of
+    a batch equals that run alone, bit for bit.
+    """
+
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], inertias: Sequence[float], kinds: Sequence[str],
+                 dt: float, g: float, fractional: bool, names: Sequence[str], extra=((0.0, 0.0),) * 3):
+        self.runs = len(cfgs)
+        per = [[c.for_channel(n) for c in cfgs] for n in names]        # [channel][run]
+        self.bank = _Bank(per, inertias, kinds, dt, g, fractional, extra)
+        self.kinds = tuple(kinds)
+        self.op = None
+        if self.bank.frac.any():
+            fo = {(c.fo_n, c.fo_wb, c.fo_wh) for c in per[0]}
+            if len(fo) != 1:
+                raise BatchError("rbf_adfobc Oustaloup settings (fo_n, fo_wb, fo_wh) differ between runs")
+            n, wb, wh = fo.pop()
+            betas = np.where(self.bank.frac, self.bank.beta, 0.0)
+            self.op = Oustaloup(betas, dt, channels=3, n=n, wb=wb, wh=wh, batch=self.runs)
+        self.reset()
+
+    def reset(self) -> None:
+        self.bank.reset()
+        self.z1_0 = None
+        self._pre = None
         if self.op is not None:
             self.op.reset()
 
-    def step(self, t, ps, vs, pds, vds, couplings=(0.0, 0.0, 0.0)) -> list:
+    def step(self, t: float, ps, vs, pds, vds, couplings=0.0, keep: bool = False) -> np.ndarray:
+        """Outputs (3, runs) for this step; every state advances one period."""
+        e0, vv = ps - pds, vs - vds
+        d = 0.0
         if self.op is not None:
-            d = self.op.step([c.fractional_input(p, pd) for c, p, pd in zip(self.ch, ps, pds)])
-        else:
-            d = (0.0, 0.0, 0.0)
-        return [c.step(t, p, v, pd, vd, float(di), cp)
-                for c, p, v, pd, vd, di, cp in zip(self.ch, ps, vs, pds, vds, d, couplings)]
+            z1 = e0 - self.bank.st[0]
+            if self.z1_0 is None:
+                self.z1_0 = z1
+            d = self.op.step(np.where(self.bank.caputo, z1 - self.z1_0, z1))
+        if keep:
+            self._pre = self.bank.st.copy()
+        return self.bank.step(t, e0, vv, d, couplings)[0]
 
-    def internals(self, names: Sequence[str]) -> Dict[str, float]:
-        out = {}
-        for n, c in zip(names, self.ch):
-            for k, v in c.last.items():
+    def internals(self, names: Sequence[str], run: int = 0) -> Dict[str, float]:
+        """The last step's signals of one run, ``{"x.z1": ..., ...}``."""
+        out: Dict[str, float] = {}
+        if self._pre is None:
+            return out
+        o = self.bank._out
+        for ci, n in enumerate(names):
+            d = _last(o[:, ci, run].tolist(), float(self.bank.dz[ci, run]), self._pre[:, ci, run].tolist(),
+                      self.kinds[ci] == "att")
+            for k, v in d.items():
                 out[f"{n}.{k}"] = float(v)
         return out
 
 
+class RBFPositionBatch:
+    """RBF-ADFOBC position loop of many runs: ``virtual`` returns (ux, uy, uz) arrays."""
+
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):  # noqa: D107
+        tl = {c.tilt_limit for c in cfgs}
+        if len(tl) != 1:
+            raise BatchError("rbf_adfobc tilt_limit differs between runs")
+        self.tilt_limit = tl.pop()
+        self.runs = len(cfgs)
+        self.keep = keep
+        self.loop = RBFBatchLoop(cfgs, (params.m,) * 3, ("pos", "pos", "z"), dt, params.g, True, ("x", "y", "z"))
+
+    def reset(self) -> None:
+        self.loop.reset()
+
+    def virtual(self, t: float, x, ref):
+        u = self.loop.step(t, _rows3(x[0], x[2], x[4], self.runs), _rows3(x[1], x[3], x[5], self.runs),
+                           np.array(ref.pos, dtype=float)[:, None], np.array(ref.vel, dtype=float)[:, None],
+                           keep=self.keep)
+        ux, uy, uz = u[0], u[1], u[2]
+        lim = self.tilt_limit
+        if lim < math.pi / 2:
+            with np.errstate(all="ignore"):
+                cap = math.tan(lim) * uz
+                mag = np.hypot(ux, uy)
+                m = (uz > 0) & (mag > cap)
+                ux, uy = np.where(m, ux * cap / mag, ux), np.where(m, uy * cap / mag, uy)
+        return ux, uy, uz
+
+
+class RBFAttitudeBatch:
+    """RBF-ADFOBC attitude loop of many runs: ``step`` returns (u2, u3, u4) arrays."""
+
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):  # noqa: D107
+        p = params
+        sr = {(c.setpoint_rate, c.setpoint_bandwidth) for c in cfgs}
+        fa = {bool(c.fractional_attitude) for c in cfgs}
+        if len(sr) != 1 or len(fa) != 1:
+            raise BatchError("rbf_adfobc setpoint_rate or fractional_attitude differs between runs")
+        self.runs = len(cfgs)
+        self.keep = keep
+        self.loop = RBFBatchLoop(cfgs, (p.Ix, p.Iy, p.Iz), ("att",) * 3, dt, p.g, fa.pop(),
+                                 ("roll", "pitch", "yaw"), ((p.Iy, p.Iz), (p.Iz, p.Ix), (p.Ix, p.Iy)))
+        mode, bw = sr.pop()
+        self._rate = SetpointRate(float(dt), mode, bw)
+
+    def reset(self) -> None:
+        self.loop.reset()
+        self._rate.reset()
+
+    def step(self, t: float, x, sp):
+        rd = self._rate(sp)
+        n = self.runs
+        u = self.loop.step(t, _rows3(x[6], x[8], x[10], n), _rows3(x[7], x[9], x[11], n),
+                           _rows3(sp[0], sp[1], sp[2], n), _rows3(rd[0], rd[1], rd[2], n),
+                           _rows3(x[9] * x[11], x[7] * x[11], x[7] * x[9], n), keep=self.keep)
+        return u[0], u[1], u[2]
+
+
 class RBFPosition(CascadePosition):
-    """RBF-ADFOBC position loop (x, y, z) followed by the Eq. 15 inversion."""
+    """RBF-ADFOBC position loop (x, y, z) followed by the Eq. 15 inversion (one run)."""
 
     def __init__(self, cfg: RBFADFOBCConfig, params, dt: float, inversion):  # noqa: D107
         super().__init__(params, dt, inversion)
         self.cfg = cfg
-        self.loop = _Loop(cfg, (params.m,) * 3, ("pos", "pos", "z"), self.dt, params.g, True, ("x", "y", "z"))
+        self._b = RBFPositionBatch([cfg], params, self.dt, keep=True)
+        self.loop = self._b.loop
 
     def _reset(self) -> None:
-        self.loop.reset()
+        self._b.reset()
 
     def virtual(self, t: float, x: Sequence[float], ref) -> Tuple[float, float, float]:
         """Virtual controls (ux, uy, uz) [N]."""
-        ux, uy, uz = self.loop.step(t, (x[0], x[2], x[4]), (x[1], x[3], x[5]), ref.pos, ref.vel)
-        lim = self.cfg.tilt_limit
-        if lim < math.pi / 2 and uz > 0:
-            cap = math.tan(lim) * uz
-            mag = math.hypot(ux, uy)
-            if mag > cap:
-                ux, uy = ux * cap / mag, uy * cap / mag
-        return ux, uy, uz
+        ux, uy, uz = self._b.virtual(t, x, ref)
+        return float(ux[0]), float(uy[0]), float(uz[0])
 
     def internals(self) -> Dict[str, float]:
         out = super().internals()
@@ -418,27 +537,21 @@ class RBFPosition(CascadePosition):
 
 
 class RBFAttitude:
-    """RBF-ADFOBC attitude loop (roll, pitch, yaw) with the gyroscopic estimates."""
+    """RBF-ADFOBC attitude loop (roll, pitch, yaw) with the gyroscopic estimates (one run)."""
 
     def __init__(self, cfg: RBFADFOBCConfig, params, dt: float):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
-        p = params
-        self.loop = _Loop(cfg, (p.Ix, p.Iy, p.Iz), ("att",) * 3, self.dt, p.g, bool(cfg.fractional_attitude),
-                          ("roll", "pitch", "yaw"))
-        self._extra = ((p.Iy, p.Iz), (p.Iz, p.Ix), (p.Ix, p.Iy))
-        self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)
+        self._b = RBFAttitudeBatch([cfg], params, self.dt, keep=True)
+        self.loop = self._b.loop
 
     def reset(self) -> None:
         """Back to the initial estimates; forget the previous setpoint."""
-        self.loop.reset(self._extra)
-        self._rate.reset()
+        self._b.reset()
 
     def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]:
         """Torques (u2, u3, u4) [N m]."""
-        rd = self._rate(sp)
-        coup = (x[9] * x[11], x[7] * x[11], x[7] * x[9])
-        u = self.loop.step(t, (x[6], x[8], x[10]), (x[7], x[9], x[11]), sp, rd, coup)
-        return u[0], u[1], u[2]
+        u = self._b.step(t, x, sp)
+        return float(u[0][0]), float(u[1][0]), float(u[2][0])
 
     def internals(self) -> Dict[str, float]:
         """z1, z2, alpha, E, estimates and compensator states per channel."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -67,7 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait until every topic has this many subscribers before starting")
     b = sub.add_parser("bench", help="per-step cost of each controller and in-process speed (benchmark)")
     b.add_argument("--steps", type=int, default=2000, help="control steps timed per controller")
-    b.add_argument("--graph", action="store_true", help="also measure the node graph (see bench-graph)")
+    b.add_argument("--graph", action="store_true", help=argparse.SUPPRESS)  # default now; kept for old scripts
+    b.add_argument("--no-graph", action="store_true", help="skip (d), the node graph's real-time factor")
+    b.add_argument("--no-paper", action="store_true", help="skip (c), the wall time of the paper's grids A-D")
+    b.add_argument("--batch-seconds", type=float, default=3.0, help="simulated seconds of the (b) runs")
     b.add_argument("--json", action="store_true")
     bench = sub.add_parser("bench-graph", help="measure the node graph's lockstep real-time factor")
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
@@ -81,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
     pp.add_argument("--no-margins", action="store_true", help="skip the delay margins")
     pp.add_argument("--duration", type=float, default=None, help="override the 30 s run length (quick looks)")
+    pp.add_argument("--ensemble", type=int, default=8, metavar="N",
+                    help="round-off sensitivity: grid D N times, starts 1e-9 m apart (0: skip; default 8)")
     pp.add_argument("--json", action="store_true", help="print results.json to stdout")
     mg = sub.add_parser("margin", help="delay margin by bisection on the thrust-path delay (1 ms)")
     mg.add_argument("--controller", required=True)
@@ -243,16 +249,26 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Controller step cost and in-process speed, measured now on this machine."""
+    """Where the time goes, measured now on this machine.
+
+    (a) controller step cost, (b) in-process steps per second single-run and batched,
+    (c) wall time of the paper's grids, (d) the node graph's real-time factor.
+    """
     from fo_quad_control.contract import available
 
+    from .batch import simulate_batch
     from .observation import observe_state
     from .runner import build_controllers, simulate
     from .scenario import Scenario
+    from .sweep import grid_runs, run_specs
     from .trajectories import Helix
 
-    out: Dict[str, Any] = {"controllers": {}}
+    out: Dict[str, Any] = {"controllers": {}, "machine": {"cpus": os.cpu_count()}}
     traj = Helix()
+    secs = float(args.batch_seconds)
+    n_steps = int(round(secs / 1e-3))
+    grid = grid_runs("ABCD")
+    unique = {(g.controller, g.beta, g.payload, g.tau): g for g in grid}
     for name in available():
         sc = Scenario(controller=name, duration=1.0)
         pos, att = build_controllers(sc)
@@ -266,12 +282,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
             cmd = pos.step(t, x, traj(t))
             att.step(t, x, cmd.setpoint)
         per = (time.perf_counter() - t0) / len(states) * 1e6
+        runs = [g.scenario(duration=secs, window=(0.0, secs)) for g in unique.values() if g.controller == name]
         t0 = time.perf_counter()
-        simulate(Scenario(controller=name, duration=3.0))
+        simulate(runs[0])
+        single = n_steps / (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        simulate_batch(runs)
+        batched = len(runs) * n_steps / (time.perf_counter() - t0)
+        out["controllers"][name] = {"step_us": round(per, 1), "single_steps_per_s": round(single),
+                                    "single_real_time_factor": round(single * 1e-3, 2),
+                                    "batch_runs": len(runs), "batched_run_steps_per_s": round(batched),
+                                    "batched_speedup": round(batched / single, 2)}
+    if not args.no_paper:
+        t0 = time.perf_counter()
+        res, _ = run_specs(grid, jobs=2)
         wall = time.perf_counter() - t0
-        out["controllers"][name] = {"step_us": round(per, 1), "sim_steps_per_s": round(3000 / wall),
-                                    "sim_real_time_factor": round(3.0 / wall, 2)}
-    if args.graph:
+        per_run = sum(30.0 * 1e3 / out["controllers"][c]["single_steps_per_s"] for c, *_ in unique)
+        out["paper"] = {"runs": len(unique), "grid_wall_s": round(wall, 1), "jobs": 2,
+                        "per_run_estimate_s": round(per_run, 1), "speedup_vs_per_run": round(per_run / wall, 2)}
+    if not args.no_graph:
         import io
         from contextlib import redirect_stdout
         buf = io.StringIO()
@@ -281,13 +310,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print("per control step (both loops), in-process closed loop at 1 ms (plant step 1 ms):")
+    print(f"(a) per control step (both loops), scalar path:  [{out['machine']['cpus']} CPUs]")
     for name, r in out["controllers"].items():
-        print(f"  {name:11s} {r['step_us']:8.1f} us/step   {r['sim_steps_per_s']:7d} sim steps/s   "
-              f"real-time factor {r['sim_real_time_factor']:.2f}x")
+        print(f"      {name:11s} {r['step_us']:8.1f} us")
+    print(f"(b) in-process closed loop, 1 ms steps, {secs:g} s runs:")
+    for name, r in out["controllers"].items():
+        print(f"      {name:11s} single {r['single_steps_per_s']:7d} steps/s (RTF {r['single_real_time_factor']:.2f}x)"
+              f"   batched x{r['batch_runs']:<3d} {r['batched_run_steps_per_s']:8d} run-steps/s"
+              f"   speed-up {r['batched_speedup']:.2f}x")
+    if "paper" in out:
+        pp = out["paper"]
+        print(f"(c) fo-quad paper grids A-D ({pp['runs']} runs x 30 s, {pp['jobs']} jobs): "
+              f"{pp['grid_wall_s']:.1f} s wall;"
+              f" one run at a time would take ~{pp['per_run_estimate_s']:.0f} s ({pp['speedup_vs_per_run']:.1f}x)")
     if "graph" in out:
         g = out["graph"]
-        print(f"node graph (lqr, 10 s): processes {g['processes_real_time_factor']:.2f}x, composed "
+        print(f"(d) node graph (lqr, 10 s, lockstep): processes {g['processes_real_time_factor']:.2f}x, composed "
               f"{g['composed_real_time_factor']:.2f}x real time")
     return 0
 
@@ -295,7 +333,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_paper(args: argparse.Namespace) -> int:
     """``fo-quad paper``: the grids, the margins and the report."""
     from .report import write_report
-    from .sweep import controller_margin, grid_runs, progress_bar, run_specs
+    from .sweep import ensemble_specs, ensemble_summary, grid_runs, progress_bar, run_specs
 
     grids = [g.strip().upper() for g in args.grids.split(",") if g.strip()]
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
@@ -306,22 +344,33 @@ def cmd_paper(args: argparse.Namespace) -> int:
     specs = grid_runs(grids)
     overrides = {} if args.duration is None else {"duration": args.duration,
                                                   "window": (0.0, min(30.0, args.duration))}
+    n_ens = args.ensemble if ("D" in grids and args.duration is None) else 0
+    if n_ens == 1 or n_ens < 0:
+        raise ConfigError(f"--ensemble must be 0 or >= 2, got {args.ensemble}")
+    extra = ensemble_specs(n_ens) if n_ens else []
     t0 = time.perf_counter()
-    res, traces = run_specs(specs, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                            overrides=overrides, keep_logs=True, progress=None if args.json else progress_bar)
-    margins = {}
-    if not args.no_margins:
-        for c in ("lqr", "fopid", "rbf_adfobc"):
-            if not args.json:
-                print(f"delay margin of {c} ...", file=sys.stderr, flush=True)
-            m, base, evals = controller_margin(c)
-            margins[c] = {"margin": m, "rmse_tau0": base, "evaluations": len(evals)}
-    obj = write_report(res, traces, margins, args.out, wall_time=time.perf_counter() - t0,
-                       duration=30.0 if args.duration is None else args.duration)
+    mcs = () if args.no_margins else ("lqr", "fopid", "rbf_adfobc")
+    if mcs and not args.json:
+        print("grids" + (", round-off ensemble" if extra else "") + " and delay margins, on the same workers ...",
+              file=sys.stderr, flush=True)
+    out = run_specs(specs + extra, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                    overrides=overrides, keep_logs=True, progress=None if args.json else progress_bar,
+                    margin_controllers=mcs)
+    res, traces = out[0], out[1]
+    found = out[2] if mcs else {}
+    ensemble = ensemble_summary(res, n_ens) if n_ens else None
+    res = {k: v for k, v in res.items() if "@" not in k}
+    traces = {k: v for k, v in traces.items() if "@" not in k}
+    grid_wall = time.perf_counter() - t0
+    obj = write_report(res, traces, found, args.out, wall_time=time.perf_counter() - t0,
+                       duration=30.0 if args.duration is None else args.duration, ensemble=ensemble)
+    obj["sweep_wall_time"] = round(grid_wall, 2)
     if args.json:
         print(json.dumps(obj, default=str))
     else:
-        print(f"report: {Path(args.out) / 'report.md'} ({len(res)} runs, {obj['wall_time']:.1f} s)")
+        print(f"report: {Path(args.out) / 'report.md'} ({len(res)} runs"
+              + (f", {len(extra)} round-off runs" if extra else "") + (", 3 delay margins" if found else "")
+              + f" in {grid_wall:.1f} s)")
         for c in obj["claims"]:
             print(f"  - {c}")
     return 0

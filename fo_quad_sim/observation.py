@@ -12,6 +12,10 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence, Tuple
 
+import numpy as np
+
+from fo_quad_control.jit import jit
+
 __all__ = ["euler_to_quat", "quat_to_euler", "euler_rates_to_body", "body_to_euler_rates", "rotation",
            "encode_state", "decode_state", "observe_state", "observe_reference", "near"]
 
@@ -112,3 +116,74 @@ def observe_reference(ref, prev_yaw: Optional[float] = None):
     return RefSample(pos=tuple(float(v) for v in ref.pos), vel=tuple(float(v) for v in ref.vel),
                      acc=tuple(float(v) for v in ref.acc), jerk=(0.0, 0.0, 0.0), yaw=yaw,
                      yaw_rate=float(ref.yaw_rate))
+
+
+# ---------------------------------------------------------------------------
+# The same round trip for many runs, compiled: every expression repeats the scalar one
+# above operation for operation, so each run comes out bit-identical (test_batch).
+
+def _near1(angle, ref):
+    return angle + _TWO_PI * np.rint((ref - angle) / _TWO_PI)
+
+
+def observe_many_python(x, prev, has_prev, out):
+    """:func:`observe_state` of every column of ``x`` (12, runs) into ``out``."""
+    for r in range(x.shape[1]):
+        phi, theta, psi = x[6, r], x[8, r], x[10, r]
+        # encode_state
+        cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+        cp, sp = math.cos(theta / 2), math.sin(theta / 2)
+        cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+        qx = sr * cp * cy - cr * sp * sy
+        qy = cr * sp * cy + sr * cp * sy
+        qz = cr * cp * sy - sr * sp * cy
+        qw = cr * cp * cy + sr * sp * sy
+        cf, sf = math.cos(phi), math.sin(phi)
+        ct, st = math.cos(theta), math.sin(theta)
+        cps, sps = math.cos(psi), math.sin(psi)
+        r00, r01, r02 = cps * ct, cps * st * sf - sps * cf, cps * st * cf + sps * sf
+        r10, r11, r12 = sps * ct, sps * st * sf + cps * cf, sps * st * cf - cps * sf
+        r20, r21, r22 = -st, ct * sf, ct * cf
+        v0, v1, v2 = x[1, r], x[3, r], x[5, r]
+        b0 = r00 * v0 + r10 * v1 + r20 * v2
+        b1 = r01 * v0 + r11 * v1 + r21 * v2
+        b2 = r02 * v0 + r12 * v1 + r22 * v2
+        dphi, dtheta, dpsi = x[7, r], x[9, r], x[11, r]
+        w0 = dphi - dpsi * st
+        w1 = dtheta * cf + dpsi * ct * sf
+        w2 = -dtheta * sf + dpsi * ct * cf
+        # decode_state
+        ephi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+        v = 2 * (qw * qy - qz * qx)
+        lo = v if v < 1.0 else 1.0               # min(1.0, v), NaN -> 1.0 as Python's min
+        s = lo if lo > -1.0 else -1.0            # max(-1.0, .)
+        eth = math.asin(s)
+        eps_ = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        if has_prev:
+            ephi, eps_ = _near(ephi, prev[6, r]), _near(eps_, prev[10, r])
+        cf, sf = math.cos(ephi), math.sin(ephi)
+        ct, st = math.cos(eth), math.sin(eth)
+        cps, sps = math.cos(eps_), math.sin(eps_)
+        r00, r01, r02 = cps * ct, cps * st * sf - sps * cf, cps * st * cf + sps * sf
+        r10, r11, r12 = sps * ct, sps * st * sf + cps * cf, sps * st * cf - cps * sf
+        r20, r21, r22 = -st, ct * sf, ct * cf
+        tth = math.tan(eth)
+        a = w1 * sf + w2 * cf
+        out[0, r], out[2, r], out[4, r] = x[0, r], x[2, r], x[4, r]
+        out[1, r] = r00 * b0 + r01 * b1 + r02 * b2
+        out[3, r] = r10 * b0 + r11 * b1 + r12 * b2
+        out[5, r] = r20 * b0 + r21 * b1 + r22 * b2
+        out[6, r], out[7, r] = ephi, w0 + a * tth
+        out[8, r], out[9, r] = eth, w1 * cf - w2 * sf
+        out[10, r], out[11, r] = eps_, a / ct
+
+
+_near = jit(_near1)
+observe_many = jit(observe_many_python)
+
+
+def observe_state_batch(x: np.ndarray, prev: Optional[np.ndarray] = None) -> np.ndarray:
+    """:func:`observe_state` of many runs: ``x`` and the result are (12, runs) arrays."""
+    out = np.empty_like(x)
+    observe_many(x, x if prev is None else prev, prev is not None, out)
+    return out

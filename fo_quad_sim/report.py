@@ -177,7 +177,8 @@ def _figures(traces: Dict[str, Any], out: Path) -> List[str]:
 
 
 def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str, Any], out_dir: str | Path,
-                 *, wall_time: float, duration: float = 30.0) -> Dict[str, Any]:
+                 *, wall_time: float, duration: float = 30.0,
+                 ensemble: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
     """Write ``report.md``, one CSV per table, ``results.json`` and the figures; return the JSON object."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -229,6 +230,25 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
                                                                      for v, p in zip(vals, pub)) + " |")
                 rows20.append([f"{pl:g}, {tau:g}", c] + ["" if v is None else v for v in vals])
         _write_csv(out / "table20.csv", ["payload, tau", "law"] + list(U), rows20)
+    if ensemble:
+        n = max(len(e["rmse"]) for e in ensemble.values())
+        off = next(iter(ensemble.values()))["offset_m"]
+        md += ["", "## Round-off sensitivity (grid D)", "",
+               f"Each run {n} times, started k·{off:g} m off in x (k = 0..{n - 1}); k = 0 is the run above. "
+               "The spread is (max − min)/min of the stable RMSEs: the digits beyond it mean nothing.", "",
+               "| payload, τ | law | RMSE min | RMSE max | spread | unstable |", "|---|---|---|---|---|---|"]
+        rows_e = []
+        for pl, tau in CELLS_CD:
+            for c in ("fopid", "lqr", "rbf_adfobc"):
+                e = ensemble.get(f"D/{c}/0.5/{pl:g}/{tau:g}")
+                if e is None:
+                    continue
+                md.append(f"| {pl:g}, {tau:g} | {c} | {_s(e['min'])} | {_s(e['max'])} | "
+                          + ("—" if e["spread"] is None else f"{100 * e['spread']:.2g} %")
+                          + f" | {e['unstable']}/{len(e['rmse'])} |")
+                rows_e.append([f"{pl:g}, {tau:g}", c, e["min"], e["max"], e["spread"], e["unstable"]])
+        _write_csv(out / "roundoff.csv", ["payload, tau", "law", "rmse_min", "rmse_max", "spread", "unstable"],
+                   rows_e)
     verdicts = claims(res, margins)
     md += ["", "## The paper's claims, on our numbers", ""] + [f"- {v}" for v in verdicts]
     figs = _figures(traces, out) if traces else []
@@ -236,5 +256,7 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
         md += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
     (out / "report.md").write_text("\n".join(md) + "\n")
     obj = {"runs": res, "margins": margins, "claims": verdicts, "wall_time": wall_time, "figures": figs}
+    if ensemble:
+        obj["roundoff"] = ensemble
     (out / "results.json").write_text(json.dumps(obj, indent=1, default=str))
     return obj

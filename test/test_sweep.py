@@ -50,6 +50,16 @@ def test_margin_bisection_synthetic(true_margin):
     assert len(calls) <= 12   # bisection, not a scan
     assert delay_margin(lambda tau: False) is None
     assert delay_margin(lambda tau: True, hi=0.3) == pytest.approx(0.3)
+    # Batched rounds: P delays per call, the same answer in far fewer rounds.
+    rounds = []
+
+    def ok_many(taus):
+        rounds.append(list(taus))
+        return [t <= true_margin + 1e-12 for t in taus]
+
+    assert delay_margin(ok_many, resolution=1e-3, hi=0.5, probes=22) == pytest.approx(m, abs=1e-12)
+    assert len(rounds) <= 3 and all(len(r) <= 22 for r in rounds)
+    assert all(b > a for r in rounds for a, b in zip(r, r[1:]))   # increasing, no repeats
 
 
 def test_lqr_margin_is_the_cliff(capsys):
@@ -70,3 +80,18 @@ def test_dask_matches_local():
     assert set(local) == set(remote)
     for k in local:
         assert remote[k]["rmse"] == local[k]["rmse"] and remote[k]["u_rms"] == local[k]["u_rms"]
+
+
+def test_roundoff_ensemble_specs_and_summary():
+    from fo_quad_sim.sweep import ensemble_specs, ensemble_summary
+
+    extra = ensemble_specs(3)
+    assert len(extra) == 12 * 2 and len({s.key for s in extra}) == 24
+    assert all("@" in s.key and s.scenario().initial_position[0] == s.offset > 0 for s in extra)
+    res = {sp.key: {"rmse": 1.0} for sp in grid_runs("D")}
+    res.update({sp.key: {"rmse": None if sp.controller == "lqr" else 1.0 + sp.offset * 1e9 / 10} for sp in extra})
+    summ = ensemble_summary(res, 3)
+    fopid = summ["D/fopid/0.5/2/0.05"]
+    assert fopid["rmse"] == [1.0, 1.1, 1.2] and fopid["unstable"] == 0
+    assert fopid["spread"] == pytest.approx(0.2)
+    assert summ["D/lqr/0.5/2/0.05"]["unstable"] == 2 and summ["D/lqr/0.5/2/0.05"]["spread"] is None

@@ -1,0 +1,136 @@
+"""The batched runner against the per-run runner: same numbers, bit for bit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fo_quad_sim.batch import BatchError, simulate_batch, simulate_many
+from fo_quad_sim.runner import simulate
+from fo_quad_sim.scenario import Scenario
+
+
+def test_compiled_plant_observation_inversion_equal_the_scalar_code():
+    from fo_quad_control.inversion import InversionConfig, invert, invert_batch
+    from fo_quad_sim.dynamics import rk4_many, rk4_step
+    from fo_quad_sim.observation import observe_state, observe_state_batch
+    from fo_quad_sim.params import NOMINAL as P
+
+    rng = np.random.default_rng(7)
+    n = 500
+    x = rng.normal(0, 2, (12, n))
+    u = rng.normal(0, 5, (4, n))
+    d3 = rng.normal(0, 3, n)
+    out = np.empty_like(x)
+    rk4_many(x, u, d3, P.m, P.g, P.Ix, P.Iy, P.Iz, 1e-3, out)
+    for r in range(n):
+        ref = rk4_step(x[:, r].tolist(), u[:, r].tolist(), [0.0, 0.0, d3[r], 0.0, 0.0, 0.0], P, 1e-3)
+        assert out[:, r].tolist() == ref
+    prev = x + rng.normal(0, 0.1, x.shape)
+    obs = observe_state_batch(x, prev)
+    for r in range(n):
+        assert obs[:, r].tolist() == observe_state(x[:, r].tolist(), prev[:, r].tolist())
+    # Inversion, with the corner cases: non-finite, tiny thrust, clipped arguments.
+    ux, uy, uz = rng.normal(0, 8, n), rng.normal(0, 8, n), rng.normal(15, 10, n)
+    uz[:5] = [np.nan, np.inf, 0.0, 1e-12, -3.0]
+    ux[5:8] = [1e3, -1e3, np.nan]
+    phi, th, psi = rng.normal(0, 0.5, n), rng.normal(0, 0.5, n), rng.normal(0, 3, n)
+    for cfg in (InversionConfig(), InversionConfig(max_tilt=0.6, u1_min=0.0, u1_max=30.0)):
+        u1, pd, td, clip = invert_batch(ux, uy, uz, phi, th, psi, cfg)
+        for r in range(n):
+            ref = invert(ux[r], uy[r], uz[r], phi[r], th[r], psi[r], cfg)
+            got = (u1[r], pd[r], td[r], bool(clip[r]))
+            assert np.array_equal(np.array(got[:3]), np.array(ref[:3]), equal_nan=True) and got[3] == ref.clipped
+
+
+def test_compiled_rbf_kernel_equals_interpreted():
+    from fo_quad_control import rbf_kernel as rk
+
+    rng = np.random.default_rng(11)
+    m = 60
+    c = np.abs(rng.normal(1.0, 0.5, (len(rk.C_ROWS), m)))
+    for i, name in enumerate(rk.C_ROWS):
+        if name in ("compensator", "nominal_coords", "rho_term", "bounded"):
+            c[i] = rng.integers(0, 2, m)
+    c[rk.C_ROWS.index("nodes")] = 5
+    c[rk.C_ROWS.index("substeps")] = 10
+    c[rk.C_ROWS.index("hstep")] = 1e-4
+    c[rk.C_ROWS.index("hi2")] += 2.0
+    centers, w2 = np.tile(np.linspace(-2, 2, 5)[:, None], (1, m)), np.full((5, m), 4.0)
+    st0, held = rng.normal(0, 1, (7, m)), rng.normal(0, 1, (4, m))
+    a_st, b_st = st0.copy(), st0.copy()
+    a_out, b_out = np.empty((5, m)), np.empty((5, m))
+    rk.step_kernel(c, centers, w2, a_st, held, a_out)
+    rk.step_python(c, centers, w2, b_st, held, b_out)
+    assert rk.COMPILED
+    assert np.array_equal(a_st, b_st) and np.array_equal(a_out, b_out)
+
+
+CELLS = [  # controller, beta, payload, tau, initial yaw, gains
+    ("lqr", 0.5, 2.0, 0.05, 0.0, {}),
+    ("lqr", 0.5, 4.0, 0.10, 0.0, {}),
+    ("fopid", 0.5, 2.0, 0.05, math.pi, {}),
+    ("fopid", 0.5, 0.0, 0.0, math.pi, {}),
+    ("rbf_adfobc", 0.5, 2.0, 0.05, 0.0, {}),
+    ("rbf_adfobc", -0.5, 0.0, 0.10, 0.0, {}),
+    ("rbf_adfobc", 0.0, 4.0, 0.0, 0.0, {}),
+    ("rbf_adfobc", 0.9, 6.0, 0.0, 0.0, {}),
+    ("rbf_adfobc", 0.5, 0.0, 0.0, 0.0, {"variant": "paper"}),       # diverges within milliseconds
+    ("rbf_adfobc", 0.1, 2.0, 0.0, 0.0, {"per_channel": {"z": {"c1": 3.0}}}),
+]
+
+
+@pytest.fixture(scope="module")
+def pair():
+    scs = [Scenario(controller=c, beta=b, payload=pl, tau=tau, initial_yaw=y, gains=g, duration=2.0,
+                    window=(0.0, 2.0)) for c, b, pl, tau, y, g in CELLS]
+    return scs, simulate_batch(scs), [simulate(sc) for sc in scs]
+
+
+def test_batched_logs_equal_per_run_bit_for_bit(pair):
+    _, batched, single = pair
+    for b, s in zip(batched, single):
+        assert b.stable == s.stable and b.fail_step == s.fail_step and b.cause == s.cause
+        assert len(b.t) == len(s.t)
+        for name in ("t", "x", "ref", "u", "setpoint"):
+            assert np.array_equal(getattr(b, name), getattr(s, name)), (b.scenario.controller, name)
+        if np.isfinite(s.final_state).all():
+            assert np.array_equal(b.final_state, s.final_state)
+        else:   # the scalar plant turns an inf inside math.sin into an all-NaN state
+            assert not np.isfinite(b.final_state).all()
+        assert b.clip_steps == s.clip_steps
+
+
+def test_batched_metrics_equal_per_run(pair):
+    _, batched, single = pair
+    for b, s in zip(batched, single):
+        sb, ss = b.summary(), s.summary()
+        assert sb == ss
+    # The grid is not trivial: stable and unstable runs, different numbers.
+    stable = [s.summary()["rmse"] for s in single if s.stable]
+    assert len(stable) == len(CELLS) - 1 and len(set(stable)) == len(stable)
+    assert not single[8].stable and single[8].fail_step < 100
+
+
+def test_a_run_alone_equals_the_same_run_in_a_batch(pair):
+    scs, batched, _ = pair
+    alone = simulate_batch([scs[5]])[0]
+    assert np.array_equal(alone.x, batched[5].x) and np.array_equal(alone.u, batched[5].u)
+
+
+def test_simulate_many_batches_what_it_can_and_runs_the_rest_alone():
+    base = dict(controller="lqr", duration=0.5, window=(0.0, 0.5))
+    scs = [Scenario(payload=2.0, **base),
+           Scenario(payload=2.0, disturbances=({"kind": "gust", "channel": 1, "rms": 0.5, "seed": 3},), **base),
+           Scenario(payload=4.0, dt=5e-4, control_dt=1e-3, **base),
+           Scenario(payload=4.0, **base)]
+    many = simulate_many(scs)
+    for m, sc in zip(many, scs):
+        assert m.scenario is sc
+        assert m.summary() == simulate(sc).summary()
+
+
+def test_batch_refuses_runs_that_cannot_share_a_time_grid():
+    scs = [Scenario(controller="lqr", duration=0.1), Scenario(controller="lqr", duration=0.2)]
+    with pytest.raises(BatchError, match="duration"):
+        simulate_batch(scs)
