@@ -88,7 +88,7 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
 
         def _on_plant(self, msg):
             if json.loads(msg.data).get("state") in ("done", "error"):
-                self.finish(0)
+                self.finish(0, flush=True)
 
         def _on_odom(self, msg):
             ns = stamp_to_ns(msg.header.stamp)

@@ -77,37 +77,14 @@ class InversionResult(NamedTuple):
 def invert(ux: float, uy: float, uz: float, phi: float, theta: float, psi: float,
            cfg: InversionConfig) -> InversionResult:
     """Apply Eq. 15 with clipping; ``psi`` is the yaw chosen by ``cfg.yaw_source``."""
-    clipped = False
-    cphi = math.cos(phi)
-    den = math.cos(theta) * cphi
-    if abs(den) < _EPS or not math.isfinite(uz):
-        u1 = 0.0 if not math.isfinite(uz) else uz / math.copysign(_EPS, den)
-    else:
-        u1 = uz / den
-    if u1 != u1:
-        u1, clipped = 0.0, True
-    elif u1 < cfg._lo:
-        u1, clipped = cfg._lo, True
-    elif u1 > cfg._hi:
-        u1, clipped = cfg._hi, True
-    lim = math.sin(cfg.max_tilt)
-    spsi, cpsi = math.sin(psi), math.cos(psi)
-    if abs(u1) < _EPS:
-        return InversionResult(u1, 0.0, 0.0, True)
-    arg_phi = (ux * spsi - uy * cpsi) / u1
-    if not (-lim <= arg_phi <= lim):
-        arg_phi = max(-lim, min(lim, arg_phi)) if math.isfinite(arg_phi) else 0.0
-        clipped = True
-    den_t = u1 * cphi * cpsi
-    arg_th = (ux - u1 * math.sin(phi) * spsi) / den_t if abs(den_t) > _EPS else math.copysign(lim, ux)
-    if not (-lim <= arg_th <= lim):
-        arg_th = max(-lim, min(lim, arg_th)) if math.isfinite(arg_th) else 0.0
-        clipped = True
-    return InversionResult(u1, math.asin(arg_phi), math.asin(arg_th), clipped)
+    return InversionResult(*_invert1(ux, uy, uz, phi, theta, psi, cfg._lo, cfg._hi, cfg.max_tilt))
 
 
 def _invert1(ux, uy, uz, phi, theta, psi, lo, hi, max_tilt):
-    """:func:`invert` on plain floats (compiled below); returns (u1, phi_d, theta_d, clipped)."""
+    """Eq. 15 on plain floats: (u1, phi_d, theta_d, clipped).
+
+    :func:`invert` calls it as it is; :func:`invert_batch` calls it compiled, once per run.
+    """
     clipped = False
     cphi = math.cos(phi)
     den = math.cos(theta) * cphi

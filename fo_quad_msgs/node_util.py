@@ -170,16 +170,27 @@ class FoQuadNode:
     def finish(self, code: int = 0, *, flush: bool = False) -> None:
         """Mark the node done; ``run_node`` returns ``code``.
 
-        ``flush`` waits (up to 2 s) until every subscriber acknowledged the last
-        status, so a final ``done``/``error`` is not lost when the process exits.
+        ``flush`` waits (up to 2 s in all) until every subscriber acknowledged what each
+        of the node's publishers sent last, so neither a final ``done``/``error`` nor the
+        last step's command or diagnostics is lost when the process exits.
         """
         if flush:
+            import time as _time
+
             from rclpy.duration import Duration
 
-            try:
-                self._status_pub.wait_for_all_acked(Duration(seconds=2.0))
-            except Exception:  # pragma: no cover - best effort
-                pass
+            end = _time.monotonic() + 2.0
+            pubs = list(getattr(self, "publishers", ()))
+            if self._status_pub not in pubs:
+                pubs.append(self._status_pub)
+            for pub in pubs:
+                left = end - _time.monotonic()
+                if left <= 0:
+                    break
+                try:
+                    pub.wait_for_all_acked(Duration(seconds=left))
+                except Exception:  # pragma: no cover - best effort
+                    pass
         self.exit_code = code
         self.finished = True
         fut = getattr(self, "done_future", None)

@@ -283,6 +283,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             att.step(t, x, cmd.setpoint)
         per = (time.perf_counter() - t0) / len(states) * 1e6
         runs = [g.scenario(duration=secs, window=(0.0, secs)) for g in unique.values() if g.controller == name]
+        simulate_batch([r.with_(duration=0.05, window=(0.0, 0.05)) for r in runs[:2]])   # warm caches, compile
         t0 = time.perf_counter()
         simulate(runs[0])
         single = n_steps / (time.perf_counter() - t0)
@@ -294,11 +295,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                     "batch_runs": len(runs), "batched_run_steps_per_s": round(batched),
                                     "batched_speedup": round(batched / single, 2)}
     if not args.no_paper:
+        from .sweep import ensemble_specs
+
         t0 = time.perf_counter()
-        res, _ = run_specs(grid, jobs=2)
+        run_specs(grid, jobs=2)
         wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_specs(grid + ensemble_specs(8), jobs=2, margin_controllers=("lqr", "fopid", "rbf_adfobc"))
+        full = time.perf_counter() - t0
         per_run = sum(30.0 * 1e3 / out["controllers"][c]["single_steps_per_s"] for c, *_ in unique)
         out["paper"] = {"runs": len(unique), "grid_wall_s": round(wall, 1), "jobs": 2,
+                        "with_margins_and_ensemble_wall_s": round(full, 1),
                         "per_run_estimate_s": round(per_run, 1), "speedup_vs_per_run": round(per_run / wall, 2)}
     if not args.no_graph:
         import io
@@ -322,7 +329,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         pp = out["paper"]
         print(f"(c) fo-quad paper grids A-D ({pp['runs']} runs x 30 s, {pp['jobs']} jobs): "
               f"{pp['grid_wall_s']:.1f} s wall;"
-              f" one run at a time would take ~{pp['per_run_estimate_s']:.0f} s ({pp['speedup_vs_per_run']:.1f}x)")
+              f" one run at a time would take ~{pp['per_run_estimate_s']:.0f} s ({pp['speedup_vs_per_run']:.1f}x);\n"
+              f"    with the 3 delay margins and the 84-run round-off ensemble (the `paper` default): "
+              f"{pp['with_margins_and_ensemble_wall_s']:.1f} s")
     if "graph" in out:
         g = out["graph"]
         print(f"(d) node graph (lqr, 10 s, lockstep): processes {g['processes_real_time_factor']:.2f}x, composed "

@@ -126,6 +126,19 @@ def _near1(angle, ref):
     return angle + _TWO_PI * np.rint((ref - angle) / _TWO_PI)
 
 
+def _rot1(phi, theta, psi):
+    """:func:`rotation` as nine floats (row by row)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
+            sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
+            -st, ct * sf, ct * cf)
+
+
+_rot = jit(_rot1)
+
+
 def observe_many_python(x, prev, has_prev, out):
     """:func:`observe_state` of every column of ``x`` (12, runs) into ``out``."""
     for r in range(x.shape[1]):
@@ -138,12 +151,9 @@ def observe_many_python(x, prev, has_prev, out):
         qy = cr * sp * cy + sr * cp * sy
         qz = cr * cp * sy - sr * sp * cy
         qw = cr * cp * cy + sr * sp * sy
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rot(phi, theta, psi)
         cf, sf = math.cos(phi), math.sin(phi)
         ct, st = math.cos(theta), math.sin(theta)
-        cps, sps = math.cos(psi), math.sin(psi)
-        r00, r01, r02 = cps * ct, cps * st * sf - sps * cf, cps * st * cf + sps * sf
-        r10, r11, r12 = sps * ct, sps * st * sf + cps * cf, sps * st * cf - cps * sf
-        r20, r21, r22 = -st, ct * sf, ct * cf
         v0, v1, v2 = x[1, r], x[3, r], x[5, r]
         b0 = r00 * v0 + r10 * v1 + r20 * v2
         b1 = r01 * v0 + r11 * v1 + r21 * v2
@@ -161,12 +171,9 @@ def observe_many_python(x, prev, has_prev, out):
         eps_ = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
         if has_prev:
             ephi, eps_ = _near(ephi, prev[6, r]), _near(eps_, prev[10, r])
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rot(ephi, eth, eps_)
         cf, sf = math.cos(ephi), math.sin(ephi)
-        ct, st = math.cos(eth), math.sin(eth)
-        cps, sps = math.cos(eps_), math.sin(eps_)
-        r00, r01, r02 = cps * ct, cps * st * sf - sps * cf, cps * st * cf + sps * sf
-        r10, r11, r12 = sps * ct, sps * st * sf + cps * cf, sps * st * cf - cps * sf
-        r20, r21, r22 = -st, ct * sf, ct * cf
+        ct = math.cos(eth)
         tth = math.tan(eth)
         a = w1 * sf + w2 * cf
         out[0, r], out[2, r], out[4, r] = x[0, r], x[2, r], x[4, r]

@@ -86,7 +86,7 @@ def ReferenceNode(**kwargs):  # noqa: N802
         def _on_plant(self, msg):
             st = json.loads(msg.data)
             if st.get("state") in ("done", "error"):
-                self.finish(0)
+                self.finish(0, flush=True)
 
     return _Reference()
 
