@@ -9,9 +9,8 @@ Parameters: ``controller``, every law's gains as ``<law>.<field>``, ``beta``,
 
 from __future__ import annotations
 
-import json
 import sys
-from typing import Any, Dict, List, Optional
+from typing import List, Optional
 
 from fo_quad_msgs.node_util import declare, run_node
 
@@ -21,14 +20,13 @@ __all__ = ["AttitudeControllerNode", "main"]
 def AttitudeControllerNode(**kwargs):  # noqa: N802
     """Build the attitude controller node."""
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-    from nav_msgs.msg import Odometry
     from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
     from fo_quad_control.contract import AttitudeSetpoint, make_controllers
     from fo_quad_control.inversion import InversionConfig
     from fo_quad_msgs.contract import NODES
-    from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state, stamp_to_ns
+    from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state
     from fo_quad_msgs.qos import profile
     from fo_quad_sim.params import NOMINAL
     from fo_quad_sim.scenario import Scenario
@@ -51,25 +49,12 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
             self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/attitude", profile("control"))
             self.watch_ready("cmd/torque", self.pub_torque)
             self.watch_ready("diagnostics/attitude", self.pub_diag)
-            self.odom: Dict[int, Any] = {}
-            self.sps: Dict[int, Any] = {}
             self.prev_x = None
-            self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
-            self.create_subscription(Vector3Stamped, "cmd/attitude", self._on_sp, profile("control"))
-            self.watch_subscription("odom")
-            self.watch_subscription("cmd/attitude")
-            self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
+            self.pair_inputs(Vector3Stamped, "cmd/attitude")
             # Messages are reused: publish() serializes at once.
             self._msgs = (WrenchStamped(), Float64MultiArray(), MultiArrayDimension)
             self._msgs[0].header.frame_id = "base_link"
             self.publish_status(**self.status_fields())
-            self.create_timer(0.02, self._tick)
-
-        def extra_values(self):
-            return dict(self.extra)
-
-        def set_extra_values(self, values):
-            self.extra = dict(values)
 
         def _build_law(self, name, gains, extra=None):
             e = extra or self.extra
@@ -82,29 +67,9 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
                                       overrides=g)
             return att
 
-        def _tick(self):
-            if not self._status.get("ready") and self.publishers_matched():
-                self.publish_status(ready=True)
-
-        def _on_plant(self, msg):
-            if json.loads(msg.data).get("state") in ("done", "error"):
-                self.finish(0, flush=True)
-
-        def _on_odom(self, msg):
-            ns = stamp_to_ns(msg.header.stamp)
-            self.odom[ns] = msg
-            self._try(ns)
-
-        def _on_sp(self, msg):
-            ns = stamp_to_ns(msg.header.stamp)
-            self.sps[ns] = msg
-            self._try(ns)
-
-        def _try(self, ns):
-            if ns not in self.odom or ns not in self.sps:
-                return
-            x = odometry_to_state(self.odom.pop(ns), self.prev_x)
-            v = self.sps.pop(ns).vector
+        def on_pair(self, ns, odom, sp_msg):
+            x = odometry_to_state(odom, self.prev_x)
+            v = sp_msg.vector
             sp = AttitudeSetpoint(v.x, v.y, v.z)
             self.prev_x = x
             t = ns_to_s(ns)
@@ -114,11 +79,8 @@ def AttitudeControllerNode(**kwargs):  # noqa: N802
             m, d, dim = self._msgs
             ns_to_stamp(ns, m.header.stamp)
             m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z = (float(s) for s in u)
-            diag = dict(self.law.internals())
-            diag["t"] = t
-            diag["law"] = float(sorted(self.gains).index(self.law_name))
             self.pub_torque.publish(m)
-            self.pub_diag.publish(fill_diagnostics(diag, d, dim))
+            self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
             self.steps += 1
 
     return _Attitude()

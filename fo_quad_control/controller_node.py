@@ -107,12 +107,62 @@ class ControllerNodeMixin(FoQuadNode):
         self.get_logger().info(f"controller {old} -> {name} at t={t:.6g} s")
         self.publish_status(**self.status_fields())
 
-    # hooks for loop-specific parameters
+    # loop-specific parameters (``self.extra``, declared by the node's ``extra`` callback)
     def extra_values(self) -> Dict[str, Any]:
-        return {}
+        return dict(getattr(self, "extra", {}))
 
     def set_extra_values(self, values: Dict[str, Any]) -> None:
-        pass
+        self.extra = dict(values)
+
+    # the plumbing both loops share
+    def pair_inputs(self, second_type, second_topic: str) -> None:
+        """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
+        both messages of a control step (same stamp) are in, in whichever order they came.
+        """
+        from nav_msgs.msg import Odometry
+        from std_msgs.msg import String
+
+        from fo_quad_msgs.convert import stamp_to_ns
+        from fo_quad_msgs.qos import profile
+
+        waiting: Dict[str, Dict[int, Any]] = {"odom": {}, second_topic: {}}
+        other = {"odom": second_topic, second_topic: "odom"}
+
+        def make_cb(topic):
+            def cb(msg):
+                ns = stamp_to_ns(msg.header.stamp)
+                mine, theirs = waiting[topic], waiting[other[topic]]
+                if ns in theirs:
+                    pair = {topic: msg, other[topic]: theirs.pop(ns)}
+                    self.on_pair(ns, pair["odom"], pair[second_topic])
+                else:
+                    mine[ns] = msg
+            return cb
+
+        self.create_subscription(Odometry, "odom", make_cb("odom"), profile("control"))
+        self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))
+        self.watch_subscription("odom")
+        self.watch_subscription(second_topic)
+        self.create_subscription(String, "status/plant", self._on_plant_status, profile("latched"))
+        self.create_timer(0.02, self._ready_tick)
+
+    def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _ready_tick(self) -> None:
+        if not self._status.get("ready") and self.publishers_matched():
+            self.publish_status(ready=True)
+
+    def _on_plant_status(self, msg) -> None:
+        if json.loads(msg.data).get("state") in ("done", "error"):
+            self.finish(0, flush=True)
+
+    def diagnostics(self, t: float) -> Dict[str, float]:
+        """The law's internals plus the step time and the active law's index."""
+        diag = dict(self.law.internals())
+        diag["t"] = t
+        diag["law"] = float(sorted(self.gains).index(self.law_name))
+        return diag
 
 
 def finite_or_none(v: float) -> Optional[float]:

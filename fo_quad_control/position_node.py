@@ -10,9 +10,8 @@ every law's gains as ``<law>.<field>``, ``yaw_source``, ``max_tilt``, ``u1_min``
 
 from __future__ import annotations
 
-import json
 import sys
-from typing import Any, Dict, List, Optional
+from typing import List, Optional
 
 from fo_quad_msgs.node_util import declare, run_node
 
@@ -22,16 +21,15 @@ __all__ = ["PositionControllerNode", "main"]
 def PositionControllerNode(**kwargs):  # noqa: N802
     """Build the position controller node."""
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-    from nav_msgs.msg import Odometry
     from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     from fo_quad_control.contract import make_controllers
     from fo_quad_control.inversion import InversionConfig
     from fo_quad_msgs.contract import NODES
     from fo_quad_msgs.convert import (fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state,
-                                      reference_from_msg, stamp_to_ns)
+                                      reference_from_msg)
     from fo_quad_msgs.qos import profile
     from fo_quad_sim.params import NOMINAL
     from fo_quad_sim.scenario import Scenario
@@ -62,27 +60,14 @@ def PositionControllerNode(**kwargs):  # noqa: N802
             for t, p in (("cmd/thrust", self.pub_thrust), ("cmd/attitude", self.pub_att),
                          ("diagnostics/position", self.pub_diag)):
                 self.watch_ready(t, p)
-            self.odom: Dict[int, Any] = {}
-            self.refs: Dict[int, Any] = {}
             self.prev_x = None
             self.prev_yaw = None
-            self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
-            self.create_subscription(MultiDOFJointTrajectory, "reference", self._on_ref, profile("control"))
-            self.watch_subscription("odom")
-            self.watch_subscription("reference")
-            self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
+            self.pair_inputs(MultiDOFJointTrajectory, "reference")
             # Messages are reused: publish() serializes at once.
             self._msgs = (WrenchStamped(), Vector3Stamped(), Float64MultiArray(), MultiArrayDimension)
             self._msgs[0].header.frame_id = "base_link"
             self._msgs[1].header.frame_id = "world"
             self.publish_status(**self.status_fields())
-            self.create_timer(0.02, self._tick)
-
-        def extra_values(self):
-            return dict(self.extra)
-
-        def set_extra_values(self, values):
-            self.extra = dict(values)
 
         def _build_law(self, name, gains, extra=None):
             e = extra or self.extra
@@ -98,29 +83,9 @@ def PositionControllerNode(**kwargs):  # noqa: N802
             pos, _ = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=inv, overrides=g)
             return pos
 
-        def _tick(self):
-            if not self._status.get("ready") and self.publishers_matched():
-                self.publish_status(ready=True)
-
-        def _on_plant(self, msg):
-            if json.loads(msg.data).get("state") in ("done", "error"):
-                self.finish(0, flush=True)
-
-        def _on_odom(self, msg):
-            ns = stamp_to_ns(msg.header.stamp)
-            self.odom[ns] = msg
-            self._try(ns)
-
-        def _on_ref(self, msg):
-            ns = stamp_to_ns(msg.header.stamp)
-            self.refs[ns] = msg
-            self._try(ns)
-
-        def _try(self, ns):
-            if ns not in self.odom or ns not in self.refs:
-                return
-            x = odometry_to_state(self.odom.pop(ns), self.prev_x)
-            ref = reference_from_msg(self.refs.pop(ns), self.prev_yaw)
+        def on_pair(self, ns, odom, ref_msg):
+            x = odometry_to_state(odom, self.prev_x)
+            ref = reference_from_msg(ref_msg, self.prev_yaw)
             self.prev_x, self.prev_yaw = x, ref.yaw
             t = ns_to_s(ns)
             self.apply_pending(t, x, ref)
@@ -131,12 +96,9 @@ def PositionControllerNode(**kwargs):  # noqa: N802
             m.wrench.force.z = float(cmd.u1)
             ns_to_stamp(ns, a.header.stamp)
             a.vector.x, a.vector.y, a.vector.z = (float(s) for s in cmd.setpoint)
-            diag = dict(self.law.internals())
-            diag["t"] = t
-            diag["law"] = float(sorted(self.gains).index(self.law_name))
             self.pub_thrust.publish(m)
             self.pub_att.publish(a)
-            self.pub_diag.publish(fill_diagnostics(diag, d, dim))
+            self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
             self.steps += 1
 
     return _Position()

@@ -217,7 +217,7 @@ def simulate_many(scenarios: Sequence[Scenario], *, max_batch: Optional[int] = N
         size = max_batch or len(idx)
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
-            if key[0] == "alone":
+            if key[0] == "alone" or len(part) == 1:   # one run: the scalar loop is faster, same numbers
                 logs = [simulate(scs[part[0]])]
             else:
                 logs = simulate_batch([scs[i] for i in part], progress=progress)

@@ -88,11 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--ensemble", type=int, default=8, metavar="N",
                     help="round-off sensitivity: grid D N times, starts 1e-9 m apart (0: skip; default 8)")
     pp.add_argument("--json", action="store_true", help="print results.json to stdout")
-    mg = sub.add_parser("margin", help="delay margin by bisection on the thrust-path delay (1 ms)")
+    mg = sub.add_parser("margin", help="delay margin on the thrust-path delay, to 1 ms (batched multisection)")
     mg.add_argument("--controller", required=True)
     mg.add_argument("--beta", type=float, default=0.5)
     mg.add_argument("--payload", type=float, default=2.0)
     mg.add_argument("--factor", type=float, default=2.0, help="allowed RMSE growth over tau = 0")
+    mg.add_argument("--probes", type=int, default=22,
+                    help="delays run together per round (1: plain bisection, one run at a time)")
     mg.add_argument("--json", action="store_true")
     so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
@@ -374,6 +376,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     obj = write_report(res, traces, found, args.out, wall_time=time.perf_counter() - t0,
                        duration=30.0 if args.duration is None else args.duration, ensemble=ensemble)
     obj["sweep_wall_time"] = round(grid_wall, 2)
+    (Path(args.out) / "results.json").write_text(json.dumps(obj, indent=1, default=str))  # what --json prints
     if args.json:
         print(json.dumps(obj, default=str))
     else:
@@ -390,8 +393,10 @@ def cmd_margin(args: argparse.Namespace) -> int:
     from .sweep import controller_margin
 
     log = (lambda m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
+    if args.probes < 1:
+        raise ConfigError(f"--probes must be >= 1, got {args.probes}")
     m, base, evals = controller_margin(args.controller, beta=args.beta, payload=args.payload,
-                                       factor=args.factor, log=log)
+                                       factor=args.factor, probes=args.probes, log=log)
     out = {"controller": args.controller, "beta": args.beta, "payload": args.payload, "factor": args.factor,
            "margin": m, "rmse_tau0": base, "evaluations": len(evals)}
     if args.json:

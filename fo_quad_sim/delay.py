@@ -32,6 +32,9 @@ def delay_steps(tau: float, dt: float, *, name: str = "tau") -> int:
     if tau < 0:
         raise ValueError(f"{name} must be >= 0 s, got {tau!r}")
     ratio = tau / dt
+    if not ratio < 1e15:
+        raise ValueError(f"{name} = {tau!r} s is too long for the plant step dt = {dt!r} s "
+                         f"(tau/dt = {ratio:.3g} steps)")
     n = round(ratio)
     if abs(ratio - n) > _TOL * max(1.0, ratio):
         raise ValueError(

@@ -132,6 +132,8 @@ class Scenario:
         dt = _num("dt", self.dt)
         if dt <= 0:
             raise ConfigError(f"scenario.dt must be > 0 s, got {self.dt!r}")
+        if dt > 1.0:
+            raise ConfigError(f"scenario.dt must be <= 1 s, got {self.dt!r}")
         if abs(dt * 1e9 - round(dt * 1e9)) > 1e-3 or dt < 1e-6:
             raise ConfigError(f"scenario.dt must be a whole number of nanoseconds >= 1 us, got {self.dt!r}")
         at[0] = "control_dt"

@@ -45,7 +45,7 @@ class RunSpec:
         if self.offset:
             overrides.setdefault("initial_position", (self.offset, 0.0, 0.0))
         return Scenario(controller=self.controller, beta=self.beta, payload=self.payload, tau=self.tau,
-                        initial_yaw=START_YAW[self.controller], **overrides)
+                        initial_yaw=START_YAW.get(self.controller, 0.0), **overrides)
 
 
 def grid_runs(grids: Iterable[str] = "ABCD", betas: Sequence[float] = BETAS) -> List[RunSpec]:

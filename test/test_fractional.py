@@ -82,7 +82,7 @@ def test_bad_order_rejected():
         Oustaloup(0.5, 0.0)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(beta=st.floats(-0.95, 0.95).filter(lambda b: abs(b) > 1e-3),
        a=st.floats(-5, 5), b=st.floats(-5, 5), seed=st.integers(0, 2 ** 16))
 def test_linearity(beta, a, b, seed):

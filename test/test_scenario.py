@@ -87,7 +87,7 @@ _values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(al
                     st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(data=st.dictionaries(st.sampled_from(
     ["controller", "beta", "payload", "tau", "dt", "control_dt", "duration", "trajectory",
      "initial_yaw", "max_tilt", "u1_min", "u1_max", "window", "seed", "plant", "gains",
@@ -99,7 +99,15 @@ def test_fuzz_only_config_error(data):
         pass
 
 
-@settings(max_examples=300, deadline=None)
+@pytest.mark.parametrize("data", [{"dt": 1.797693134862316e+299}, {"control_dt": 1.7e308, "dt": 1e-6},
+                                  {"tau": 1.7e308}, {"dt": 2.0}])
+def test_huge_steps_and_delays_are_config_errors(data):
+    # Found by the fuzz above with a random seed: dt * 1e9 overflowed round().
+    with pytest.raises(ConfigError):
+        scenario_from_mapping(data)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(name=st.sampled_from(["lqr", "fopid", "rbf_adfobc"]),
        data=st.dictionaries(st.sampled_from(
            ["q", "r", "kp", "ki", "kd", "lam", "mu", "n", "wb", "wh", "gravity_ff", "setpoint_rate",
