@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
-from .jit import COMPILED, jit
+from .jit import compiled, jit
 
-__all__ = ["C_ROWS", "OUT_ROWS", "step_kernel", "step_python", "COMPILED"]
+__all__ = ["C_ROWS", "OUT_ROWS", "step_kernel", "step_python", "compiled", "warm_up"]
 
 C_ROWS = ("J", "nc1", "nc2", "hb1", "hb2", "g1", "g3", "nu1", "nu2", "nu3", "gamma2", "ng2", "h", "eps",
           "tau_hat", "tc", "leak", "m2t", "p4t", "gz", "gc", "lo2", "hi2", "loy", "hiy", "loz", "hiz",

@@ -427,7 +427,10 @@ def cmd_soak(args: argparse.Namespace) -> int:
     from .bringup import run_graph
     from .scenario import Scenario
 
-    sc = Scenario(controller=args.controller, duration=args.duration)
+    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
+    # follows the reference (a soak is about the plumbing, not about a 100 m box).
+    sc = Scenario(controller=args.controller, duration=args.duration,
+                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     tmp = tempfile.mkdtemp(prefix="fo_quad_soak_")
     samples: Dict[str, list] = {}
     stop = threading.Event()
@@ -473,7 +476,10 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     from .bringup import run_graph
     from .scenario import Scenario
 
-    sc = Scenario(controller=args.controller, duration=args.duration)
+    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
+    # follows the reference (a soak is about the plumbing, not about a 100 m box).
+    sc = Scenario(controller=args.controller, duration=args.duration,
+                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
     for label, compose in (("processes", False), ("composed", True)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")

@@ -183,7 +183,9 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md = ["# fo_quad reproduction of the paper's tables", "",
-          f"{len(res)} runs, {wall_time:.1f} s wall. Cells show ours (paper, difference) where the paper "
+          f"{len(res)} runs" + (f", {sum(len(e['rmse']) - 1 for e in ensemble.values())} round-off runs"
+                                if ensemble else "") + (f", {len(margins)} delay-margin searches" if margins else "")
+          + f": {wall_time:.1f} s wall. Cells show ours (paper, difference) where the paper "
           "publishes the value; Tables 8–17 are withheld from our copy and show ours only. "
           f"Helix, {duration:g} s, 1 ms plant and control steps, RMSE over 0–{min(30.0, duration):g} s; "
           "LQR starts at yaw 0, "

@@ -43,6 +43,18 @@ def test_compiled_plant_observation_inversion_equal_the_scalar_code():
             assert np.array_equal(np.array(got[:3]), np.array(ref[:3]), equal_nan=True) and got[3] == ref.clipped
 
 
+def test_numba_is_loaded_only_by_processes_that_compile():
+    import subprocess
+    import sys
+
+    code = ("import sys, fo_quad_sim.plant, fo_quad_sim.observation, fo_quad_control.lqr, fo_quad_control.fopid;"
+            "from fo_quad_sim.runner import simulate; from fo_quad_sim.scenario import Scenario;"
+            "simulate(Scenario(controller='lqr', duration=0.05)); a = 'numba' in sys.modules;"
+            "simulate(Scenario(controller='rbf_adfobc', duration=0.05)); print(a, 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "True"]
+
+
 def test_compiled_rbf_kernel_equals_interpreted():
     from fo_quad_control import rbf_kernel as rk
 
@@ -62,7 +74,7 @@ def test_compiled_rbf_kernel_equals_interpreted():
     a_out, b_out = np.empty((5, m)), np.empty((5, m))
     rk.step_kernel(c, centers, w2, a_st, held, a_out)
     rk.step_python(c, centers, w2, b_st, held, b_out)
-    assert rk.COMPILED
+    assert rk.compiled()
     assert np.array_equal(a_st, b_st) and np.array_equal(a_out, b_out)
 
 
