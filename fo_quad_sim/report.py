@@ -117,7 +117,7 @@ def _s(v):
     return "unstable" if v is None else f"{v:.4f} m"
 
 
-def _figures(traces: Dict[str, Any], out: Path) -> List[str]:
+def _figures(traces: Dict[str, Any], out: Path, res: Optional[Dict[str, Any]] = None) -> List[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -157,6 +157,42 @@ def _figures(traces: Dict[str, Any], out: Path) -> List[str]:
         fig.savefig(path, dpi=100)
         plt.close(fig)
         files.append(path.name)
+    # Figures 4, 6, 8: RBF-ADFOBC's control inputs per cell, one line per beta (unstable runs left out).
+    grids = {"fig4_grid_a_controls": ("A", [(pl, 0.0) for pl in (0.0, 2.0, 4.0, 6.0)]),
+             "fig6_grid_b_controls": ("B", [(0.0, 0.05), (0.0, 0.10)]),
+             "fig8_grid_c_controls": ("C", list(CELLS_CD))}
+    for name, (grid, cells) in grids.items():
+        cols = [(pl, tau, sorted((k for k in traces if k.startswith(f"{grid}/") and k.endswith(f"/{pl:g}/{tau:g}")),
+                                 key=lambda k: float(k.split("/")[2]))) for pl, tau in cells]
+        cols = [c for c in cols if c[2]]
+        if not cols:
+            continue
+        fig, axes = plt.subplots(4, len(cols), figsize=(3.6 * len(cols), 8), sharex=True, squeeze=False)
+        for j, (pl, tau, keys) in enumerate(cols):
+            dropped = []
+            for k in keys:
+                beta = k.split("/")[2]
+                if res is not None and not res.get(k, {}).get("stable", True):
+                    dropped.append(beta)
+                    continue
+                tr = traces[k]
+                color = f"C{BETAS.index(float(beta)) % 10}" if float(beta) in BETAS else None
+                for i in range(4):
+                    axes[i][j].plot(tr["t"], [u[i] for u in tr["u"]], lw=0.7, color=color, label=f"β={beta}")
+            axes[0][j].set_title(f"payload {pl:g}, τ = {tau:g} s" + (f"\nunstable: β = {', '.join(dropped)}"
+                                                                      if dropped else ""), fontsize=9)
+            axes[3][j].set_xlabel("t [s]")
+        for i, u in enumerate(("u1 [N]", "u2 [N m]", "u3 [N m]", "u4 [N m]")):
+            axes[i][0].set_ylabel(u)
+        from matplotlib.lines import Line2D
+
+        fig.legend([Line2D([], [], color=f"C{i}") for i in range(len(BETAS))], [f"β = {b:g}" for b in BETAS],
+                   loc="upper right", fontsize=7, ncol=len(BETAS))
+        fig.suptitle(f"{name.split('_')[0]}: RBF-ADFOBC control inputs, grid {grid}", x=0.2)
+        fig.tight_layout()
+        fig.savefig(out / f"{name}.png", dpi=90)
+        plt.close(fig)
+        files.append(f"{name}.png")
     d = [k for k in traces if k.startswith("D/") and k.endswith("/2/0.05")]
     if d:
         fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
@@ -253,7 +289,7 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
                    rows_e)
     verdicts = claims(res, margins)
     md += ["", "## The paper's claims, on our numbers", ""] + [f"- {v}" for v in verdicts]
-    figs = _figures(traces, out) if traces else []
+    figs = _figures(traces, out, res) if traces else []
     if figs:
         md += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
     (out / "report.md").write_text("\n".join(md) + "\n")

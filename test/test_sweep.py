@@ -95,3 +95,16 @@ def test_roundoff_ensemble_specs_and_summary():
     assert fopid["rmse"] == [1.0, 1.1, 1.2] and fopid["unstable"] == 0
     assert fopid["spread"] == pytest.approx(0.2)
     assert summ["D/lqr/0.5/2/0.05"]["unstable"] == 2 and summ["D/lqr/0.5/2/0.05"]["spread"] is None
+
+
+def test_control_figures_of_grids_a_b_c(tmp_path):
+    out = tmp_path / "rep"
+    assert cli.main(["paper", "--grids", "A,B,C", "--duration", "1", "--out", str(out), "--no-margins",
+                     "--json"]) == 0
+    files = {p.name for p in out.iterdir()}
+    for f in ("fig3_grid_a_tracks.png", "fig4_grid_a_controls.png", "fig5_grid_b_tracks.png",
+              "fig6_grid_b_controls.png", "fig7_grid_c_tracks.png", "fig8_grid_c_controls.png"):
+        assert f in files and (out / f).stat().st_size > 10_000, f
+    assert {f"table{n}.csv" for n in range(3, 18)} <= files
+    text = (out / "report.md").read_text()
+    assert all(f"## Table {n}:" in text for n in range(3, 18))
