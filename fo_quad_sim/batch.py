@@ -180,10 +180,10 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
             applied = buf[(k - N) % L, ci, ri]
             rk4_many(x, applied, payload, p.m, p.g, p.Ix, p.Iy, p.Iz, dt, x_next)
             x, x_next = x_next, x
-            t1 = ((k + 1) * step_ns) / 1e9
             finite = np.isfinite(x).all(axis=0)
             out = (np.abs(x[0]) > bound) | (np.abs(x[2]) > bound) | (np.abs(x[4]) > bound)
             for r in np.flatnonzero(alive & (~finite | out)):
+                t1 = ((k + 1) * step_ns) / 1e9
                 alive[r], m[r], fail[r] = False, k + 1, k + 1
                 final[r] = x[:, r].copy()
                 cause[r] = (f"non-finite state at t={t1:.6g} s" if not finite[r]

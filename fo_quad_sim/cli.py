@@ -374,9 +374,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     traces = {k: v for k, v in traces.items() if "@" not in k}
     grid_wall = time.perf_counter() - t0
     obj = write_report(res, traces, found, args.out, wall_time=time.perf_counter() - t0,
-                       duration=30.0 if args.duration is None else args.duration, ensemble=ensemble)
-    obj["sweep_wall_time"] = round(grid_wall, 2)
-    (Path(args.out) / "results.json").write_text(json.dumps(obj, indent=1, default=str))  # what --json prints
+                       duration=30.0 if args.duration is None else args.duration, ensemble=ensemble,
+                       extra={"sweep_wall_time": round(grid_wall, 2)})
     if args.json:
         print(json.dumps(obj, default=str))
     else:
@@ -522,46 +521,43 @@ def _sigterm_as_interrupt() -> None:
         pass
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .analysis import export_csv
+
+    for f in export_csv(args.bag, args.csv):
+        print(f)
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import replay
+
+    n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
+               wait_subscribers=args.wait_subscribers, log=lambda m: print(m, file=sys.stderr))
+    print(f"replayed {n} messages from {args.bag}", file=sys.stderr)
+    return 0
+
+
+def _cmd_controllers(args: argparse.Namespace) -> int:
+    from fo_quad_control.contract import REGISTRY, available
+
+    for name in available():
+        print(f"{name:12s} {REGISTRY[name].description}")
+    return 0
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``fo-quad``."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command in ("run", "soak", "replay", "paper", "bench-graph"):
         _sigterm_as_interrupt()
+    commands = {"sim": cmd_sim, "run": cmd_run, "bench-graph": cmd_bench_graph, "bench": cmd_bench,
+                "soak": cmd_soak, "paper": cmd_paper, "margin": cmd_margin, "analyze": cmd_analyze,
+                "export": _cmd_export, "replay": _cmd_replay, "controllers": _cmd_controllers}
     try:
-        if args.command == "sim":
-            return cmd_sim(args)
-        if args.command == "run":
-            return cmd_run(args)
-        if args.command == "bench-graph":
-            return cmd_bench_graph(args)
-        if args.command == "bench":
-            return cmd_bench(args)
-        if args.command == "soak":
-            return cmd_soak(args)
-        if args.command == "paper":
-            return cmd_paper(args)
-        if args.command == "margin":
-            return cmd_margin(args)
-        if args.command == "analyze":
-            return cmd_analyze(args)
-        if args.command == "export":
-            from .analysis import export_csv
-            for f in export_csv(args.bag, args.csv):
-                print(f)
-            return 0
-        if args.command == "replay":
-            from .replay import replay
-            n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
-                       wait_subscribers=args.wait_subscribers,
-                       log=lambda m: print(m, file=sys.stderr))
-            print(f"replayed {n} messages from {args.bag}", file=sys.stderr)
-            return 0
-        if args.command == "controllers":
-            from fo_quad_control.contract import REGISTRY, available
-            for name in available():
-                print(f"{name:12s} {REGISTRY[name].description}")
-            return 0
+        if args.command in commands:
+            return commands[args.command](args)
     except ConfigError as exc:
         print(f"fo-quad: error: {exc}", file=sys.stderr)
         return 2

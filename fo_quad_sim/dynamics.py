@@ -86,7 +86,9 @@ def rk4_step(x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], p: QuadParams
 # Many runs at once, compiled: the same operations as derivatives/rk4_step above, in the
 # same order, element by element (the batched runner; test_batch checks the bits).
 
-def _f(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, u1, u2, u3, u4, d2, m, g, ix, iy, iz):
+def _f(s, u1, u2, u3, u4, d2, m, g, ix, iy, iz):
+    """:func:`derivatives` of one state tuple ``s`` with d3 = ``d2`` and the other d's zero."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11 = s
     sphi, cphi = math.sin(x6), math.cos(x6)
     sth, cth = math.sin(x8), math.cos(x8)
     spsi, cpsi = math.sin(x10), math.cos(x10)
@@ -99,6 +101,13 @@ def _f(x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, u1, u2, u3, u4, d2, m, 
             x11, (ix - iy) / iz * x7 * x9 + u4 / iz + 0.0)
 
 
+def _stage(s, a, k):
+    """``s + a * k`` element by element (one RK4 stage point)."""
+    return (s[0] + a * k[0], s[1] + a * k[1], s[2] + a * k[2], s[3] + a * k[3], s[4] + a * k[4],
+            s[5] + a * k[5], s[6] + a * k[6], s[7] + a * k[7], s[8] + a * k[8], s[9] + a * k[9],
+            s[10] + a * k[10], s[11] + a * k[11])
+
+
 def rk4_many_python(x, u, d2, m, g, ix, iy, iz, h, out):
     """RK4 step of every column of ``x`` (12, runs) with inputs ``u`` (4, runs) and d3 = ``d2``."""
     hh = 0.5 * h
@@ -106,31 +115,17 @@ def rk4_many_python(x, u, d2, m, g, ix, iy, iz, h, out):
     for r in range(x.shape[1]):
         s = (x[0, r], x[1, r], x[2, r], x[3, r], x[4, r], x[5, r], x[6, r], x[7, r], x[8, r], x[9, r],
              x[10, r], x[11, r])
-        u1, u2, u3, u4, dd = u[0, r], u[1, r], u[2, r], u[3, r], d2[r]
-        k1 = f_(s, u1, u2, u3, u4, dd, m, g, ix, iy, iz)
-        s2 = (s[0] + hh * k1[0], s[1] + hh * k1[1], s[2] + hh * k1[2], s[3] + hh * k1[3], s[4] + hh * k1[4],
-              s[5] + hh * k1[5], s[6] + hh * k1[6], s[7] + hh * k1[7], s[8] + hh * k1[8], s[9] + hh * k1[9],
-              s[10] + hh * k1[10], s[11] + hh * k1[11])
-        k2 = f_(s2, u1, u2, u3, u4, dd, m, g, ix, iy, iz)
-        s3 = (s[0] + hh * k2[0], s[1] + hh * k2[1], s[2] + hh * k2[2], s[3] + hh * k2[3], s[4] + hh * k2[4],
-              s[5] + hh * k2[5], s[6] + hh * k2[6], s[7] + hh * k2[7], s[8] + hh * k2[8], s[9] + hh * k2[9],
-              s[10] + hh * k2[10], s[11] + hh * k2[11])
-        k3 = f_(s3, u1, u2, u3, u4, dd, m, g, ix, iy, iz)
-        s4 = (s[0] + h * k3[0], s[1] + h * k3[1], s[2] + h * k3[2], s[3] + h * k3[3], s[4] + h * k3[4],
-              s[5] + h * k3[5], s[6] + h * k3[6], s[7] + h * k3[7], s[8] + h * k3[8], s[9] + h * k3[9],
-              s[10] + h * k3[10], s[11] + h * k3[11])
-        k4 = f_(s4, u1, u2, u3, u4, dd, m, g, ix, iy, iz)
+        p = (u[0, r], u[1, r], u[2, r], u[3, r], d2[r], m, g, ix, iy, iz)
+        k1 = _f(s, *p)
+        k2 = _f(_stage(s, hh, k1), *p)
+        k3 = _f(_stage(s, hh, k2), *p)
+        k4 = _f(_stage(s, h, k3), *p)
         for i in range(12):
             out[i, r] = s[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-
-
-def _f_tuple(s, u1, u2, u3, u4, d2, m, g, ix, iy, iz):
-    return _f(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11],
-              u1, u2, u3, u4, d2, m, g, ix, iy, iz)
 
 
 from fo_quad_control.jit import jit  # noqa: E402  (after the plain-Python definitions it compiles)
 
 _f = jit(_f)
-f_ = jit(_f_tuple)
+_stage = jit(_stage)
 rk4_many = jit(rk4_many_python)

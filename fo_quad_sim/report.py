@@ -214,8 +214,11 @@ def _figures(traces: Dict[str, Any], out: Path, res: Optional[Dict[str, Any]] = 
 
 def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str, Any], out_dir: str | Path,
                  *, wall_time: float, duration: float = 30.0,
-                 ensemble: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
-    """Write ``report.md``, one CSV per table, ``results.json`` and the figures; return the JSON object."""
+                 ensemble: Optional[Dict[str, Any]] = None, extra: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """Write ``report.md``, one CSV per table, ``results.json`` and the figures; return the JSON object.
+
+    ``extra`` adds top-level fields to that object (and so to ``results.json``).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md = ["# fo_quad reproduction of the paper's tables", "",
@@ -296,5 +299,6 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
     obj = {"runs": res, "margins": margins, "claims": verdicts, "wall_time": wall_time, "figures": figs}
     if ensemble:
         obj["roundoff"] = ensemble
+    obj.update(extra or {})
     (out / "results.json").write_text(json.dumps(obj, indent=1, default=str))
     return obj

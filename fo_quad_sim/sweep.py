@@ -16,7 +16,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 
 from .scenario import Scenario
 
-__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "controller_margin", "margins", "START_YAW",
+__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "controller_margin", "START_YAW",
            "BETAS", "ensemble_specs", "ensemble_summary"]
 
 BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
@@ -328,13 +328,6 @@ def margin_summary(controller: str) -> Dict[str, Any]:
     m, base, evals = controller_margin(controller)
     return {"margin": m, "rmse_tau0": base, "evaluations": len(evals),
             "wall_time": round(time.perf_counter() - t0, 3)}
-
-
-def margins(controllers: Sequence[str], *, jobs: int = 2, executor: str = "local", scheduler=None,
-            log: Callable[[str], None] = lambda m: None) -> Dict[str, Dict[str, Any]]:
-    """Delay margins of several controllers, ``jobs`` searches at a time."""
-    log(f"delay margins of {', '.join(controllers)} ...")
-    return run_specs([], jobs=jobs, executor=executor, scheduler=scheduler, margin_controllers=controllers)[2]
 
 
 def progress_bar(done: int, total: int, key: str, *, stream=sys.stderr, width: int = 30) -> None:

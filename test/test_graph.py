@@ -19,6 +19,7 @@ from fo_quad_sim.bringup import run_graph
 from fo_quad_sim.observation import encode_state
 from fo_quad_sim.runner import simulate
 from fo_quad_sim.scenario import Scenario
+from graph_helpers import kill_when_running
 
 STREAMS = ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
            "/diagnostics/position", "/diagnostics/attitude")
@@ -150,21 +151,10 @@ def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
     sc = Scenario(controller="lqr", duration=60.0)
     bag = tmp_path / "bag"
 
-    def kill_when_running(procs):
-        def later():
-            log = Path(res_logs) / "plant.log"
-            t_end = time.monotonic() + 60
-            while time.monotonic() < t_end:
-                if log.exists() and "progress" in log.read_text():
-                    break
-                time.sleep(0.1)
-            procs["attitude_controller"].send_signal(signal.SIGKILL)
-        threading.Thread(target=later, daemon=True).start()
-
     res_logs = tmp_path / "logs"
     t0 = time.monotonic()
     res = run_graph(sc, bag=str(bag), domain=ros_domain, timeout=2.0, log_dir=str(res_logs),
-                    on_start=kill_when_running)
+                    on_start=kill_when_running("attitude_controller", res_logs, poll=0.1))
     assert time.monotonic() - t0 < 45
     assert res.codes["attitude_controller"] == -signal.SIGKILL
     assert res.codes["plant"] == 1

@@ -15,6 +15,7 @@ from fo_quad_sim.analysis import analyze, read_run
 from fo_quad_sim.bringup import run_graph
 from fo_quad_sim.runner import simulate
 from fo_quad_sim.scenario import Scenario
+from graph_helpers import kill_when_running
 
 
 def _alive(pid):
@@ -25,25 +26,10 @@ def _alive(pid):
     return True
 
 
-def _kill_when_running(name, logs, sig=signal.SIGKILL):
-    def hook(procs):
-        def later():
-            log = Path(logs) / "plant.log"
-            t_end = time.monotonic() + 60
-            while time.monotonic() < t_end:
-                if log.exists() and "progress" in log.read_text():
-                    break
-                time.sleep(0.05)
-            procs[name].send_signal(sig)
-        hook.pids = {n: p.pid for n, p in procs.items()}
-        threading.Thread(target=later, daemon=True).start()
-    return hook
-
-
 @pytest.mark.parametrize("victim", ["plant", "recorder", "reference"])
 def test_any_node_killed(tmp_path, ros_domain, victim):
     logs = tmp_path / "logs"
-    hook = _kill_when_running(victim, logs)
+    hook = kill_when_running(victim, logs)
     res = run_graph(Scenario(controller="lqr", duration=60.0), bag=str(tmp_path / "bag"), domain=ros_domain,
                     timeout=2.0, log_dir=str(logs), on_start=hook)
     assert res.codes[victim] == -signal.SIGKILL

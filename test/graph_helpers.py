@@ -1,0 +1,23 @@
+"""Helpers of the tests that start real node graphs."""
+
+import signal
+import threading
+import time
+from pathlib import Path
+
+
+def kill_when_running(name, logs, sig=signal.SIGKILL, poll=0.05):
+    """An ``on_start`` hook for ``run_graph``: send ``sig`` to process ``name`` once the plant
+    logs progress (``hook.pids`` then holds every process's pid)."""
+    def hook(procs):
+        def later():
+            log = Path(logs) / "plant.log"
+            t_end = time.monotonic() + 60
+            while time.monotonic() < t_end:
+                if log.exists() and "progress" in log.read_text():
+                    break
+                time.sleep(poll)
+            procs[name].send_signal(sig)
+        hook.pids = {n: p.pid for n, p in procs.items()}
+        threading.Thread(target=later, daemon=True).start()
+    return hook
