@@ -2,14 +2,14 @@
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = "fo_quad"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=["fo_quad_sim", "fo_quad_control", "fo_quad_msgs"],
+    packages=find_packages(include=["fo_quad_msgs*", "fo_quad_control*", "fo_quad_sim*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -37,11 +37,11 @@ setup(
     entry_points={
         "console_scripts": [
             "fo-quad = fo_quad_sim.cli:main",
-            "fo-quad-plant = fo_quad_sim.plant_node:main",
-            "fo-quad-reference = fo_quad_sim.reference_node:main",
-            "fo-quad-position-controller = fo_quad_control.position_node:main",
-            "fo-quad-attitude-controller = fo_quad_control.attitude_node:main",
-            "fo-quad-recorder = fo_quad_sim.recorder_node:main",
+            "fo-quad-plant = fo_quad_sim.ros.plant:main",
+            "fo-quad-reference = fo_quad_sim.ros.reference:main",
+            "fo-quad-position-controller = fo_quad_control.ros.position:main",
+            "fo-quad-attitude-controller = fo_quad_control.ros.attitude:main",
+            "fo-quad-recorder = fo_quad_sim.ros.recorder:main",
         ],
     },
 )

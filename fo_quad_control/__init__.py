@@ -1,7 +1,8 @@
-"""fo_quad_control: fractional operators and control laws of fo_quad.
+"""fo_quad_control: operators and control laws, the middle layer.
 
-Modules: :mod:`fractional` (Oustaloup and Grünwald-Letnikov D^beta),
-:mod:`contract` (controller protocols and registry), :mod:`inversion` (Eq. 15),
-:mod:`cascade` (shared loop pieces), :mod:`lqr` and :mod:`fopid` (the Section 6
-baselines).  None of them imports rclpy.
+:mod:`.ops` (fractional operators, RBF networks, the Eq. 15 inversion, the compiler
+switch), :mod:`.laws` (LQR and FOPID of Section 6, RBF-ADFOBC of Sections 3-4),
+:mod:`.contract` (controller protocols and registry), :mod:`.params` (Table 1, the
+nominal model), :mod:`.config` (config helpers).  It imports only ``fo_quad_msgs``;
+only :mod:`.ros` (the two controller nodes) imports rclpy.
 """

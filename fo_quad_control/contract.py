@@ -8,7 +8,7 @@ Two loops form the cascade of the paper (Section 3 and Section 6):
   u2, u3, u4 [N m].
 
 Both are stepped once per control period ``dt`` with the sampled state (a sequence
-of 12 floats in the paper's ordering, see :mod:`fo_quad_sim.dynamics`).  ``reset()``
+of 12 floats in the paper's ordering, see :mod:`fo_quad_control.params`).  ``reset()``
 returns a controller to its initial condition.  ``internals()`` returns a flat
 ``dict[str, float]`` of whatever the law wants to expose for plotting.
 
@@ -48,7 +48,7 @@ class PositionController(Protocol):
     """Outer loop: ``step(t, x, ref) -> PositionCommand``.
 
     ``t`` is the sample time [s], ``x`` the 12-state, ``ref`` a
-    :class:`fo_quad_sim.trajectories.RefSample`.
+    :class:`fo_quad_msgs.reference.RefSample`.
     """
 
     dt: float
@@ -101,7 +101,7 @@ def register(spec: ControllerSpec) -> ControllerSpec:
 
 def _ensure_loaded() -> None:
     # Importing the law modules registers them.
-    from . import fopid, lqr, rbf_adfobc  # noqa: F401
+        from fo_quad_control.laws import fopid, lqr, rbf_adfobc  # noqa: F401
 
 
 def available() -> list:

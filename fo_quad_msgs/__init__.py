@@ -1,6 +1,8 @@
-"""The message contract of the fo_quad node graph, on standard ROS message types.
+"""fo_quad_msgs: the contract of the fo_quad node graph, the bottom layer.
 
-This package defines, once, the topic names, message types and QoS profiles of the
-graph and the conversions between the core's arrays and ROS messages.  The
-node graph (plant, reference, controllers, recorder) is built on it.
+Topic names, message types and QoS classes (:mod:`.contract`), the state codec
+(:mod:`.codec`), the reference sample (:mod:`.reference`), conversions between the
+core's values and ROS messages (:mod:`.convert`), the parameter specs
+(:mod:`.params`) and the project's errors (:mod:`.errors`).  Only :mod:`.ros`
+imports rclpy; nothing here imports ``fo_quad_control`` or ``fo_quad_sim``.
 """

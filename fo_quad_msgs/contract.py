@@ -4,7 +4,7 @@ Every name is relative (a ``__ns`` remap runs a second vehicle), except ``/clock
 which ROS defines as global.  This module is plain data: it imports no ROS package,
 so the offline tools use it too.
 
-QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.qos`):
+QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.ros.qos`):
 
 * ``control``  -- reliable, volatile, keep-last 10000: the lockstep streams;
 * ``clock``    -- reliable, volatile, keep-last 10000: ``/clock`` from the plant;

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from typing import Any, Dict, Optional, Sequence
 
-from fo_quad_sim.observation import decode_state, encode_state, euler_to_quat, near, quat_to_euler
+from fo_quad_msgs.codec import decode_state, encode_state, euler_to_quat, near, quat_to_euler
+from fo_quad_msgs.reference import RefSample
 
 __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
@@ -97,12 +98,10 @@ def fill_reference(ref: Any, ns: int, msg: Any, point_cls: Any, transform_cls: A
 
 
 def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
-    """The :class:`~fo_quad_sim.trajectories.RefSample` carried by a reference message.
+    """The :class:`~fo_quad_msgs.reference.RefSample` carried by a reference message.
 
     Jerk is not carried (no law uses it across the graph) and comes back as zeros.
     """
-    from fo_quad_sim.trajectories import RefSample
-
     pt = msg.points[0]
     tf = pt.transforms[0]
     r = tf.rotation

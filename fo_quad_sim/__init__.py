@@ -1,8 +1,9 @@
-"""fo_quad_sim: the simulated world of fo_quad.
+"""fo_quad_sim: the simulated world and the tools around it, the top layer.
 
-Modules: :mod:`params` (Table 1), :mod:`dynamics` (Eq. 11, RK4), :mod:`delay`
-(transport-delay queue), :mod:`disturbances` (d1..d6), :mod:`trajectories` (the
-helix and others), :mod:`scenario` (validated run configuration), :mod:`runner`
-(in-process closed loop), :mod:`metrics` (RMSE and control RMS), :mod:`cli`.
-None of them imports rclpy.
+:mod:`.model` (Eq. 11 dynamics, delay line, disturbances, trajectories, the plant and
+the scenario), :mod:`.run` (in-process and batched closed loops, metrics),
+:mod:`.offline` (bag I/O, analysis, plots), :mod:`.study` (the paper's grids, margins,
+report), :mod:`.ros` (plant, reference, recorder and replay nodes), :mod:`.launch`
+(the bringup) and :mod:`.cli` (``fo-quad``).  Only :mod:`.ros` imports rclpy; the
+CLI and the bringup reach it inside the functions that need it.
 """

@@ -5,8 +5,8 @@ import os as _os
 
 import pytest
 
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.run.runner import simulate
 
 
 @pytest.fixture(scope="session")
@@ -33,7 +33,7 @@ _os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 @pytest.fixture
 def ros_domain():
     """A ROS_DOMAIN_ID of this test's own (leased), with the loopback profile set."""
-    from fo_quad_sim.bringup import DomainLease, graph_env
+    from fo_quad_sim.launch.bringup import DomainLease, graph_env
 
     with DomainLease() as lease:
         env = graph_env(lease.domain)

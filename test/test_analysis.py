@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fo_quad_sim import cli
-from fo_quad_sim.analysis import BagError, analyze, export_csv, read_run
+from fo_quad_sim.offline.analysis import BagError, analyze, export_csv, read_run
 
 N = 1000
 DT = 0.001
@@ -101,7 +101,7 @@ def test_cli_table_json_csv_and_plots(tmp_path, capsys):
 
 
 def test_track_plot_spans_the_helix(tmp_path):
-    from fo_quad_sim.plots import plot_track
+    from fo_quad_sim.offline.plots import plot_track
 
     run = read_run(_write_known_bag(tmp_path / "a", n=13000))  # 13 s: more than a half turn
     fig = plot_track([("a", run)])
@@ -166,18 +166,18 @@ def test_cli_subprocess_exit_code_2_without_traceback(tmp_path):
 
 def test_replay_round_trip(tmp_path, ros_domain):
     """Replay a graph bag and record it again: counts, stamps and payloads match."""
-    from fo_quad_sim.bringup import graph_env, run_graph
-    from fo_quad_sim.scenario import Scenario
+    from fo_quad_sim.launch.bringup import graph_env, run_graph
+    from fo_quad_sim.model.scenario import Scenario
 
     src = tmp_path / "src"
     res = run_graph(Scenario(controller="lqr", duration=0.5), bag=str(src), domain=ros_domain)
     assert res.ok, res.error
     again = tmp_path / "again"
     env = graph_env(ros_domain)
-    rec = subprocess.Popen([sys.executable, "-m", "fo_quad_sim.recorder_node", "--ros-args", "-p", f"bag:={again}"],
+    rec = subprocess.Popen([sys.executable, "-m", "fo_quad_sim.ros.recorder", "--ros-args", "-p", f"bag:={again}"],
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        from fo_quad_sim.replay import replay
+        from fo_quad_sim.ros.replay import replay
         n = replay(src, rate=4.0, wait_subscribers=1, wait_timeout=30.0)
         assert rec.wait(timeout=60) == 0, rec.stdout.read()
     finally:

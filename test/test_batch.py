@@ -5,16 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from fo_quad_sim.batch import BatchError, simulate_batch, simulate_many
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.run.batch import BatchError, simulate_batch, simulate_many
+from fo_quad_sim.run.runner import simulate
 
 
 def test_compiled_plant_observation_inversion_equal_the_scalar_code():
-    from fo_quad_control.inversion import InversionConfig, invert, invert_batch
-    from fo_quad_sim.dynamics import rk4_many, rk4_step
-    from fo_quad_sim.observation import observe_state, observe_state_batch
-    from fo_quad_sim.params import NOMINAL as P
+    from fo_quad_control.ops.inversion import InversionConfig, invert, invert_batch
+    from fo_quad_control.params import NOMINAL as P
+    from fo_quad_msgs.codec import observe_state
+    from fo_quad_sim.model.dynamics import rk4_many, rk4_step
+    from fo_quad_sim.run.observation import observe_state_batch
 
     rng = np.random.default_rng(7)
     n = 500
@@ -47,8 +48,9 @@ def test_numba_is_loaded_only_by_processes_that_compile():
     import subprocess
     import sys
 
-    code = ("import sys, fo_quad_sim.plant, fo_quad_sim.observation, fo_quad_control.lqr, fo_quad_control.fopid;"
-            "from fo_quad_sim.runner import simulate; from fo_quad_sim.scenario import Scenario;"
+    code = ("import sys, fo_quad_sim.model.plant, fo_quad_sim.run.observation;"
+            "import fo_quad_control.laws.lqr, fo_quad_control.laws.fopid;"
+            "from fo_quad_sim.run.runner import simulate; from fo_quad_sim.model.scenario import Scenario;"
             "simulate(Scenario(controller='lqr', duration=0.05)); a = 'numba' in sys.modules;"
             "simulate(Scenario(controller='rbf_adfobc', duration=0.05)); print(a, 'numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -56,7 +58,7 @@ def test_numba_is_loaded_only_by_processes_that_compile():
 
 
 def test_compiled_rbf_kernel_equals_interpreted():
-    from fo_quad_control import rbf_kernel as rk
+    from fo_quad_control.laws.rbf_adfobc import kernel as rk
 
     rng = np.random.default_rng(11)
     m = 60

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from fo_quad_sim.paper import TABLE19_RMSE
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.run.runner import simulate
+from fo_quad_sim.study.paper import TABLE19_RMSE
 
 # LQR starts from yaw 0, FOPID from yaw pi (SCENARIOS.md); both invert with the desired yaw.
 START_YAW = {"lqr": 0.0, "fopid": math.pi}

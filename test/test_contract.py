@@ -4,11 +4,17 @@ import math
 
 import pytest
 
-from fo_quad_control.contract import (AttitudeController, AttitudeSetpoint, PositionCommand,
-                                      PositionController, available, make_controllers)
-from fo_quad_control.inversion import InversionConfig, invert
-from fo_quad_sim.params import NOMINAL
-from fo_quad_sim.trajectories import Hover
+from fo_quad_control.contract import (
+    AttitudeController,
+    AttitudeSetpoint,
+    PositionCommand,
+    PositionController,
+    available,
+    make_controllers,
+)
+from fo_quad_control.ops.inversion import InversionConfig, invert
+from fo_quad_control.params import NOMINAL
+from fo_quad_sim.model.trajectories import Hover
 
 
 @pytest.mark.parametrize("name", available())
@@ -61,7 +67,7 @@ def test_inversion_round_trip_and_clipping():
 
 
 def test_lqr_prime_is_bumpless():
-    from fo_quad_sim.trajectories import Helix
+    from fo_quad_sim.model.trajectories import Helix
     pos, att = make_controllers("lqr", params=NOMINAL, dt=1e-3, inversion=InversionConfig())
     x = [0.3, 0.1, 3.5, -0.2, 0.4, 0.0, 0.05, 0.1, -0.02, 0.0, 2.5, 0.3]
     ref = Helix()(1.0)

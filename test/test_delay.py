@@ -2,7 +2,7 @@
 
 import pytest
 
-from fo_quad_sim.delay import DelayLine, delay_steps
+from fo_quad_sim.model.delay import DelayLine, delay_steps
 
 
 @pytest.mark.parametrize("tau,channels", [(0.05, (0,)), (0.1, (0, 2)), (0.003, (1, 2, 3))])

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.special import gamma
 
-from fo_quad_control.fractional import GrunwaldLetnikov, Oustaloup, oustaloup_modes
+from fo_quad_control.ops.fractional import GrunwaldLetnikov, Oustaloup, oustaloup_modes
 
 BETAS = [-0.9, -0.6861, -0.5, -0.1, 0.1, 0.1786, 0.5, 0.9]
 DT = 1e-3

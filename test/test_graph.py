@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
-from fo_quad_sim.analysis import analyze, read_run
-from fo_quad_sim.bringup import run_graph
-from fo_quad_sim.observation import encode_state
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
 from graph_helpers import kill_when_running
+
+from fo_quad_msgs.codec import encode_state
+from fo_quad_sim.launch.bringup import run_graph
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.offline.analysis import analyze, read_run
+from fo_quad_sim.run.runner import simulate
 
 STREAMS = ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
            "/diagnostics/position", "/diagnostics/attitude")
@@ -106,7 +106,7 @@ def _set(node, ex, target, name, value):
 def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from std_msgs.msg import String
 
-    from fo_quad_msgs.qos import profile
+    from fo_quad_msgs.ros.qos import profile
 
     sc = Scenario(controller="lqr", duration=10.0, tau=0.0, payload=0.0)
     bag = tmp_path / "bag"
@@ -215,7 +215,7 @@ def test_odometry_round_trip():
 def test_fastdds_profile_is_loopback_only():
     import xml.etree.ElementTree as ET
 
-    from fo_quad_sim.bringup import profile_path
+    from fo_quad_sim.launch.bringup import profile_path
 
     ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
     root = ET.parse(profile_path()).getroot()

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from fo_quad_control.lqr import lqr_gain
-from fo_quad_sim.paper import TABLE18_GAINS
-from fo_quad_sim.params import NOMINAL
+from fo_quad_control.laws.lqr import lqr_gain
+from fo_quad_control.params import NOMINAL
+from fo_quad_sim.study.paper import TABLE18_GAINS
 
 INERTIA = {"x": NOMINAL.m, "y": NOMINAL.m, "z": NOMINAL.m,
            "roll": NOMINAL.Ix, "pitch": NOMINAL.Iy, "yaw": NOMINAL.Iz}

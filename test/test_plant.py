@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from fo_quad_sim.dynamics import derivatives, rk4_step
-from fo_quad_sim.params import NOMINAL, QuadParams
+from fo_quad_control.params import NOMINAL, QuadParams
+from fo_quad_sim.model.dynamics import derivatives, rk4_step
 
 P = NOMINAL
 
@@ -80,8 +80,8 @@ def test_bad_params():
 
 
 def test_huge_input_marks_failure_not_crash():
-    from fo_quad_sim.plant import Plant
-    from fo_quad_sim.scenario import Scenario
+    from fo_quad_sim.model.plant import Plant
+    from fo_quad_sim.model.scenario import Scenario
 
     pl = Plant(Scenario(tau=0.0))
     assert not pl.step([1e308, 1e308, 0.0, 0.0])

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from fo_quad_control.rbf_adfobc import Channel, RBFADFOBCConfig
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
+from fo_quad_control.laws.rbf_adfobc import Channel, RBFADFOBCConfig
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.run.runner import simulate
 
 M = 0.53
 BETAS_A = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5)
@@ -71,7 +71,7 @@ def test_beta_zero_is_integer_order_backstepping():
 
 def test_beta_zero_fractional_term_zero_in_closed_loop():
     log_sc = Scenario(controller="rbf_adfobc", beta=0.0, duration=0.5, tau=0.0)
-    from fo_quad_sim.runner import build_controllers
+    from fo_quad_sim.run.runner import build_controllers
     pos, att = build_controllers(log_sc)
     assert pos.loop.op is None and att.loop.op is None  # no filter at all
     simulate(log_sc)
@@ -84,7 +84,7 @@ def test_compensator_cancels_the_pade_delay():
     dt, tau, d1 = 1e-4, 0.05, 0.7
     cfg = RBFADFOBCConfig(beta=0.5, tau_hat=tau, substeps=1, y1_leak=0.0, estimate_bounds="none")
     ch = Channel(cfg, M, "pos", dt)
-    from fo_quad_control.fractional import Oustaloup
+    from fo_quad_control.ops.fractional import Oustaloup
     op = Oustaloup(0.5, dt)
     x, v, xi = 0.3, 0.0, 0.0
     rows = []
@@ -134,7 +134,7 @@ def test_adaptive_law_signs(kind):
 
 @pytest.fixture(scope="module")
 def grid_results():
-    from fo_quad_sim.batch import simulate_many
+    from fo_quad_sim.run.batch import simulate_many
 
     cells = [(pl, 0.0, b, {}) for pl in (0.0, 2.0, 4.0, 6.0) for b in BETAS_A]
     cells += [(pl, tau, 0.5, {}) for pl in (2.0, 4.0) for tau in (0.05, 0.10)]

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from fo_quad_sim.analysis import analyze, read_run
-from fo_quad_sim.bringup import run_graph
-from fo_quad_sim.runner import simulate
-from fo_quad_sim.scenario import Scenario
 from graph_helpers import kill_when_running
+
+from fo_quad_sim.launch.bringup import run_graph
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.offline.analysis import analyze, read_run
+from fo_quad_sim.run.runner import simulate
 
 
 def _alive(pid):
@@ -35,7 +35,7 @@ def test_any_node_killed(tmp_path, ros_domain, victim):
     assert res.codes[victim] == -signal.SIGKILL
     assert f"{victim}: killed by SIGKILL" in res.error
     assert not any(_alive(pid) for pid in hook.pids.values()), "a child outlived the run"
-    from fo_quad_sim.bringup import stale_shm_files
+    from fo_quad_sim.launch.bringup import stale_shm_files
     assert stale_shm_files() == [], "Fast DDS shared-memory files left behind"
     out = analyze(tmp_path / "bag")          # the bag up to that point is readable
     assert out["steps"] > 50
@@ -119,7 +119,7 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from fo_quad_control.position_node import PositionControllerNode
+    from fo_quad_control.ros.position import PositionControllerNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fo_quad_sim import cli
-from fo_quad_sim.scenario import ConfigError, Scenario, load_scenario, scenario_from_mapping
+from fo_quad_sim.model.scenario import ConfigError, Scenario, load_scenario, scenario_from_mapping
 
 
 @pytest.mark.parametrize("field,value,match", [
@@ -116,7 +116,7 @@ def test_huge_steps_and_delays_are_config_errors(data):
            _values, max_size=4))
 def test_fuzz_controller_configs_only_config_error(name, data):
     """What a parameter set reaches: only ConfigError ever comes out of a law's config."""
-    from fo_quad_control.config_util import ConfigError as CE
+    from fo_quad_control.config import ConfigError as CE
     from fo_quad_control.contract import get_spec
 
     try:

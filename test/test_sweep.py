@@ -7,7 +7,7 @@ import math
 import pytest
 
 from fo_quad_sim import cli
-from fo_quad_sim.sweep import delay_margin, grid_runs, run_specs
+from fo_quad_sim.study.sweep import delay_margin, grid_runs, run_specs
 
 
 def test_grids_have_the_papers_run_counts():
@@ -83,7 +83,7 @@ def test_dask_matches_local():
 
 
 def test_roundoff_ensemble_specs_and_summary():
-    from fo_quad_sim.sweep import ensemble_specs, ensemble_summary
+    from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary
 
     extra = ensemble_specs(3)
     assert len(extra) == 12 * 2 and len({s.key for s in extra}) == 24

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from fo_quad_sim.disturbances import DisturbanceSet, Gust, make_disturbance
-from fo_quad_sim.trajectories import TRAJECTORIES, Helix, make_trajectory
+from fo_quad_sim.model.disturbances import DisturbanceSet, Gust, make_disturbance
+from fo_quad_sim.model.trajectories import TRAJECTORIES, Helix, make_trajectory
 
 
 @pytest.mark.parametrize("name", sorted(TRAJECTORIES))

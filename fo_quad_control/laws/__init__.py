@@ -1,0 +1,1 @@
+"""The control laws: shared cascade pieces, LQR, FOPID and RBF-ADFOBC."""

@@ -1,0 +1,182 @@
+r"""Fractional-order PID, one per channel in both loops (Section 6).
+
+.. math::
+
+    C(s) = K_p + K_i s^{-\lambda} + K_d s^{\mu}
+
+with the paper's PSO gains :math:`K_p = 4.0124, K_i = 3.3088, K_d = 2.9811,
+\lambda = 0.6861, \mu = 1.1786`.  The error is :math:`e = x_d - x` and the
+derivative acts on the full error, setpoint included.  :math:`s^\mu` for
+:math:`1 < \mu < 2` is realized as :math:`s^{\mu - 1}` applied to :math:`\dot e`
+(the reference and measured rates in the position loop; in the attitude loop the
+measured rate and the backward difference of the setpoint).  :math:`s^{-\lambda}`
+follows the floor rule of :mod:`fo_quad_control.ops.fractional`.  Both operators are
+Oustaloup filters discretized at the control period.  The z channel adds ``m g``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, Sequence, Tuple
+
+import numpy as np
+
+from fo_quad_control.config import ConfigError, check_finite, check_positive, from_mapping
+from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
+from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
+from fo_quad_control.ops.fractional import Oustaloup
+
+__all__ = ["FOPIDConfig", "FOPIDPosition", "FOPIDAttitude"]
+
+
+@dataclass(frozen=True)
+class FOPIDConfig:
+    """Gains and operator settings of the FOPID (the same in every channel).
+
+    Attributes
+    ----------
+    kp, ki, kd : float
+        Proportional, fractional-integral and fractional-derivative gains (> 0).
+    lam : float
+        Integral order lambda, in (0, 2).
+    mu : float
+        Derivative order mu, in (0, 2).
+    n, wb, wh : Oustaloup order and band [rad/s].
+    gravity_ff : bool
+        Add ``m g`` to the z virtual control.
+    setpoint_rate, setpoint_bandwidth : str, float
+        How the attitude loop estimates the setpoint rate (see
+        :class:`~fo_quad_control.laws.cascade.SetpointRate`); default a 10 rad/s filtered
+        difference, the convention that brings Table 19's FOPID column within 3.5 %.
+    """
+
+    kp: float = 4.0124
+    ki: float = 3.3088
+    kd: float = 2.9811
+    lam: float = 0.6861
+    mu: float = 1.1786
+    n: int = 5
+    wb: float = 1e-3
+    wh: float = 1e3
+    gravity_ff: bool = True
+    setpoint_rate: str = "filtered"
+    setpoint_bandwidth: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.setpoint_rate not in SetpointRate.MODES:
+            raise ConfigError(f"fopid.setpoint_rate must be one of {SetpointRate.MODES}, got {self.setpoint_rate!r}")
+        check_positive("fopid", "setpoint_bandwidth", self.setpoint_bandwidth)
+        for name in ("kp", "ki", "kd"):
+            check_positive("fopid", name, getattr(self, name), allow_zero=True)
+        for name in ("lam", "mu"):
+            v = check_finite("fopid", name, getattr(self, name))
+            if not (0.0 < v < 2.0):
+                raise ConfigError(f"fopid.{name} must lie in (0, 2), got {v!r}")
+        if not isinstance(self.n, int) or isinstance(self.n, bool) or self.n < 1:
+            raise ConfigError(f"fopid.n must be an integer >= 1, got {self.n!r}")
+        check_positive("fopid", "wb", self.wb)
+        check_positive("fopid", "wh", self.wh)
+        if self.wb >= self.wh:
+            raise ConfigError(f"fopid.wb must be below fopid.wh, got wb={self.wb!r}, wh={self.wh!r}")
+
+    @classmethod
+    def from_dict(cls, data) -> "FOPIDConfig":
+        """Build from a mapping, rejecting unknown keys."""
+        return from_mapping(cls, data)
+
+
+class _FOPIDChannels:
+    """Three FOPID channels sharing vectorized Oustaloup operators.
+
+    With ``batch`` they filter that many runs at once (inputs of shape ``(3, batch)``).
+    """
+
+    def __init__(self, cfg: FOPIDConfig, dt: float, batch=None):
+        self.cfg = cfg
+        kw = dict(channels=3, n=cfg.n, wb=cfg.wb, wh=cfg.wh, batch=batch)
+        # Integral s^-lam: orders in (-1, 0) use the floor rule directly; lam in [1, 2)
+        # integrates once more by hand.
+        self._extra_int = cfg.lam >= 1.0
+        int_order = -(cfg.lam - 1.0) if self._extra_int else -cfg.lam
+        self.integ = None if int_order == 0 else Oustaloup(int_order, dt, **kw)
+        der_order = cfg.mu - 1.0
+        self.deriv = None if der_order == 0 else Oustaloup(der_order, dt, **kw)
+        self.dt = dt
+        self.reset()
+
+    def reset(self) -> None:
+        for op in (self.integ, self.deriv):
+            if op is not None:
+                op.reset()
+        self._acc = 0.0
+        self.last_i = self.last_d = 0.0
+
+    def __call__(self, e: Sequence[float], edot: Sequence[float]) -> np.ndarray:
+        e = np.asarray(e, dtype=float)
+        ed = np.asarray(edot, dtype=float)
+        src = e
+        if self._extra_int:
+            self._acc = self._acc + self.dt * e
+            src = self._acc
+        i_term = src if self.integ is None else self.integ.step(src)
+        d_term = ed if self.deriv is None else self.deriv.step(ed)
+        self.last_i, self.last_d = i_term, d_term
+        c = self.cfg
+        return c.kp * e + c.ki * i_term + c.kd * d_term
+
+
+def _rows(u: np.ndarray):
+    """Three floats of a single run, or three arrays of a batch."""
+    return u.tolist() if u.ndim == 1 else (u[0], u[1], u[2])
+
+
+class FOPIDPosition(CascadePosition):
+    """FOPID position loop on x, y, z with ``m g`` feed-forward on z."""
+
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None):  # noqa: D107
+        super().__init__(params, dt, inversion)
+        self.cfg = cfg
+        self._ch = _FOPIDChannels(cfg, self.dt, batch)
+
+    def _reset(self) -> None:
+        self._ch.reset()
+
+    def virtual(self, t: float, x: Sequence[float], ref) -> Tuple[float, float, float]:
+        """Virtual controls (ux, uy, uz) [N]."""
+        p, v = ref.pos, ref.vel
+        e = (p[0] - x[0], p[1] - x[2], p[2] - x[4])
+        ed = (v[0] - x[1], v[1] - x[3], v[2] - x[5])
+        ux, uy, uz = _rows(self._ch(e, ed))
+        return ux, uy, uz + (self.params.m * self.params.g if self.cfg.gravity_ff else 0.0)
+
+
+class FOPIDAttitude:
+    """FOPID attitude loop on roll, pitch and yaw."""
+
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None):  # noqa: D107
+        self.cfg, self.params, self.dt = cfg, params, float(dt)
+        self._ch = _FOPIDChannels(cfg, self.dt, batch)
+        self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)
+        self._last: Dict[str, float] = {}
+
+    def reset(self) -> None:
+        """Return the operators to rest and forget the previous setpoint."""
+        self._ch.reset()
+        self._rate.reset()
+
+    def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]:
+        """Torques (u2, u3, u4) [N m]."""
+        rd = self._rate(sp)
+        e = (sp[0] - x[6], sp[1] - x[8], sp[2] - x[10])
+        ed = (rd[0] - x[7], rd[1] - x[9], rd[2] - x[11])
+        u = _rows(self._ch(e, ed))
+        self._last = {"e_phi": e[0], "e_theta": e[1], "e_psi": e[2]}
+        return u[0], u[1], u[2]
+
+    def internals(self) -> Dict[str, float]:
+        """Last attitude errors."""
+        return dict(self._last)
+
+
+register(ControllerSpec("fopid", FOPIDConfig, FOPIDPosition, FOPIDAttitude,
+                        "fractional-order PID per channel, PSO gains of Section 6"))

@@ -1,0 +1,200 @@
+"""Parameters of RBF-ADFOBC: Table 2 defaults, the variants' switches, per-channel overrides."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fo_quad_control.config import ConfigError, check_finite, check_positive, from_mapping
+from fo_quad_control.laws.cascade import SetpointRate
+
+__all__ = ["RBFADFOBCConfig"]
+
+
+@dataclass(frozen=True)
+class RBFADFOBCConfig:
+    """Parameters of RBF-ADFOBC (Table 2 defaults, the same in every channel).
+
+    Attributes
+    ----------
+    a1, a2, b1, b2, c1, c2 : float
+        Table 2's a, b (networks 1 and 2) and c·1, c·2.
+    gamma1, gamma2, gamma3, nu1, nu2, nu3 : float
+        Adaptation gains and sigma-modification rates of the three estimates.
+    h, r, lam, eps : float
+        Fractional-term gain, its decay rate [1/s], compensator gain, rho threshold.
+    beta : float
+        Fractional order, in (-1, 1).
+    variant : str
+        ``paper`` or ``stable`` (sets the defaults of the switches below when they are None).
+    tau_hat : float
+        The controller's own delay estimate [s] (> 0; never the plant's true delay).
+    fo_n, fo_wb, fo_wh : Oustaloup order and band [rad/s].
+    fo_start : str
+        ``caputo`` (feed z1 - z1(0)), ``rl`` (feed z1) or ``auto`` (caputo in both variants;
+        rl orders beta like the paper but loses the (2, 0.10) cell, see the report).
+    rbf_lo, rbf_hi, rbf_nodes, rbf_width : centers evenly on [lo, hi], common width.
+    substeps : int
+        Euler substeps of the compensator and adaptive states per control period.
+    nominal_coords : bool or "auto"
+        Use the nominal J (not the estimate) in the coordinate change tau/(2J).
+    gravity_free_compensator : bool or "auto"
+        Drive the z compensator with the gravity-free part of uz.
+    rho_term : bool or "auto"
+        Include the h z1 rho(z2, eps) E cross-term of Q.
+    fractional_attitude : bool or "auto"
+        Apply the fractional term in the attitude channels too.
+    compensator : bool or "auto"
+        Run the Pade compensation system (off: y1 = y2 = 0).
+    estimate_bounds : [lo, hi], "none" or "auto"
+        Projection of the inertia estimates onto [lo, hi] x nominal ("none": unbounded).
+    theta1_init, theta3_init : float
+        Initial network-weight estimates (>= 0; default 0).
+    theta2_init_scale : float
+        Initial inertia estimate as a multiple of the nominal m or I (> 0; default 1).
+    y1_leak : float or "auto"
+        Extra leak [1/s] of the compensator state y1 (``- y1_leak * y1`` in its equation);
+        0 is the paper's.  Without it y1 integrates the steady control and becomes a
+        steady tracking offset (about 1 m on the helix).
+    tilt_limit : float or "auto"
+        Limit [rad] of the tilt the position loop asks for: the horizontal virtual
+        control is scaled to at most ``tan(tilt_limit) * uz`` (pi/2: no limit).
+        "auto" (every switch's default) takes the value of ``variant``.
+    gravity_ff : bool
+        The z channel's u = theta2 (Q + g).
+    setpoint_rate, setpoint_bandwidth : attitude-setpoint rate estimate (see cascade).
+    per_channel : dict or None
+        Overrides per channel, e.g. ``{"z": {"c1": 3.0}, "roll": {"beta": 0.1}}``; keys
+        ``x, y, z, roll, pitch, yaw``, values any of the fields above (Table 2 per channel).
+    """
+
+    CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+    a1: float = 5.0
+    a2: float = 5.0
+    b1: float = 1.0
+    b2: float = 1.0
+    c1: float = 5.0
+    c2: float = 5.0
+    gamma1: float = 10.0
+    gamma2: float = 10.0
+    gamma3: float = 10.0
+    nu1: float = 10.0
+    nu2: float = 10.0
+    nu3: float = 10.0
+    h: float = 2.0
+    r: float = 0.1
+    lam: float = 2.0
+    eps: float = 0.01
+    beta: float = 0.5
+    variant: str = "stable"
+    tau_hat: float = 0.05
+    fo_n: int = 5
+    fo_wb: float = 1e-3
+    fo_wh: float = 1e3
+    fo_start: str = "auto"
+    rbf_lo: float = -2.0
+    rbf_hi: float = 2.0
+    rbf_nodes: int = 5
+    rbf_width: float = 2.0
+    substeps: int = 10
+    nominal_coords: object = "auto"
+    gravity_free_compensator: object = "auto"
+    rho_term: object = "auto"
+    fractional_attitude: object = "auto"
+    compensator: object = "auto"
+    estimate_bounds: object = "auto"
+    theta1_init: float = 0.0
+    theta3_init: float = 0.0
+    theta2_init_scale: float = 1.0
+    y1_leak: object = "auto"
+    tilt_limit: object = "auto"
+    gravity_ff: bool = True
+    setpoint_rate: str = "filtered"
+    setpoint_bandwidth: float = 50.0
+    per_channel: object = None
+
+    _STABLE = {"nominal_coords": True, "gravity_free_compensator": True, "rho_term": False,
+               "fractional_attitude": False, "compensator": True, "estimate_bounds": (0.5, 2.0),
+               "y1_leak": 20.0, "tilt_limit": 1.0, "fo_start": "caputo"}
+    _PAPER = {"nominal_coords": False, "gravity_free_compensator": False, "rho_term": True,
+              "fractional_attitude": True, "compensator": True, "estimate_bounds": None,
+              "y1_leak": 0.0, "tilt_limit": math.pi / 2, "fo_start": "caputo"}
+    _NUMERIC = ("y1_leak", "tilt_limit")
+
+    def __post_init__(self) -> None:
+        o = "rbf_adfobc"
+        for name in ("a1", "a2", "b1", "b2", "c1", "c2", "gamma1", "gamma2", "gamma3", "lam", "eps",
+                     "tau_hat", "fo_wb", "fo_wh", "rbf_width", "setpoint_bandwidth"):
+            check_positive(o, name, getattr(self, name))
+        check_positive(o, "theta2_init_scale", self.theta2_init_scale)
+        for name in ("nu1", "nu2", "nu3", "h", "r", "theta1_init", "theta3_init"):
+            check_positive(o, name, getattr(self, name), allow_zero=True)
+        b = check_finite(o, "beta", self.beta)
+        if not -1.0 < b < 1.0:
+            raise ConfigError(f"{o}.beta must lie in (-1, 1), got {self.beta!r}")
+        if self.variant not in ("paper", "stable"):
+            raise ConfigError(f"{o}.variant must be 'paper' or 'stable', got {self.variant!r}")
+        if self.fo_start not in ("caputo", "rl", "auto"):
+            raise ConfigError(f"{o}.fo_start must be 'caputo', 'rl' or 'auto', got {self.fo_start!r}")
+        for name in ("fo_n", "rbf_nodes", "substeps"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{o}.{name} must be an integer >= 1, got {v!r}")
+        if self.fo_wb >= self.fo_wh:
+            raise ConfigError(f"{o}.fo_wb must be below fo_wh, got {self.fo_wb!r} >= {self.fo_wh!r}")
+        if self.setpoint_rate not in SetpointRate.MODES:
+            raise ConfigError(f"{o}.setpoint_rate must be one of {SetpointRate.MODES}, got {self.setpoint_rate!r}")
+        defaults = self._STABLE if self.variant == "stable" else self._PAPER
+        for name, default in defaults.items():
+            v = getattr(self, name)
+            if isinstance(v, str) and v in ("auto", "none"):
+                # ROS parameters cannot be null: "auto" = the variant's default, "none" = off.
+                v = None if v == "auto" else ("none" if name == "estimate_bounds" else v)
+                object.__setattr__(self, name, v)
+            if v is None or (name == "estimate_bounds" and v == "none"):
+                object.__setattr__(self, name, default if v is None else None)
+            elif name == "fo_start":
+                pass
+            elif name in self._NUMERIC:
+                check_positive(o, name, v, allow_zero=name == "y1_leak")
+                object.__setattr__(self, name, float(v))
+            elif name != "estimate_bounds" and not isinstance(v, bool):
+                raise ConfigError(f"{o}.{name} must be true, false or null, got {v!r}")
+        eb = self.estimate_bounds
+        if isinstance(eb, str):
+            try:
+                eb = tuple(float(v) for v in eb.split(","))
+            except ValueError:
+                raise ConfigError(f"{o}.estimate_bounds must be 'lo,hi', 'none' or 'auto', got {eb!r}") from None
+        if eb is not None:
+            if len(tuple(eb)) != 2 or not (0 < float(eb[0]) < float(eb[1])):
+                raise ConfigError(f"{o}.estimate_bounds must be [lo, hi] with 0 < lo < hi, got {eb!r}")
+            object.__setattr__(self, "estimate_bounds", (float(eb[0]), float(eb[1])))
+
+        pc = self.per_channel
+        if pc is not None:
+            if not isinstance(pc, dict) or any(k not in self.CHANNELS for k in pc):
+                raise ConfigError(f"{o}.per_channel must map channel names {self.CHANNELS} to overrides, "
+                                  f"got {pc!r}")
+            for k, v in pc.items():
+                if not isinstance(v, dict) or "per_channel" in v or "variant" in v:
+                    raise ConfigError(f"{o}.per_channel.{k} must be a mapping of fields (not variant), got {v!r}")
+                self.for_channel(k)  # validates
+
+    @classmethod
+    def from_dict(cls, data) -> "RBFADFOBCConfig":
+        """Build from a mapping, rejecting unknown keys."""
+        return from_mapping(cls, data)
+
+    def for_channel(self, name: str) -> "RBFADFOBCConfig":
+        """The config of one channel (this one with that channel's overrides)."""
+        from dataclasses import replace
+
+        over = (self.per_channel or {}).get(name)
+        if not over:
+            return self
+        try:
+            return replace(self, per_channel=None, **over)
+        except TypeError as exc:
+            raise ConfigError(f"rbf_adfobc.per_channel.{name}: {exc}") from None

@@ -1,0 +1,1 @@
+"""The controller nodes: ``position_controller`` and ``attitude_controller``."""

@@ -1,0 +1,86 @@
+"""``attitude_controller`` node: the inner loop.
+
+Subscribes ``odom`` and ``cmd/attitude``; for each control step (matched by stamp)
+runs the active law's attitude loop and publishes u2..u4 on ``cmd/torque``
+(torque.x/y/z) and the loop's internals on ``diagnostics/attitude``.
+Parameters: ``controller``, every law's gains as ``<law>.<field>``, ``beta``,
+``control_dt``, ``graph_nodes``.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import List, Optional
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from fo_quad_control import defaults
+from fo_quad_control.contract import AttitudeSetpoint, make_controllers
+from fo_quad_control.ops.inversion import InversionConfig
+from fo_quad_control.params import NOMINAL
+from fo_quad_control.ros.controller import ControllerNodeMixin
+from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state
+from fo_quad_msgs.ros.node import declare, run_node
+from fo_quad_msgs.ros.qos import profile
+
+__all__ = ["AttitudeControllerNode", "main"]
+
+
+class AttitudeControllerNode(ControllerNodeMixin, Node):
+    loop = "attitude_controller"
+
+    def __init__(self, **kwargs):
+        super().__init__("attitude_controller", **kwargs)
+        graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
+
+        def extra():
+            self.extra = {"beta": declare(self, "beta", defaults.BETA, "fractional order of RBF-ADFOBC, in (-1, 1)")}
+
+        self.setup_controller(graph, extra)
+        self.pub_torque = self.create_publisher(WrenchStamped, "cmd/torque", profile("control"))
+        self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/attitude", profile("control"))
+        self.watch_ready("cmd/torque", self.pub_torque)
+        self.watch_ready("diagnostics/attitude", self.pub_diag)
+        self.prev_x = None
+        self.pair_inputs(Vector3Stamped, "cmd/attitude")
+        # Messages are reused: publish() serializes at once.
+        self._msgs = (WrenchStamped(), Float64MultiArray(), MultiArrayDimension)
+        self._msgs[0].header.frame_id = "base_link"
+        self.publish_status(**self.status_fields())
+
+    def _build_law(self, name, gains, extra=None):
+        e = extra or self.extra
+        if not -1.0 < float(e["beta"]) < 1.0:
+            raise ValueError(f"beta must lie in (-1, 1), got {e['beta']!r}")
+        g = dict(gains)
+        if name == "rbf_adfobc":
+            g.setdefault("beta", e["beta"])
+        _, att = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=InversionConfig(),
+                                  overrides=g)
+        return att
+
+    def on_pair(self, ns, odom, sp_msg):
+        x = odometry_to_state(odom, self.prev_x)
+        v = sp_msg.vector
+        sp = AttitudeSetpoint(v.x, v.y, v.z)
+        self.prev_x = x
+        t = ns_to_s(ns)
+        self.apply_pending(t, x, sp)
+        u = self.law.step(t, x, sp)
+        self.last_output = tuple(u)
+        m, d, dim = self._msgs
+        ns_to_stamp(ns, m.header.stamp)
+        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z = (float(s) for s in u)
+        self.pub_torque.publish(m)
+        self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
+        self.steps += 1
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad attitude_controller``."""
+    return run_node(AttitudeControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""Shared machinery of the two controller nodes: the ``controller`` parameter, gains
+as parameters, validation, and run-time swaps.
+
+Every registered law's config fields are declared as ``<law>.<field>`` parameters
+(e.g. ``lqr.q``, ``fopid.kp``).  Setting ``controller`` or a gain builds the new law
+first; if that fails the set is rejected with the reason and the running law keeps
+going.  An accepted change takes effect at the next control step: the new law is
+reset and, where it supports it (``prime``), initialized so its first output equals
+the last output of the law it replaces (bumpless transfer).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any, Callable, Dict, Optional
+
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from std_msgs.msg import String
+
+from fo_quad_control import defaults
+from fo_quad_control.contract import REGISTRY, available
+from fo_quad_msgs.convert import stamp_to_ns
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
+from fo_quad_msgs.ros.qos import profile
+
+__all__ = ["ControllerNodeMixin"]
+
+
+class ControllerNodeMixin(FoQuadNode):
+    """Mixin for a controller node; subclasses define ``_build_law(name, gains)``."""
+
+    loop: str = ""
+
+    def setup_controller(self, graph, extra_params: Callable[[], None]) -> None:
+        self.law_name = declare(self, "controller", defaults.CONTROLLER, f"law of both loops: {', '.join(available())}")
+        self.control_dt = declare(self, "control_dt", defaults.CONTROL_DT, "control period [s]")
+        self.gains: Dict[str, Dict[str, Any]] = {}
+        for name in available():
+            self.gains[name] = declare_dataclass(self, name, REGISTRY[name].config_type)
+        extra_params()
+        self.setup_common(self.loop, graph)
+        try:
+            self.law = self._build_law(self.law_name, self.gains[self.law_name])
+        except ValueError as exc:
+            raise ConfigError(f"{self.loop}: bad parameters: {exc}") from None
+        self.law.reset()
+        self.pending = None
+        self.last_output: Optional[tuple] = None
+        self.steps = 0
+        self.swaps = 0
+        self.add_on_set_parameters_callback(self._on_set)
+
+    def status_fields(self) -> Dict[str, Any]:
+        return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps}
+
+    # ---- parameter changes ---------------------------------------------------
+    def _on_set(self, params):
+        name = self.law_name
+        gains = {k: dict(v) for k, v in self.gains.items()}
+        extra = dict(self.extra_values())
+        touched = set()
+        for p in params:
+            value = param_value(p.value)
+            if p.name == "controller":
+                name = value
+            elif "." in p.name and p.name.split(".", 1)[0] in gains:
+                law, field = p.name.split(".", 1)
+                gains[law][field] = value
+                touched.add(law)
+            elif p.name in extra:
+                extra[p.name] = value
+            elif p.name in ("control_dt", "graph_nodes", "use_sim_time"):
+                if p.name == "use_sim_time":
+                    continue
+                return SetParametersResult(successful=False, reason=f"{p.name} is fixed for a run")
+        try:
+            if name not in gains:
+                raise ValueError(f"controller must be one of {available()}, got {name!r}")
+            for law in touched - {name}:   # gains of an inactive law are checked too
+                REGISTRY[law].config_type.from_dict(gains[law])
+            new = self._build_law(name, gains[name], extra)
+        except ValueError as exc:
+            self.get_logger().warning(f"rejected parameter change: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.pending = (name, gains, extra, new)
+        return SetParametersResult(successful=True)
+
+    def apply_pending(self, t: float, x, target) -> None:
+        """Swap in an accepted law before computing step ``t``."""
+        if self.pending is None:
+            return
+        name, gains, extra, new = self.pending
+        self.pending = None
+        new.reset()
+        if self.last_output is not None and hasattr(new, "prime"):
+            new.prime(t, x, target, self.last_output)
+        old = self.law_name
+        self.law, self.law_name, self.gains = new, name, gains
+        self.set_extra_values(extra)
+        self.swaps += 1
+        self.get_logger().info(f"controller {old} -> {name} at t={t:.6g} s")
+        self.publish_status(**self.status_fields())
+
+    # loop-specific parameters (``self.extra``, declared by the node's ``extra`` callback)
+    def extra_values(self) -> Dict[str, Any]:
+        return dict(getattr(self, "extra", {}))
+
+    def set_extra_values(self, values: Dict[str, Any]) -> None:
+        self.extra = dict(values)
+
+    # the plumbing both loops share
+    def pair_inputs(self, second_type, second_topic: str) -> None:
+        """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
+        both messages of a control step (same stamp) are in, in whichever order they came.
+        """
+        waiting: Dict[str, Dict[int, Any]] = {"odom": {}, second_topic: {}}
+        other = {"odom": second_topic, second_topic: "odom"}
+
+        def make_cb(topic):
+            def cb(msg):
+                ns = stamp_to_ns(msg.header.stamp)
+                mine, theirs = waiting[topic], waiting[other[topic]]
+                if ns in theirs:
+                    pair = {topic: msg, other[topic]: theirs.pop(ns)}
+                    self.on_pair(ns, pair["odom"], pair[second_topic])
+                else:
+                    mine[ns] = msg
+            return cb
+
+        self.create_subscription(Odometry, "odom", make_cb("odom"), profile("control"))
+        self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))
+        self.watch_subscription("odom")
+        self.watch_subscription(second_topic)
+        self.create_subscription(String, "status/plant", self._on_plant_status, profile("latched"))
+        self.create_timer(0.02, self._ready_tick)
+
+    def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _ready_tick(self) -> None:
+        if not self._status.get("ready") and self.publishers_matched():
+            self.publish_status(ready=True)
+
+    def _on_plant_status(self, msg) -> None:
+        if json.loads(msg.data).get("state") in ("done", "error"):
+            self.finish(0, flush=True)
+
+    def diagnostics(self, t: float) -> Dict[str, float]:
+        """The law's internals plus the step time and the active law's index."""
+        diag = dict(self.law.internals())
+        diag["t"] = t
+        diag["law"] = float(sorted(self.gains).index(self.law_name))
+        return diag
+
+
+def finite_or_none(v: float) -> Optional[float]:
+    """ROS parameters carry +-inf for 'unlimited'; the core wants None."""
+    return None if math.isinf(v) else v
+
+
+def as_json(obj: Any) -> str:
+    return json.dumps(obj, default=str)
+
+
+_ = time

@@ -1,0 +1,103 @@
+"""``position_controller`` node: the outer loop.
+
+Subscribes ``odom`` and ``reference``; for each control step (matched by stamp) runs
+the active law's position loop and the Eq. 15 inversion, and publishes u1 on
+``cmd/thrust`` (force.z), the attitude setpoint on ``cmd/attitude`` and the loop's
+internals on ``diagnostics/position``.  Parameters: ``controller`` (lqr | fopid | ...),
+every law's gains as ``<law>.<field>``, ``yaw_source``, ``max_tilt``, ``u1_min`` and
+``u1_max`` (-inf/+inf for unlimited), ``beta``, ``control_dt``, ``graph_nodes``.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import List, Optional
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from fo_quad_control import defaults
+from fo_quad_control.contract import make_controllers
+from fo_quad_control.ops.inversion import InversionConfig
+from fo_quad_control.params import NOMINAL
+from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
+from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state, reference_from_msg
+from fo_quad_msgs.ros.node import declare, run_node
+from fo_quad_msgs.ros.qos import profile
+
+__all__ = ["PositionControllerNode", "main"]
+
+
+class PositionControllerNode(ControllerNodeMixin, Node):
+    loop = "position_controller"
+
+    def __init__(self, **kwargs):
+        super().__init__("position_controller", **kwargs)
+        graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
+
+        def extra():
+            self.extra = {
+                "yaw_source": declare(self, "yaw_source", defaults.YAW_SOURCE, "desired | measured (Eq. 15)"),
+                "max_tilt": declare(self, "max_tilt", defaults.MAX_TILT, "tilt limit of Eq. 15 [rad]"),
+                "u1_min": declare(self, "u1_min", float("-inf"), "thrust floor [N], -inf = none"),
+                "u1_max": declare(self, "u1_max", float("inf"), "thrust ceiling [N], inf = none"),
+                "beta": declare(self, "beta", defaults.BETA, "fractional order of RBF-ADFOBC, in (-1, 1)"),
+            }
+
+        self.setup_controller(graph, extra)
+        self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", profile("control"))
+        self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", profile("control"))
+        self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/position", profile("control"))
+        for t, p in (("cmd/thrust", self.pub_thrust), ("cmd/attitude", self.pub_att),
+                     ("diagnostics/position", self.pub_diag)):
+            self.watch_ready(t, p)
+        self.prev_x = None
+        self.prev_yaw = None
+        self.pair_inputs(MultiDOFJointTrajectory, "reference")
+        # Messages are reused: publish() serializes at once.
+        self._msgs = (WrenchStamped(), Vector3Stamped(), Float64MultiArray(), MultiArrayDimension)
+        self._msgs[0].header.frame_id = "base_link"
+        self._msgs[1].header.frame_id = "world"
+        self.publish_status(**self.status_fields())
+
+    def _build_law(self, name, gains, extra=None):
+        e = extra or self.extra
+        beta = e["beta"]
+        if not -1.0 < float(beta) < 1.0:
+            raise ValueError(f"beta must lie in (-1, 1), got {beta!r}")
+        inv = InversionConfig(max_tilt=float(e["max_tilt"]), yaw_source=e["yaw_source"],
+                              u1_min=finite_or_none(float(e["u1_min"])),
+                              u1_max=finite_or_none(float(e["u1_max"])))
+        g = dict(gains)
+        if name == "rbf_adfobc":
+            g.setdefault("beta", beta)
+        pos, _ = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=inv, overrides=g)
+        return pos
+
+    def on_pair(self, ns, odom, ref_msg):
+        x = odometry_to_state(odom, self.prev_x)
+        ref = reference_from_msg(ref_msg, self.prev_yaw)
+        self.prev_x, self.prev_yaw = x, ref.yaw
+        t = ns_to_s(ns)
+        self.apply_pending(t, x, ref)
+        cmd = self.law.step(t, x, ref)
+        self.last_output = getattr(self.law, "last_virtual", None)
+        m, a, d, dim = self._msgs
+        ns_to_stamp(ns, m.header.stamp)
+        m.wrench.force.z = float(cmd.u1)
+        ns_to_stamp(ns, a.header.stamp)
+        a.vector.x, a.vector.y, a.vector.z = (float(s) for s in cmd.setpoint)
+        self.pub_thrust.publish(m)
+        self.pub_att.publish(a)
+        self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
+        self.steps += 1
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad position_controller``."""
+    return run_node(PositionControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,252 @@
+"""What every fo_quad node shares: environment, parameters, readiness, the main loop.
+
+Imports rclpy; the core never imports this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import MISSING, fields
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType as T
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.task import Future
+from std_msgs.msg import String
+
+from fo_quad_msgs.errors import FoQuadError
+from fo_quad_msgs.contract import BY_NAME, expected_subscribers
+from fo_quad_msgs.ros.qos import profile
+
+__all__ = ["prepare_environment", "FoQuadNode", "run_node", "declare_dataclass", "param_value",
+           "make_executor"]
+
+#: Fields whose ROS parameter descriptors carry a range: (min, max), inclusive.
+RANGES: Dict[str, tuple] = {
+    "beta": (-1.0, 1.0), "payload": (-20.0, 20.0), "tau": (0.0, 10.0), "dt": (1e-6, 1.0),
+    "control_dt": (1e-6, 1.0), "duration": (1e-3, 1e6), "max_tilt": (1e-6, math.pi / 2),
+    "kp": (0.0, 1e6), "ki": (0.0, 1e6), "kd": (0.0, 1e6), "lam": (0.0, 2.0), "mu": (0.0, 2.0),
+    "r": (1e-12, 1e12), "setpoint_bandwidth": (1e-6, 1e6), "timeout": (0.01, 3600.0),
+}
+
+
+def prepare_environment() -> None:
+    """Keep DDS on loopback unless the user said otherwise (call before ``rclpy.init``)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def make_executor(kind: Optional[str] = None, context=None):
+    """The executor: ``events`` (rclpy's EventsExecutor, the default) or ``single``
+    (environment ``FO_QUAD_EXECUTOR`` chooses when ``kind`` is None).
+    """
+    kind = kind or os.environ.get("FO_QUAD_EXECUTOR", "events")
+    if kind == "events":
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def _ros_type(value: Any):
+    if isinstance(value, bool):
+        return T.PARAMETER_BOOL
+    if isinstance(value, int):
+        return T.PARAMETER_INTEGER
+    if isinstance(value, float):
+        return T.PARAMETER_DOUBLE
+    if isinstance(value, str):
+        return T.PARAMETER_STRING
+    if isinstance(value, (tuple, list)):
+        if value and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            return T.PARAMETER_INTEGER_ARRAY
+        if value and all(isinstance(v, str) for v in value):
+            return T.PARAMETER_STRING_ARRAY
+        return T.PARAMETER_DOUBLE_ARRAY
+    raise TypeError(f"no ROS parameter type for {value!r}")
+
+
+def param_value(value: Any) -> Any:
+    """A ROS parameter value as a plain Python value (arrays become tuples)."""
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def declare(node, name: str, default: Any, description: str, *, read_only: bool = False) -> Any:
+    """Declare one parameter with a descriptor (type, description, range where known)."""
+    if isinstance(default, tuple):
+        default = list(default)
+    desc = ParameterDescriptor(description=description, type=_ros_type(default), read_only=read_only)
+    rng = RANGES.get(name.split(".")[-1])
+    if rng is not None and isinstance(default, float):
+        desc.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+    elif rng is not None and isinstance(default, int) and not isinstance(default, bool):
+        desc.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]))]
+    return param_value(node.declare_parameter(name, default, desc).value)
+
+
+def declare_dataclass(node, prefix: str, cls: type) -> Dict[str, Any]:
+    """Declare every field of a config dataclass as ``prefix.field``; return the values."""
+    out = {}
+    for f in fields(cls):
+        if f.name.startswith("_"):
+            continue
+        default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+        if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):
+            continue  # no ROS parameter type (per-channel maps live in the scenario YAML)
+        out[f.name] = declare(node, f"{prefix}.{f.name}", default, f"{cls.__name__}.{f.name} (see docs)")
+    return out
+
+
+class FoQuadNode:
+    """Mixin for fo_quad nodes: status topic, readiness, a finish flag and exit code.
+
+    A node is *ready* when each of its stream publishers has matched the number of
+    subscriptions the contract expects for the running ``graph_nodes``.
+    """
+
+    exit_code: int = 0
+    finished: bool = False
+
+    def setup_common(self, node_name: str, graph_nodes: Sequence[str]) -> None:
+        self.done_future = Future()
+        self._graph_nodes = tuple(graph_nodes)
+        self._status_pub = self.create_publisher(String, f"status/{node_name}", profile("latched"))
+        self._status: Dict[str, Any] = {"node": node_name, "ready": False}
+        self._String = String
+        self._watch: List[tuple] = []
+        self._watch_sub: List[str] = []
+        self._by_name = BY_NAME
+
+    def watch_ready(self, topic: str, publisher) -> None:
+        """Count ``publisher`` among those that must be matched before ready."""
+        self._watch.append((topic, publisher, expected_subscribers(topic, self._graph_nodes)))
+
+    def watch_subscription(self, topic: str) -> None:
+        """Count a subscription among those that must see their publisher before ready.
+
+        A writer can see a reader before the reader sees the writer; samples sent in
+        that window are lost to a volatile reader, so both sides are waited for.
+        """
+        spec = self._by_name[topic]
+        if spec.publisher in self._graph_nodes:
+            self._watch_sub.append(topic)
+
+    def publishers_matched(self) -> bool:
+        """True when every watched publisher has its expected subscriptions and every
+        watched subscription has discovered its publisher.
+        """
+        return not self.unmatched()
+
+    def unmatched(self) -> List[str]:
+        """Watched topics still short of subscriptions (or of their publisher)."""
+        out = [f"{t} ({p.get_subscription_count()}/{n})" for t, p, n in self._watch
+               if p.get_subscription_count() < n]
+        out += [f"{t} (no publisher yet)" for t in self._watch_sub
+                if self.count_publishers(self.resolve_topic_name(t)) < 1]
+        return out
+
+    def publish_status(self, **fields_: Any) -> None:
+        """Publish the node's status (latched JSON) with ``fields_`` merged in."""
+        self._status.update(fields_)
+        msg = self._String()
+        msg.data = json.dumps(self._status, default=str)
+        self._status_pub.publish(msg)
+
+    def finish(self, code: int = 0, *, flush: bool = False) -> None:
+        """Mark the node done; ``run_node`` returns ``code``.
+
+        ``flush`` waits (up to 2 s in all) until every subscriber acknowledged what each
+        of the node's publishers sent last, so neither a final ``done``/``error`` nor the
+        last step's command or diagnostics is lost when the process exits.
+        """
+        if flush:
+            end = time.monotonic() + 2.0
+            pubs = list(getattr(self, "publishers", ()))
+            if self._status_pub not in pubs:
+                pubs.append(self._status_pub)
+            for pub in pubs:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                try:
+                    pub.wait_for_all_acked(Duration(seconds=left))
+                except Exception:  # pragma: no cover - best effort
+                    pass
+        self.exit_code = code
+        self.finished = True
+        fut = getattr(self, "done_future", None)
+        if fut is not None and not fut.done():
+            fut.set_result(code)
+
+
+def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
+             *, executor_kind: Optional[str] = None) -> int:
+    """Init rclpy, build the node, spin until it finishes or is interrupted; return its code."""
+    prepare_environment()
+
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        ex = make_executor(executor_kind)
+        ex.add_node(node)
+        spin(ex, node)
+        code = node.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    except FoQuadError as exc:  # a node rejects its parameters at start-up
+        rclpy.logging.get_logger("fo_quad").error(str(exc))
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                if hasattr(node, "close"):
+                    node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def spin(ex, *nodes) -> None:
+    """Spin ``ex`` until every node in ``nodes`` has finished (or the context shuts down).
+
+    The EventsExecutor is spun in short ``spin_once`` calls (its
+    ``spin_until_future_complete`` busy-waits without running timers here).
+    """
+    ctx = ex.context
+    if isinstance(ex, SingleThreadedExecutor) and len(nodes) == 1:
+        ex.spin_until_future_complete(nodes[0].done_future)
+        return
+    while ctx.ok() and not all(n.finished for n in nodes):
+        ex.spin_once(timeout_sec=0.1)
+
+
+def wait_until(pred: Callable[[], bool], timeout: float, spin: Callable[[], None]) -> bool:
+    """Spin until ``pred()`` or ``timeout`` seconds; return ``pred()``."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        spin()
+    return pred()
+
+
+def main_guard(fn: Callable[[], int]) -> None:  # pragma: no cover - thin wrapper
+    """``sys.exit(fn())``."""
+    sys.exit(fn())
+
+
+def iter_names(values: Iterable[str]) -> List[str]:
+    """Non-empty names of a string-array parameter."""
+    return [v for v in values if v]

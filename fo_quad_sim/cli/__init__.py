@@ -1,0 +1,132 @@
+"""``fo-quad``: the project's command line.
+
+``fo-quad sim`` runs one scenario in-process (no ROS needed) and prints a summary,
+or one JSON object with ``--json``.  Bad input exits with status 2 and a message
+naming the field; an unstable run is a result (``stable: false``) and exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional
+
+from fo_quad_msgs.errors import FoQuadError
+from fo_quad_sim.cli.bench import cmd_bench
+from fo_quad_sim.cli.common import sigterm_as_interrupt
+from fo_quad_sim.cli.graph import cmd_bench_graph, cmd_run, cmd_soak
+from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay
+from fo_quad_sim.cli.sim import cmd_controllers, cmd_sim
+from fo_quad_sim.cli.study import cmd_margin, cmd_paper
+
+__all__ = ["main", "build_parser"]
+
+
+def _scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="scenario YAML file (default: built-in defaults)")
+    p.add_argument("--controller", help="lqr | fopid | rbf_adfobc (both loops)")
+    p.add_argument("--beta", type=float, help="fractional order of RBF-ADFOBC, in (-1, 1)")
+    p.add_argument("--payload", type=float, help="payload: the constant disturbance d3 [m/s^2]")
+    p.add_argument("--tau", type=float, help="thrust-path transport delay [s], a multiple of dt")
+    p.add_argument("--duration", type=float, help="simulated time [s]")
+    p.add_argument("--initial-yaw", type=float, dest="initial_yaw", help="initial yaw [rad] (default 0)")
+    p.add_argument("--yaw-source", choices=("desired", "measured"), dest="yaw_source",
+                   help="yaw used by the Eq. 15 inversion")
+    p.add_argument("--dt", type=float, help="plant RK4 step [s]")
+    p.add_argument("--control-dt", type=float, dest="control_dt", help="control period [s]")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``fo-quad``."""
+    parser = argparse.ArgumentParser(prog="fo-quad", description=(
+        "fo_quad: RBF-ADFOBC quadrotor software-in-the-loop stack (Yang & Zhang 2023)"))
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("sim", help="run one scenario in-process and print its metrics")
+    _scenario_args(sim)
+    run = sub.add_parser("run", help="run the node graph (separate processes), record a bag, analyse it")
+    _scenario_args(run)
+    run.add_argument("--bag", metavar="DIR", help="bag directory to write (default bags/<time>-<controller>)")
+    run.add_argument("--compose", action="store_true", help="all nodes in one process, one executor")
+    run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
+    run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
+    run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")
+    an = sub.add_parser("analyze", help="metrics (and plots) of recorded bags, read with rosbags alone")
+    an.add_argument("bags", nargs="+", metavar="BAG")
+    an.add_argument("--window", default=None, help="metrics window T0:T1 in s (default the bag's, 0:30)")
+    an.add_argument("--json", action="store_true", help="JSON: an object for one bag, a list for several")
+    an.add_argument("--csv", metavar="FILE", help="also write the comparison table as CSV")
+    an.add_argument("--plot", metavar="DIR", help="write figures (3-D track, error, controls, internals)")
+    an.add_argument("--svg", action="store_true", help="figures as SVG instead of PNG")
+    ex = sub.add_parser("export", help="export a bag to CSV (run.csv, diagnostics_*.csv)")
+    ex.add_argument("bag", metavar="BAG")
+    ex.add_argument("--csv", metavar="DIR", required=True, help="output directory")
+    rp = sub.add_parser("replay", help="republish a bag with its /clock, as ros2 bag play does")
+    rp.add_argument("bag", metavar="BAG")
+    rp.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0)")
+    rp.add_argument("--topics", nargs="+", help="only these topics (recorded names, e.g. /odom)")
+    rp.add_argument("--loop", action="store_true", help="start over at the end")
+    rp.add_argument("--wait-for-subscribers", type=int, default=0, dest="wait_subscribers",
+                    help="wait until every topic has this many subscribers before starting")
+    b = sub.add_parser("bench", help="per-step cost of each controller and in-process speed (benchmark)")
+    b.add_argument("--steps", type=int, default=2000, help="control steps timed per controller")
+    b.add_argument("--graph", action="store_true", help=argparse.SUPPRESS)  # default now; kept for old scripts
+    b.add_argument("--no-graph", action="store_true", help="skip (d), the node graph's real-time factor")
+    b.add_argument("--no-paper", action="store_true", help="skip (c), the wall time of the paper's grids A-D")
+    b.add_argument("--batch-seconds", type=float, default=3.0, help="simulated seconds of the (b) runs")
+    b.add_argument("--json", action="store_true")
+    bench = sub.add_parser("bench-graph", help="measure the node graph's lockstep real-time factor")
+    bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
+    bench.add_argument("--controller", default="lqr")
+    bench.add_argument("--json", action="store_true")
+    pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
+    pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")
+    pp.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
+    pp.add_argument("--out", default="report", help="report folder")
+    pp.add_argument("--executor", choices=("local", "dask"), default="local")
+    pp.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    pp.add_argument("--no-margins", action="store_true", help="skip the delay margins")
+    pp.add_argument("--duration", type=float, default=None, help="override the 30 s run length (quick looks)")
+    pp.add_argument("--ensemble", type=int, default=8, metavar="N",
+                    help="round-off sensitivity: grid D N times, starts 1e-9 m apart (0: skip; default 8)")
+    pp.add_argument("--json", action="store_true", help="print results.json to stdout")
+    mg = sub.add_parser("margin", help="delay margin on the thrust-path delay, to 1 ms (batched multisection)")
+    mg.add_argument("--controller", required=True)
+    mg.add_argument("--beta", type=float, default=0.5)
+    mg.add_argument("--payload", type=float, default=2.0)
+    mg.add_argument("--factor", type=float, default=2.0, help="allowed RMSE growth over tau = 0")
+    mg.add_argument("--probes", type=int, default=22,
+                    help="delays run together per round (1: plain bisection, one run at a time)")
+    mg.add_argument("--json", action="store_true")
+    so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
+    so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
+    so.add_argument("--controller", default="lqr")
+    so.add_argument("--json", action="store_true")
+    sub.add_parser("controllers", help="list the registered controllers")
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``fo-quad``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command in ("run", "soak", "replay", "paper", "bench-graph"):
+        sigterm_as_interrupt()
+    commands = {"sim": cmd_sim, "run": cmd_run, "bench-graph": cmd_bench_graph, "bench": cmd_bench,
+                "soak": cmd_soak, "paper": cmd_paper, "margin": cmd_margin, "analyze": cmd_analyze,
+                "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers}
+    try:
+        if args.command in commands:
+            return commands[args.command](args)
+    except FoQuadError as exc:  # bad input of any kind: config, bag, graph
+        print(f"fo-quad: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fo-quad: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command!r}")
+    return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

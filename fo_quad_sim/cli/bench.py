@@ -1,0 +1,101 @@
+"""``fo-quad bench``: per-step cost and in-process speed (a benchmark, prints measured ratios)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from typing import Any, Dict
+
+from fo_quad_sim.cli.graph import cmd_bench_graph
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Where the time goes, measured now on this machine.
+
+    (a) controller step cost, (b) in-process steps per second single-run and batched,
+    (c) wall time of the paper's grids, (d) the node graph's real-time factor.
+    """
+    from fo_quad_control.contract import available
+    from fo_quad_msgs.codec import observe_state
+    from fo_quad_sim.model.scenario import Scenario
+    from fo_quad_sim.model.trajectories import Helix
+    from fo_quad_sim.run.batch import simulate_batch
+    from fo_quad_sim.run.runner import build_controllers, simulate
+    from fo_quad_sim.study.sweep import grid_runs, run_specs
+
+    out: Dict[str, Any] = {"controllers": {}, "machine": {"cpus": os.cpu_count()}}
+    traj = Helix()
+    secs = float(args.batch_seconds)
+    n_steps = int(round(secs / 1e-3))
+    grid = grid_runs("ABCD")
+    unique = {(g.controller, g.beta, g.payload, g.tau): g for g in grid}
+    for name in available():
+        sc = Scenario(controller=name, duration=1.0)
+        pos, att = build_controllers(sc)
+        pos.reset()
+        att.reset()
+        log = simulate(Scenario(controller=name, duration=args.steps * sc.control_dt, tau=0.0))
+        states = [observe_state(x) for x in log.x]
+        t0 = time.perf_counter()
+        for k, x in enumerate(states):
+            t = k * sc.control_dt
+            cmd = pos.step(t, x, traj(t))
+            att.step(t, x, cmd.setpoint)
+        per = (time.perf_counter() - t0) / len(states) * 1e6
+        runs = [g.scenario(duration=secs, window=(0.0, secs)) for g in unique.values() if g.controller == name]
+        simulate_batch([r.with_(duration=0.05, window=(0.0, 0.05)) for r in runs[:2]])   # warm caches, compile
+        t0 = time.perf_counter()
+        simulate(runs[0])
+        single = n_steps / (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        simulate_batch(runs)
+        batched = len(runs) * n_steps / (time.perf_counter() - t0)
+        out["controllers"][name] = {"step_us": round(per, 1), "single_steps_per_s": round(single),
+                                    "single_real_time_factor": round(single * 1e-3, 2),
+                                    "batch_runs": len(runs), "batched_run_steps_per_s": round(batched),
+                                    "batched_speedup": round(batched / single, 2)}
+    if not args.no_paper:
+        from fo_quad_sim.study.sweep import ensemble_specs
+
+        t0 = time.perf_counter()
+        run_specs(grid, jobs=2)
+        wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_specs(grid + ensemble_specs(8), jobs=2, margin_controllers=("lqr", "fopid", "rbf_adfobc"))
+        full = time.perf_counter() - t0
+        per_run = sum(30.0 * 1e3 / out["controllers"][c]["single_steps_per_s"] for c, *_ in unique)
+        out["paper"] = {"runs": len(unique), "grid_wall_s": round(wall, 1), "jobs": 2,
+                        "with_margins_and_ensemble_wall_s": round(full, 1),
+                        "per_run_estimate_s": round(per_run, 1), "speedup_vs_per_run": round(per_run / wall, 2)}
+    if not args.no_graph:
+        import io
+        from contextlib import redirect_stdout
+        buf = io.StringIO()
+        with redirect_stdout(buf):
+            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True))
+        out["graph"] = json.loads(buf.getvalue())
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"(a) per control step (both loops), scalar path:  [{out['machine']['cpus']} CPUs]")
+    for name, r in out["controllers"].items():
+        print(f"      {name:11s} {r['step_us']:8.1f} us")
+    print(f"(b) in-process closed loop, 1 ms steps, {secs:g} s runs:")
+    for name, r in out["controllers"].items():
+        print(f"      {name:11s} single {r['single_steps_per_s']:7d} steps/s (RTF {r['single_real_time_factor']:.2f}x)"
+              f"   batched x{r['batch_runs']:<3d} {r['batched_run_steps_per_s']:8d} run-steps/s"
+              f"   speed-up {r['batched_speedup']:.2f}x")
+    if "paper" in out:
+        pp = out["paper"]
+        print(f"(c) fo-quad paper grids A-D ({pp['runs']} runs x 30 s, {pp['jobs']} jobs): "
+              f"{pp['grid_wall_s']:.1f} s wall;"
+              f" one run at a time would take ~{pp['per_run_estimate_s']:.0f} s ({pp['speedup_vs_per_run']:.1f}x);\n"
+              f"    with the 3 delay margins and the 84-run round-off ensemble (the `paper` default): "
+              f"{pp['with_margins_and_ensemble_wall_s']:.1f} s")
+    if "graph" in out:
+        g = out["graph"]
+        print(f"(d) node graph (lqr, 10 s, lockstep): processes {g['processes_real_time_factor']:.2f}x, composed "
+              f"{g['composed_real_time_factor']:.2f}x real time")
+    return 0

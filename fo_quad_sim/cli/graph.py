@@ -1,0 +1,162 @@
+"""``fo-quad run``, ``soak`` and ``bench-graph``: the node graph, started and measured."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from typing import Any, Dict, Optional
+
+from fo_quad_msgs.errors import ConfigError
+
+from fo_quad_sim.cli.common import scenario_from_args, format_summary
+
+
+def _default_bag(sc) -> str:
+
+    return os.path.join("bags", time.strftime("%Y%m%d-%H%M%S") + f"-{sc.controller}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run ``fo-quad run``: graph, bag, analysis.  Exit 0 done, 1 graph error, 3 unstable."""
+    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.offline.analysis import BagError, analyze
+
+    sc = scenario_from_args(args)
+    bag = args.bag or _default_bag(sc)
+    if os.path.exists(bag):
+        raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
+    if not args.json:
+        print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
+              f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
+    res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
+                    log_dir=args.logs, progress=not args.json)
+    summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
+                               "codes": res.codes, "error": res.error or None}
+    try:
+        summary.update(analyze(bag))
+    except BagError as exc:
+        summary.update({"stable": False, "rmse": None, "u_rms": [None] * 4, "analysis_error": str(exc)})
+    summary["real_time_factor"] = round(sc.duration / res.wall_time, 3) if res.wall_time and summary.get(
+        "stable") else None
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        s = dict(summary)
+        for k in ("controller", "beta", "payload", "tau", "duration"):
+            if s.get(k) is None:
+                s[k] = getattr(sc, k)
+        print(format_summary(s, show_clips=False))
+        print(f"bag         {bag}")
+        print(f"wall time   {res.wall_time:.2f} s (real-time factor {summary['real_time_factor']})")
+        if res.error:
+            print(f"graph       {res.error}")
+    if res.error and res.error != "interrupted":
+        return 3 if "unstable" in res.error else 1
+    if res.error == "interrupted":
+        return 130
+    return 0 if summary.get("stable") else 3
+
+
+def _rss_kib(pid: int) -> Optional[int]:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    """Long lockstep run with the recorder: RSS of every process at start and end, dropped steps."""
+    import tempfile
+    import threading
+
+    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.model.scenario import Scenario
+    from fo_quad_sim.offline.analysis import read_run
+
+    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
+    # follows the reference (a soak is about the plumbing, not about a 100 m box).
+    sc = Scenario(controller=args.controller, duration=args.duration,
+                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
+    tmp = tempfile.mkdtemp(prefix="fo_quad_soak_")
+    samples: Dict[str, list] = {}
+    stop = threading.Event()
+
+    def on_start(procs):
+        def sample():
+            time.sleep(3.0)  # past start-up
+            while not stop.is_set():
+                for name, p in procs.items():
+                    r = _rss_kib(p.pid)
+                    if r is not None:
+                        samples.setdefault(name, []).append(r)
+                stop.wait(2.0)
+        threading.Thread(target=sample, daemon=True).start()
+
+    res = run_graph(sc, bag=f"{tmp}/bag", log_dir=f"{tmp}/logs", on_start=on_start, progress=not args.json)
+    stop.set()
+    run = read_run(f"{tmp}/bag")
+    steps = int(round(sc.duration / sc.control_dt))
+    out = {"duration": sc.duration, "steps_expected": steps, "steps_in_bag": int(len(run.t)),
+           "dropped": {t: steps - c for t, c in run.counts.items() if t.startswith(("/odom", "/cmd", "/clock",
+                                                                                   "/reference", "/diagnostics"))},
+           "rss_kib": {n: {"start": v[0], "end": v[-1], "max": max(v)} for n, v in samples.items() if v},
+           "wall_s": round(res.wall_time, 1), "error": res.error or None, "bag": f"{tmp}/bag"}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"soak: {sc.duration:g} s simulated in {res.wall_time:.0f} s wall; steps in bag "
+              f"{out['steps_in_bag']}/{steps}; dropped per topic: {out['dropped']}")
+        for n, r in out["rss_kib"].items():
+            print(f"  {n:20s} RSS start {r['start'] / 1024:7.1f} MiB  end {r['end'] / 1024:7.1f} MiB  "
+                  f"max {r['max'] / 1024:7.1f} MiB")
+        if res.error:
+            print(f"  error: {res.error}")
+    return 0 if not res.error and all(v == 0 for v in out["dropped"].values()) else 1
+
+
+def cmd_bench_graph(args: argparse.Namespace) -> int:
+    """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
+    import shutil
+    import tempfile
+
+    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.model.scenario import Scenario
+
+    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
+    # follows the reference (a soak is about the plumbing, not about a 100 m box).
+    sc = Scenario(controller=args.controller, duration=args.duration,
+                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
+    out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
+    for label, compose in (("processes", False), ("composed", True)):
+        tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
+        try:
+            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose)
+            if res.error:
+                raise RuntimeError(f"{label}: {res.error}")
+            from fo_quad_sim.offline.analysis import read_run
+
+            stepping = float(read_run(f"{tmp}/bag").plant_status.get("wall_s") or res.wall_time)
+            out[f"{label}_wall_s"] = round(stepping, 3)
+            out[f"{label}_total_wall_s"] = round(res.wall_time, 3)
+            out[f"{label}_real_time_factor"] = round(args.duration / stepping, 3)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"lockstep at {out['control_rate_hz']} Hz, {args.duration:g} s simulated, recorder on "
+              "(wall time from the plant's first to last step; start-up excluded)")
+        print(f"separate processes: {out['processes_wall_s']:.2f} s wall, real-time factor "
+              f"{out['processes_real_time_factor']:.2f}x")
+        print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
+              f"{out['composed_real_time_factor']:.2f}x")
+        print(f"composed / processes: {out['composed_over_processes']:.2f}")
+    return 0

@@ -1,0 +1,391 @@
+"""``fo-quad run``: start the node graph as a launch file would, record, analyse.
+
+Separate processes (default): one per node (``plant``, ``reference``,
+``position_controller``, ``attitude_controller``, ``recorder``), each with the
+parameter file this module writes from the scenario (``<node>: ros__parameters:``).
+``compose=True`` runs the same nodes in this process under one executor.
+
+Every child gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, the shipped Fast DDS
+profile (loopback UDP and shared memory, no multicast) and a ``ROS_DOMAIN_ID`` taken
+for this run (held by a lock file, so two runs at once never share one).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional
+
+import yaml
+
+from fo_quad_msgs.errors import GraphError
+from fo_quad_sim.model.scenario import Scenario
+
+__all__ = ["stale_shm_files", "clean_stale_shm",
+           "node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
+           "GraphResult", "NODE_MODULES"]
+
+NODE_MODULES: Dict[str, str] = {
+    "recorder": "fo_quad_sim.ros.recorder",
+    "reference": "fo_quad_sim.ros.reference",
+    "position_controller": "fo_quad_control.ros.position",
+    "attitude_controller": "fo_quad_control.ros.attitude",
+    "plant": "fo_quad_sim.ros.plant",
+}
+START_ORDER = ("recorder", "reference", "position_controller", "attitude_controller", "plant")
+
+
+def stale_shm_files(shm_dir: str = "/dev/shm") -> List[Path]:
+    """Fast DDS shared-memory files that no running process has open or mapped.
+
+    A process killed with SIGKILL cannot remove its segments; these are they.
+    """
+    root = Path(shm_dir)
+    files = [p for p in root.glob("fastrtps*")] if root.is_dir() else []
+    if not files:
+        return []
+    used = set()
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            for line in (proc / "maps").read_text().splitlines():
+                if shm_dir in line:
+                    used.add(line.rsplit(" ", 1)[-1].replace(" (deleted)", ""))
+            for fd in (proc / "fd").iterdir():
+                try:
+                    target = os.readlink(fd)
+                except OSError:
+                    continue
+                if target.startswith(shm_dir):
+                    used.add(target)
+        except OSError:
+            continue
+    return [p for p in files if str(p) not in used]
+
+
+def clean_stale_shm(shm_dir: str = "/dev/shm") -> int:
+    """Remove stale Fast DDS shared-memory files (see :func:`stale_shm_files`); return how many."""
+    n = 0
+    for p in stale_shm_files(shm_dir):
+        try:
+            p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
+
+
+def profile_path() -> str:
+    """Path of the shipped Fast DDS loopback profile (installed share, else the source tree)."""
+    candidates = [Path(sys.prefix) / "share" / "fo_quad" / "config" / "fastdds_loopback.xml",
+                  Path(__file__).resolve().parent.parent / "config" / "fastdds_loopback.xml"]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.insert(0, Path(get_package_share_directory("fo_quad")) / "config" / "fastdds_loopback.xml")
+    except Exception:
+        pass
+    for c in candidates:
+        if c.is_file():
+            return str(c)
+    raise FileNotFoundError("fastdds_loopback.xml not found; is fo_quad installed?")
+
+
+class DomainLease:
+    """A ROS_DOMAIN_ID (1..101) held for this process by an exclusive lock file."""
+
+    def __init__(self, preferred: Optional[int] = None):  # noqa: D107
+        env = os.environ.get("ROS_DOMAIN_ID")
+        start = preferred if preferred is not None else (int(env) if env and env.isdigit() else os.getpid() % 101 + 1)
+        lock_dir = Path(tempfile.gettempdir()) / "fo_quad_domains"
+        lock_dir.mkdir(exist_ok=True)
+        for i in range(101):
+            dom = (start - 1 + i) % 101 + 1
+            fh = open(lock_dir / f"{dom}.lock", "w")
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.domain, self._fh = dom, fh
+            return
+        raise GraphError("no free ROS_DOMAIN_ID in 1..101")
+
+    def release(self) -> None:
+        """Give the domain back."""
+        if self._fh:
+            fcntl.flock(self._fh, fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+def graph_env(domain: int, base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+    """Environment of a graph process: loopback DDS, the shipped profile, the domain."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain)
+    prof = profile_path()
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = prof   # read by the Fast DDS 2.x of Jazzy
+    env["FASTDDS_DEFAULT_PROFILES_FILE"] = prof    # the name newer Fast DDS reads
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+def _inf(v: Optional[float], sign: float) -> float:
+    return sign * math.inf if v is None else float(v)
+
+
+def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
+                    timeout: float = 5.0) -> Dict[str, Dict[str, object]]:
+    """The ROS parameters of each node for scenario ``sc``."""
+    graph = [n for n in START_ORDER if n != "recorder" or bag]
+    from fo_quad_control.contract import get_spec
+
+    gains = {f"{sc.controller}.{k}": (list(v) if isinstance(v, tuple) else v) for k, v in sc.gains.items()}
+    get_spec(sc.controller)
+    plant = {
+        "mode": mode, "timeout": float(timeout), "graph_nodes": graph,
+        "payload": float(sc.payload), "tau": float(sc.tau), "delay_channels": list(sc.delay_channels),
+        "duration": float(sc.duration), "dt": float(sc.dt), "control_dt": float(sc.control_dt),
+        "initial_position": [float(v) for v in sc.initial_position], "initial_yaw": float(sc.initial_yaw),
+        "divergence_bound": float(sc.divergence_bound), "seed": int(sc.seed),
+        "disturbances": json.dumps(list(sc.disturbances)),
+        "scenario_json": json.dumps(sc.to_dict()),
+    }
+    for k, v in sc.plant.items():
+        plant[f"plant.{k}"] = float(v)
+    common = {"controller": sc.controller, "control_dt": float(sc.control_dt), "graph_nodes": graph,
+              "beta": float(sc.beta), **gains}
+    params = {
+        "plant": plant,
+        "reference": {"trajectory": sc.trajectory, "trajectory_params": json.dumps(sc.trajectory_params),
+                      "dt": float(sc.dt), "control_dt": float(sc.control_dt), "duration": float(sc.duration),
+                      "graph_nodes": graph},
+        "position_controller": {**common, "yaw_source": sc.yaw_source, "max_tilt": float(sc.max_tilt),
+                                "u1_min": _inf(sc.u1_min, -1.0), "u1_max": _inf(sc.u1_max, 1.0)},
+        "attitude_controller": dict(common),
+    }
+    if bag:
+        params["recorder"] = {"bag": str(bag), "graph_nodes": graph}
+    return params
+
+
+def write_params(params: Dict[str, Dict[str, object]], path: Path) -> Path:
+    """Write a ROS 2 parameter file (``node: ros__parameters: ...``)."""
+    class _NoAlias(yaml.SafeDumper):
+        def ignore_aliases(self, data):
+            return True
+
+    doc = {node: {"ros__parameters": p} for node, p in params.items()}
+    path.write_text(yaml.dump(doc, Dumper=_NoAlias, sort_keys=False))
+    return path
+
+
+@dataclass
+class GraphResult:
+    """Outcome of a graph run."""
+
+    bag: Optional[str]
+    codes: Dict[str, Optional[int]] = field(default_factory=dict)
+    error: str = ""
+    wall_time: float = 0.0
+    log_dir: Optional[str] = None
+    stopped: List[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when the plant finished and no node failed."""
+        return not self.error
+
+
+def _describe(code: Optional[int]) -> str:
+    if code is None:
+        return "still running"
+    if code < 0:
+        return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
+
+
+def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: str = "lockstep",
+              timeout: float = 5.0, domain: Optional[int] = None, log_dir: Optional[str] = None,
+              progress: bool = False, on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
+              ) -> GraphResult:
+    """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
+
+    ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it); by default one is
+    leased for the run.  ``on_start`` is called with the child processes once started.
+    """
+    lease = DomainLease() if domain is None else None
+    try:
+        env = graph_env(lease.domain if lease else domain)
+        params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout)
+        if compose:
+            return _run_composed(params, env, bag)
+        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration)
+    finally:
+        if lease:
+            lease.release()
+
+
+def _progress_line(log: Path) -> Optional[str]:
+    try:
+        with open(log, "rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            fh.seek(max(0, fh.tell() - 4096))
+            lines = [ln for ln in fh.read().decode(errors="replace").splitlines() if "progress" in ln]
+    except OSError:
+        return None
+    return lines[-1].split("progress", 1)[1].strip(" :") if lines else None
+
+
+def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration) -> GraphResult:
+    tmp = Path(tempfile.mkdtemp(prefix="fo_quad_"))
+    pfile = write_params(params, tmp / "params.yaml")
+    logs = Path(log_dir) if log_dir else tmp
+    logs.mkdir(parents=True, exist_ok=True)
+    procs: Dict[str, subprocess.Popen] = {}
+    t0 = time.monotonic()
+    result = GraphResult(bag=bag)
+    interrupted = False
+    try:
+        for name in START_ORDER:
+            if name not in params:
+                continue
+            out = open(logs / f"{name}.log", "w")
+            procs[name] = subprocess.Popen(
+                [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", str(pfile)],
+                env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+        plant = procs["plant"]
+        if on_start:
+            on_start(procs)
+        last = 0.0
+        others_done_at = None
+        while plant.poll() is None:
+            if all(p.poll() is not None for n, p in procs.items() if n != "plant"):
+                # Everyone else left (the run is over); a plant that lingers is stopped below.
+                others_done_at = others_done_at or time.monotonic()
+                if time.monotonic() - others_done_at > 10.0:
+                    break
+            dead = [n for n, p in procs.items() if n != "plant" and p.poll() not in (None, 0)]
+            if dead:
+                # The plant's lockstep timeout names the silent topic; give it time to say so.
+                try:
+                    plant.wait(timeout=timeout + 10.0)
+                except subprocess.TimeoutExpired:
+                    pass
+                break
+            time.sleep(0.05)
+            if progress and time.monotonic() - last > 2.0:
+                last = time.monotonic()
+                where = _progress_line(logs / "plant.log") or "starting"
+                print(f"  {where} of {duration:g} s simulated, {time.monotonic() - t0:.0f} s wall",
+                      file=sys.stderr, flush=True)
+        if "recorder" in procs:
+            try:
+                procs["recorder"].wait(timeout=120.0)  # it leaves by itself after finish_grace of silence
+            except subprocess.TimeoutExpired:
+                procs["recorder"].send_signal(signal.SIGINT)
+    except KeyboardInterrupt:
+        interrupted = True
+        result.error = "interrupted"
+    finally:
+        # Nodes leave by themselves once the plant reports done; stop whoever is left.
+        t_end = time.monotonic() + (0.0 if interrupted else 5.0)
+        while time.monotonic() < t_end and any(p.poll() is None for p in procs.values()):
+            time.sleep(0.05)
+        stopped = set()
+        for name, p in procs.items():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                stopped.add(name)
+        for p in procs.values():
+            try:
+                p.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        result.codes = {n: p.returncode for n, p in procs.items()}
+        result.stopped = sorted(stopped)
+        result.wall_time = time.monotonic() - t0
+        if any(c is not None and c < 0 for c in result.codes.values()):
+            clean_stale_shm()  # a killed node leaves its Fast DDS segments behind
+    if not interrupted:
+        bad = {n: c for n, c in result.codes.items() if c != 0 and not (n in stopped and n != "plant")}
+        if bad:
+            lines = []
+            for n, c in bad.items():
+                tail = ""
+                try:
+                    text = (logs / f"{n}.log").read_text().strip().splitlines()
+                    errs = [ln for ln in text if "ERROR" in ln or "Error" in ln]
+                    tail = (errs or text or [""])[-1]
+                except OSError:
+                    pass
+                lines.append(f"{n}: {_describe(c)}" + (f" -- {tail}" if tail else ""))
+            result.error = "; ".join(lines)
+    result.log_dir = str(logs)
+    return result
+
+
+def _run_composed(params, env, bag) -> GraphResult:
+    """All nodes in this process under one executor (as ROS composition does)."""
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
+                                            "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")})
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from fo_quad_control.ros.attitude import AttitudeControllerNode
+    from fo_quad_control.ros.position import PositionControllerNode
+    from fo_quad_msgs.ros.node import make_executor
+    from fo_quad_sim.ros.plant import PlantNode
+    from fo_quad_sim.ros.recorder import RecorderNode
+    from fo_quad_sim.ros.reference import ReferenceNode
+
+    factories = {"recorder": RecorderNode, "reference": ReferenceNode, "position_controller": PositionControllerNode,
+                 "attitude_controller": AttitudeControllerNode, "plant": PlantNode}
+    t0 = time.monotonic()
+    result = GraphResult(bag=bag)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    nodes = {}
+    try:
+        ex = make_executor(context=ctx)
+        for name in START_ORDER:
+            if name not in params:
+                continue
+            overrides = [Parameter(k, value=v) for k, v in params[name].items()]
+            nodes[name] = factories[name](parameter_overrides=overrides, context=ctx)
+            ex.add_node(nodes[name])
+        plant = nodes["plant"]
+        rec = nodes.get("recorder")
+        while ctx.ok() and not (plant.finished and (rec is None or rec.finished)):
+            ex.spin_once(timeout_sec=0.05)
+        result.codes = {n: (node.exit_code if node.finished else None) for n, node in nodes.items()}
+    except KeyboardInterrupt:
+        result.error = "interrupted"
+    finally:
+        for node in nodes.values():
+            if hasattr(node, "close"):
+                node.close()
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        result.wall_time = time.monotonic() - t0
+    bad = {n: c for n, c in result.codes.items() if c not in (0, None) or (n == "plant" and c != 0)}
+    if bad and not result.error:
+        result.error = "; ".join(f"{n}: {_describe(c)}" for n, c in bad.items())
+    return result

@@ -1,0 +1,88 @@
+"""The simulated vehicle as one object: state, delay line, disturbances, RK4 steps.
+
+Both the in-process runner and the plant node step this same object, so the two
+produce the same trajectory.  Time is kept as an integer step count; the time of
+step ``k`` is ``k * dt_ns / 1e9`` seconds (:func:`step_ns`), the value every node
+derives from a message stamp.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+from fo_quad_control.params import NOMINAL, QuadParams
+from fo_quad_sim.model.delay import DelayLine
+from fo_quad_sim.model.disturbances import DisturbanceSet, make_disturbance
+from fo_quad_sim.model.dynamics import rk4_step
+from fo_quad_sim.model.scenario import Scenario
+
+__all__ = ["Plant", "dt_ns"]
+
+
+def dt_ns(dt: float) -> int:
+    """A step in integer nanoseconds (the scenario guarantees it is whole)."""
+    return int(round(dt * 1e9))
+
+
+class Plant:
+    """Vehicle of a scenario: ``step(u)`` advances one plant step with command ``u``.
+
+    Attributes
+    ----------
+    x : list of 12 floats
+        State at step ``k``.
+    k : int
+        Plant steps taken.
+    failure : str or None
+        Why the run diverged (non-finite state, position beyond the bound), else None.
+    """
+
+    def __init__(self, sc: Scenario):  # noqa: D107
+        self.sc = sc
+        self.params: QuadParams = NOMINAL.with_mismatch(**sc.plant) if sc.plant else NOMINAL
+        self.dist = DisturbanceSet(
+            [make_disturbance({"kind": "constant", "channel": 3, "value": sc.payload})]
+            + [make_disturbance(d) for d in sc.disturbances])
+        taus = [sc.tau if (i + 1) in sc.delay_channels else 0.0 for i in range(4)]
+        self.delay = DelayLine(taus, sc.dt, initial=(self.params.m * self.params.g, 0.0, 0.0, 0.0))
+        self.dt = sc.dt
+        self.dt_ns = dt_ns(sc.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state and an initial delay history."""
+        self.x = list(self.sc.initial_state())
+        self.k = 0
+        self.failure: Optional[str] = None
+        self.delay.reset()
+        self.last_applied = [0.0, 0.0, 0.0, 0.0]
+
+    @property
+    def ns(self) -> int:
+        """Time of the current step [ns]."""
+        return self.k * self.dt_ns
+
+    @property
+    def t(self) -> float:
+        """Time of the current step [s]."""
+        return self.ns / 1e9
+
+    def step(self, u: Sequence[float]) -> bool:
+        """Advance one plant step with command ``u`` (delayed by the queue); False if diverged."""
+        applied = self.delay.step(u)
+        self.last_applied = applied
+        try:
+            self.x = rk4_step(self.x, applied, self.dist(self.t), self.params, self.dt)
+        except (ValueError, OverflowError):  # math.sin(inf) inside an RK4 stage
+            self.x = [math.nan] * 12
+        self.k += 1
+        x = self.x
+        if not all(math.isfinite(v) for v in x):
+            self.failure = f"non-finite state at t={self.t:.6g} s"
+            return False
+        b = self.sc.divergence_bound
+        if abs(x[0]) > b or abs(x[2]) > b or abs(x[4]) > b:
+            self.failure = f"position beyond {b} m at t={self.t:.6g} s"
+            return False
+        return True

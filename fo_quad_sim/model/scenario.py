@@ -1,0 +1,296 @@
+"""Scenario definition: one closed-loop run, as a validated frozen dataclass.
+
+A scenario loads from a YAML file (``config/*.yaml``, keys as below, optionally under
+a top-level ``scenario:`` key) and from CLI flags; every field is checked and a bad
+value raises :class:`ConfigError` naming the field, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+import yaml
+
+from fo_quad_control import defaults
+from fo_quad_control.config import ConfigError
+from fo_quad_control.contract import available
+from fo_quad_control.params import QuadParams
+from fo_quad_sim.model.delay import delay_steps
+from fo_quad_sim.model.disturbances import make_disturbance
+from fo_quad_sim.model.trajectories import TRAJECTORIES
+
+__all__ = ["Scenario", "ConfigError", "load_scenario", "scenario_from_mapping"]
+
+
+def _num(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"scenario.{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"scenario.{name} must be finite, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run.
+
+    Attributes
+    ----------
+    controller : str
+        Registered law for both loops (``lqr``, ``fopid``, ``rbf_adfobc``).
+    beta : float
+        Fractional order of RBF-ADFOBC, in (-1, 1) (ignored by the baselines).
+    payload : float
+        The paper's payload, the constant disturbance d3 [m/s^2].
+    tau : float
+        Transport delay [s] on the channels in ``delay_channels``; a multiple of ``dt``.
+    delay_channels : tuple of int
+        Inputs (1..4) the delay acts on; the paper's scenarios delay the thrust path (1).
+    duration : float
+        Simulated time [s].
+    dt : float
+        Plant (RK4) step [s].
+    control_dt : float
+        Control period [s]; a multiple of ``dt``.
+    trajectory : str
+        ``helix`` (the paper's), ``hover`` or ``figure8``; ``trajectory_params`` passes options.
+    initial_position : tuple of 3 floats
+        Start position [m]; the vehicle starts at rest, level.
+    initial_yaw : float
+        Start yaw [rad] (0 by default; the reference yaw is pi).
+    yaw_source : str
+        Yaw used by the Eq. 15 inversion: ``desired`` (the paper's) or ``measured``.
+    max_tilt : float
+        Tilt limit of the inversion [rad], in (0, pi/2].
+    u1_min, u1_max : float or None
+        Thrust limits [N] of the inversion; None (the default) is unlimited, the
+        convention that reproduces the paper's baseline tables.  Use ``u1_min: 0``
+        and a finite ``u1_max`` for a physical vehicle.
+    disturbances : tuple of dict
+        Extra disturbances (see :mod:`fo_quad_sim.model.disturbances`), added to the payload.
+    plant : dict
+        Overrides of the plant's Table 1 parameters (model mismatch); the controllers
+        keep the nominal values.
+    gains : dict
+        Overrides of the chosen controller's config (keys of its dataclass).
+    window : tuple of 2 floats
+        Metrics window [s].
+    divergence_bound : float
+        A position beyond this [m] on any axis ends the run as unstable.
+    seed : int
+        Seed for random disturbances.
+    """
+
+    controller: str = defaults.CONTROLLER
+    beta: float = defaults.BETA
+    payload: float = 2.0
+    tau: float = 0.05
+    delay_channels: Tuple[int, ...] = (1,)
+    duration: float = 30.0
+    dt: float = 0.001
+    control_dt: float = defaults.CONTROL_DT
+    trajectory: str = "helix"
+    trajectory_params: Dict[str, float] = field(default_factory=dict)
+    initial_position: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_yaw: float = 0.0
+    yaw_source: str = defaults.YAW_SOURCE
+    max_tilt: float = defaults.MAX_TILT
+    u1_min: Optional[float] = None
+    u1_max: Optional[float] = None
+    disturbances: Tuple[Dict[str, Any], ...] = ()
+    plant: Dict[str, float] = field(default_factory=dict)
+    gains: Dict[str, Any] = field(default_factory=dict)
+    window: Tuple[float, float] = (0.0, 30.0)
+    divergence_bound: float = 100.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        at = [""]
+        try:
+            self._validate(at)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError, AttributeError) as exc:
+            name = at[0]
+            raise ConfigError(f"scenario.{name} has an invalid value {getattr(self, name, None)!r}: {exc}") from None
+
+    def _validate(self, at: list) -> None:
+        """Check every field in turn; ``at[0]`` names the field being checked."""
+        at[0] = "controller"
+        if not isinstance(self.controller, str) or self.controller not in available():
+            raise ConfigError(f"scenario.controller must be one of {available()}, got {self.controller!r}")
+        at[0] = "beta"
+        beta = _num("beta", self.beta)
+        if not -1.0 < beta < 1.0:
+            raise ConfigError(f"scenario.beta must lie in (-1, 1), got {self.beta!r}")
+        at[0] = "payload"
+        _num("payload", self.payload)
+        at[0] = "dt"
+        dt = _num("dt", self.dt)
+        if dt <= 0:
+            raise ConfigError(f"scenario.dt must be > 0 s, got {self.dt!r}")
+        if dt > 1.0:
+            raise ConfigError(f"scenario.dt must be <= 1 s, got {self.dt!r}")
+        if abs(dt * 1e9 - round(dt * 1e9)) > 1e-3 or dt < 1e-6:
+            raise ConfigError(f"scenario.dt must be a whole number of nanoseconds >= 1 us, got {self.dt!r}")
+        at[0] = "control_dt"
+        cdt = _num("control_dt", self.control_dt)
+        if cdt <= 0:
+            raise ConfigError(f"scenario.control_dt must be > 0 s, got {self.control_dt!r}")
+        try:
+            delay_steps(cdt, dt, name="control_dt")
+        except ValueError as exc:
+            raise ConfigError(f"scenario.{exc}") from None
+        if cdt < dt:
+            raise ConfigError(f"scenario.control_dt must be >= dt ({dt}), got {self.control_dt!r}")
+        at[0] = "tau"
+        tau = _num("tau", self.tau)
+        if tau < 0:
+            raise ConfigError(f"scenario.tau must be >= 0 s, got {self.tau!r}")
+        try:
+            delay_steps(tau, dt, name="tau")
+        except ValueError as exc:
+            raise ConfigError(f"scenario.{exc}") from None
+        at[0] = "delay_channels"
+        chans = tuple(self.delay_channels)
+        if not chans or any(isinstance(c, bool) or c not in (1, 2, 3, 4) for c in chans):
+            raise ConfigError(f"scenario.delay_channels must list inputs among 1..4, got {self.delay_channels!r}")
+        object.__setattr__(self, "delay_channels", chans)
+        at[0] = "duration"
+        dur = _num("duration", self.duration)
+        if dur <= 0:
+            raise ConfigError(f"scenario.duration must be > 0 s, got {self.duration!r}")
+        at[0] = "trajectory"
+        if self.trajectory not in TRAJECTORIES:
+            raise ConfigError(f"scenario.trajectory must be one of {sorted(TRAJECTORIES)}, got {self.trajectory!r}")
+        at[0] = "trajectory_params"
+        if not isinstance(self.trajectory_params, Mapping):
+            raise ConfigError(f"scenario.trajectory_params must be a mapping, got {self.trajectory_params!r}")
+        for key, value in self.trajectory_params.items():
+            _num(f"trajectory_params.{key}", value)
+        try:
+            TRAJECTORIES[self.trajectory](**dict(self.trajectory_params))
+        except TypeError as exc:
+            raise ConfigError(f"scenario.trajectory_params: {exc}") from None
+        at[0] = "initial_position"
+        if len(tuple(self.initial_position)) != 3:
+            raise ConfigError(f"scenario.initial_position must have 3 entries, got {self.initial_position!r}")
+        object.__setattr__(self, "initial_position",
+                           tuple(_num("initial_position", v) for v in self.initial_position))
+        at[0] = "initial_yaw"
+        _num("initial_yaw", self.initial_yaw)
+        at[0] = "yaw_source"
+        if self.yaw_source not in ("desired", "measured"):
+            raise ConfigError(f"scenario.yaw_source must be 'desired' or 'measured', got {self.yaw_source!r}")
+        at[0] = "max_tilt"
+        tilt = _num("max_tilt", self.max_tilt)
+        if not 0 < tilt <= math.pi / 2:
+            raise ConfigError(f"scenario.max_tilt must lie in (0, pi/2] rad, got {self.max_tilt!r}")
+        at[0] = "u1_min"
+        lo = -math.inf if self.u1_min is None else _num("u1_min", self.u1_min)
+        hi = math.inf if self.u1_max is None else _num("u1_max", self.u1_max)
+        if hi <= 0 or lo >= hi:
+            raise ConfigError(f"scenario.u1_max must be > 0 N and above u1_min, got "
+                              f"u1_min={self.u1_min!r}, u1_max={self.u1_max!r}")
+        at[0] = "disturbances"
+        if isinstance(self.disturbances, (str, bytes, Mapping)):
+            raise ConfigError(f"scenario.disturbances must be a list of mappings, got {self.disturbances!r}")
+        dists = tuple(self.disturbances)
+        for i, d in enumerate(dists):
+            if not isinstance(d, Mapping):
+                raise ConfigError(f"scenario.disturbances[{i}] must be a mapping, got {d!r}")
+            for key, value in d.items():
+                if key not in ("kind", "channel", "seed", "n"):
+                    _num(f"disturbances[{i}].{key}", value)
+            try:
+                make_disturbance(d)
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"scenario.disturbances[{i}]: {exc}") from None
+        object.__setattr__(self, "disturbances", tuple(dict(d) for d in dists))
+        at[0] = "plant"
+        names = {f.name for f in fields(QuadParams)}
+        if not isinstance(self.plant, Mapping):
+            raise ConfigError(f"scenario.plant must be a mapping of Table 1 names to values, got {self.plant!r}")
+        for key, value in dict(self.plant).items():
+            if key not in names:
+                raise ConfigError(f"scenario.plant has unknown key {key!r}; allowed: {sorted(names)}")
+            if _num(f"plant.{key}", value) <= 0:
+                raise ConfigError(f"scenario.plant.{key} must be > 0, got {value!r}")
+        at[0] = "gains"
+        if not isinstance(self.gains, Mapping):
+            raise ConfigError(f"scenario.gains must be a mapping, got {self.gains!r}")
+        at[0] = "window"
+        w = tuple(self.window)
+        if len(w) != 2 or _num("window", w[0]) < 0 or _num("window", w[1]) <= w[0]:
+            raise ConfigError(f"scenario.window must be [t0, t1] with 0 <= t0 < t1, got {self.window!r}")
+        object.__setattr__(self, "window", (float(w[0]), float(w[1])))
+        at[0] = "divergence_bound"
+        if _num("divergence_bound", self.divergence_bound) <= 0:
+            raise ConfigError(f"scenario.divergence_bound must be > 0 m, got {self.divergence_bound!r}")
+        at[0] = "seed"
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"scenario.seed must be a non-negative integer, got {self.seed!r}")
+        # The chosen law must accept the gain overrides.
+        from fo_quad_control.contract import get_spec
+        spec = get_spec(self.controller)
+        extra = dict(self.gains)
+        try:
+            spec.config_type.from_dict(extra)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"scenario.gains: {exc}") from None
+
+    def initial_state(self) -> list:
+        """The 12-state at t = 0: at rest at ``initial_position``, level, yaw ``initial_yaw``."""
+        x = [0.0] * 12
+        x[0], x[2], x[4] = self.initial_position
+        x[10] = float(self.initial_yaw)
+        return x
+
+    def with_(self, **changes: Any) -> "Scenario":
+        """A validated copy with some fields changed."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain-data form (YAML/JSON ready)."""
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, tuple):
+                d[k] = list(v)
+        return d
+
+
+def scenario_from_mapping(data: Mapping[str, Any], base: Scenario | None = None) -> Scenario:
+    """Build a scenario from a mapping, rejecting unknown keys by name."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"a scenario must be a mapping of keys to values, got {type(data).__name__}")
+    if "scenario" in data and len(data) == 1 and isinstance(data["scenario"], Mapping):
+        data = data["scenario"]
+    allowed = {f.name for f in fields(Scenario)}
+    unknown = sorted(k for k in data if k not in allowed)
+    if unknown:
+        raise ConfigError(f"unknown scenario key(s) {unknown}; allowed: {sorted(allowed)}")
+    try:
+        return replace(base or Scenario(), **dict(data))
+    except TypeError as exc:  # pragma: no cover - guarded by the key check
+        raise ConfigError(str(exc)) from None
+
+
+def load_scenario(path: str | os.PathLike, **overrides: Any) -> Scenario:
+    """Load a scenario YAML file, then apply ``overrides`` (e.g. from CLI flags)."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ConfigError(f"scenario file {path!r} does not exist")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"scenario file {path!r} is not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    sc = scenario_from_mapping(data)
+    return scenario_from_mapping(overrides, sc) if overrides else sc

@@ -1,0 +1,1 @@
+"""Recorded bags: writing helpers, analysis, CSV export and plots (no rclpy)."""

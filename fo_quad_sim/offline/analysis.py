@@ -1,0 +1,276 @@
+"""Offline analysis of recorded runs: read a rosbag2 (MCAP) bag with rosbags alone.
+
+No ROS runtime is needed.  :func:`read_run` aligns the streams by stamp:
+
+* ``odom`` -> state rows (one per control step);
+* ``reference`` -> reference position and yaw at the same stamps;
+* ``cmd/thrust`` (force.z) and ``cmd/torque`` -> u1..u4 at the same stamps.
+
+:func:`analyze` turns that into the same summary keys as ``fo-quad sim``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Optional, Tuple
+
+import numpy as np
+
+from fo_quad_msgs.convert import odometry_to_state, stamp_to_ns
+from fo_quad_msgs.errors import BagError
+from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
+from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse
+
+__all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table"]
+
+
+@dataclass
+class RunData:
+    """Aligned arrays of one recorded run (``n`` control steps)."""
+
+    path: str
+    t: np.ndarray            # (n,) s
+    x: np.ndarray            # (n, 12)
+    ref: np.ndarray          # (n, 4) x, y, z, yaw
+    u: np.ndarray            # (n, 4)
+    odom: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # (n, 13) raw odometry fields
+    scenario: Dict[str, Any] = field(default_factory=dict)
+    plant_status: Dict[str, Any] = field(default_factory=dict)
+    counts: Dict[str, int] = field(default_factory=dict)
+    diagnostics: Dict[str, Dict[str, np.ndarray]] = field(default_factory=dict)
+    warning: Optional[str] = None    # set when the bag was salvaged (not closed / truncated)
+
+
+def _open_reader(path: Path):
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for malformed input
+        raise BagError(f"{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
+    return reader
+
+
+def _salvage(path: Path):
+    """Messages of an MCAP file read as a stream, up to its last complete chunk.
+
+    For bags whose recorder died before closing them (no ``metadata.yaml``, no summary).
+    Returns ``(messages, deserialize, warning)``.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.typesys import Stores, get_typestore
+
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    if not files:
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    msgs, schemas, chans, stop = [], {}, {}, None
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                for rec in StreamReader(fh, skip_magic=False).records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec.name
+                    elif isinstance(rec, Channel):
+                        chans[rec.id] = (rec.topic, schemas.get(rec.schema_id))
+                    elif isinstance(rec, Message) and rec.channel_id in chans:
+                        topic, typ = chans[rec.channel_id]
+                        msgs.append((topic, typ, rec.log_time, rec.data))
+        except Exception as exc:  # truncated or corrupt: keep what was complete
+            stop = f"{type(exc).__name__}"
+            if not msgs and not chans:
+                raise BagError(f"{f}: not a readable MCAP file ({stop})") from None
+    msgs.sort(key=lambda m: m[2])
+    warning = (f"{path}: bag was not closed (recorder killed?) or is truncated; read {len(msgs)} messages "
+               f"up to the last complete chunk" + (f" (stopped at {stop})" if stop else ""))
+    return [(t, ty, raw) for t, ty, _, raw in msgs], (lambda raw, typ: ts.deserialize_cdr(raw, typ)), warning
+
+
+def _messages(path: Path):
+    """``(messages, deserialize, custom_scenario, warning)`` of a bag, salvaging if needed."""
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    if path.is_dir() and not (path / "metadata.yaml").exists() and not any(path.glob("*.mcap")):
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
+    try:
+        reader = _open_reader(path)
+    except BagError:
+        if path.is_file() and path.suffix != ".mcap":
+            raise
+        return _salvaged(path)
+    custom = None
+    for r in getattr(reader, "readers", []):
+        meta = getattr(r, "metadata", None)
+        if isinstance(meta, dict):
+            custom = (meta.get("custom_data") or {}).get(CUSTOM_SCENARIO_KEY)
+    try:
+        msgs = [(c.topic, c.msgtype, bytes(raw)) for c, _ts, raw in reader.messages()]
+    except Exception:
+        reader.close()
+        return _salvaged(path)
+    reader.close()
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)  # the graph uses standard Jazzy types only
+    return msgs, (lambda raw, typ: ts.deserialize_cdr(raw, typ)), custom, None
+
+
+def _salvaged(path: Path):
+    msgs, des, warning = _salvage(path)
+    return msgs, des, None, warning
+
+
+def read_run(path: str | Path) -> RunData:
+    """Read a bag written by the recorder into aligned arrays (salvaging an unclosed one)."""
+    path = Path(path)
+    msgs, deserialize, custom, warning = _messages(path)
+    odom: Dict[int, Any] = {}
+    refs: Dict[int, Tuple[float, float, float, float]] = {}
+    thrust: Dict[int, float] = {}
+    torque: Dict[int, Tuple[float, float, float]] = {}
+    diags: Dict[str, Dict[int, Dict[str, float]]] = {}
+    scenario: Dict[str, Any] = json.loads(custom) if custom else {}
+    status: Dict[str, Any] = {}
+    counts: Dict[str, int] = {}
+    try:
+        for topic, mt, raw in msgs:
+            counts[topic] = counts.get(topic, 0) + 1
+            if mt == "nav_msgs/msg/Odometry":
+                msg = deserialize(raw, mt)
+                odom[stamp_to_ns(msg.header.stamp)] = msg
+            elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
+                msg = deserialize(raw, mt)
+                tf = msg.points[0].transforms[0]
+                q = tf.rotation
+                yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+                refs[stamp_to_ns(msg.header.stamp)] = (tf.translation.x, tf.translation.y, tf.translation.z, yaw)
+            elif topic.endswith("cmd/thrust"):
+                msg = deserialize(raw, mt)
+                thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
+            elif topic.endswith("cmd/torque"):
+                msg = deserialize(raw, mt)
+                tq = msg.wrench.torque
+                torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
+            elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
+                msg = deserialize(raw, mt)
+                vals = {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}
+                key = topic.rsplit("diagnostics/", 1)[1]
+                diags.setdefault(key, {})[int(round(vals.get("t", 0.0) * 1e9))] = vals
+            elif mt == "std_msgs/msg/String" and topic.rsplit("/", 1)[-1] == "scenario":
+                if not scenario:
+                    scenario = json.loads(deserialize(raw, mt).data)
+            elif mt == "std_msgs/msg/String" and topic.endswith("status/plant"):
+                status = json.loads(deserialize(raw, mt).data)
+    except Exception as exc:
+        raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
+    if not odom:
+        raise BagError(f"{path}: the bag holds no odometry (topic 'odom'); is it a fo_quad run?")
+    stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
+    xs, raw_rows, prev = [], [], None
+    for ns in stamps:
+        m = odom[ns]
+        prev = odometry_to_state(m, prev)
+        xs.append(prev)
+        p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+        raw_rows.append((p.x, p.y, p.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y, tw.linear.z,
+                         tw.angular.x, tw.angular.y, tw.angular.z))
+    n = len(stamps)
+    ref = np.array([refs[ns] for ns in stamps]).reshape(n, 4)
+    u = np.array([(thrust[ns],) + torque[ns] for ns in stamps]).reshape(n, 4)
+    diag_arrays: Dict[str, Dict[str, np.ndarray]] = {}
+    for key, per in diags.items():
+        keys = sorted({k for v in per.values() for k in v})
+        rows = [per[ns] for ns in sorted(per)]
+        diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
+    return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
+                   np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
+                   counts, diag_arrays, warning)
+
+
+def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
+    """Metrics of a recorded run, with the same keys as ``fo-quad sim --json``."""
+    run = read_run(path)
+    sc = run.scenario
+    w = tuple(window or sc.get("window") or DEFAULT_WINDOW)
+    state = run.plant_status.get("state")
+    stable = state == "done" if state else True
+    cause = None
+    if state == "error":
+        cause = run.plant_status.get("error")
+    out = {
+        "bag": str(path), "controller": sc.get("controller"), "beta": sc.get("beta"),
+        "payload": sc.get("payload"), "tau": sc.get("tau"), "duration": sc.get("duration"),
+        "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
+    }
+    expected = run.plant_status.get("steps")
+    if run.warning:
+        out["warning"] = run.warning
+        out["truncated"] = True
+        if run.plant_status.get("state") not in ("done", "error"):
+            stable = False
+            out["stable"] = False
+            out["cause"] = "the run did not finish in the bag (truncated)"
+    if expected is not None and int(expected) != len(run.t) and not run.warning:
+        out["warning"] = (f"{path}: {int(expected) - len(run.t)} of {int(expected)} control steps are "
+                          f"missing from the bag; metrics use the {len(run.t)} complete ones")
+    if stable and len(run.t):
+        out["rmse"] = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], w)
+        out["u_rms"] = control_rms(run.t, run.u, w)
+    else:
+        out["rmse"], out["u_rms"] = None, [None] * 4
+    return out
+
+
+def export_csv(path: str | Path, out_dir: str | Path) -> list:
+    """Write ``run.csv`` (t, the 12-state, reference, u1..u4, one row per control step) and
+    ``diagnostics_<loop>.csv`` for a bag; return the files written.
+    """
+    import csv
+
+    run = read_run(path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    head = (["t"] + ["x", "vx", "y", "vy", "z", "vz", "phi", "dphi", "theta", "dtheta", "psi", "dpsi"]
+            + ["x_ref", "y_ref", "z_ref", "yaw_ref", "u1", "u2", "u3", "u4"])
+    f = out / "run.csv"
+    with open(f, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(head)
+        for i in range(len(run.t)):
+            w.writerow([repr(float(v)) for v in (run.t[i], *run.x[i], *run.ref[i], *run.u[i])])
+    files.append(f)
+    for loop, cols in run.diagnostics.items():
+        keys = sorted(cols)
+        f = out / f"diagnostics_{loop}.csv"
+        with open(f, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(keys)
+            for i in range(len(cols[keys[0]]) if keys else 0):
+                w.writerow([repr(float(cols[k][i])) for k in keys])
+        files.append(f)
+    return files
+
+
+def format_table(rows: list) -> str:
+    """Markdown table of several analysed runs, in the layout of Tables 19-20."""
+    lines = ["| bag | controller | β | payload | τ | stable | RMSE | u1 | u2 | u3 | u4 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def f(v, fmt="{:.4f}"):
+        return "–" if v is None else fmt.format(v)
+
+    for r in rows:
+        u = r.get("u_rms") or [None] * 4
+        lines.append(f"| {Path(str(r['bag'])).name} | {r.get('controller')} | {f(r.get('beta'), '{:g}')} | "
+                     f"{f(r.get('payload'), '{:g}')} | {f(r.get('tau'), '{:g}')} | "
+                     f"{'yes' if r.get('stable') else 'NO'} | {f(r.get('rmse'))} | "
+                     + " | ".join(f(v) for v in u) + " |")
+    return "\n".join(lines)

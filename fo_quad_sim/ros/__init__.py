@@ -1,0 +1,1 @@
+"""The simulation's nodes: ``plant``, ``reference``, ``recorder``, and bag replay."""

@@ -1,0 +1,230 @@
+"""``plant`` node: integrates Eq. 11, owns simulated time, publishes ``/clock`` and ``odom``.
+
+Modes
+-----
+``lockstep`` (default): the plant publishes ``/clock`` and ``odom`` stamped ``t_k``,
+waits for ``cmd/thrust`` and ``cmd/torque`` stamped ``t_k``, then advances one control
+period.  A run is deterministic and as fast as the graph allows.  If a command does
+not arrive within ``timeout`` seconds of wall time, the run ends with an error naming
+the silent topic.
+
+``realtime``: a wall-clock timer advances one control period per tick with the latest
+commands held (hover thrust and zero torques until the first arrive).
+
+The plant starts once every node of ``graph_nodes`` reports ready on its status topic
+and its own publishers have matched their subscribers (never a fixed sleep).
+Exit codes: 0 done, 1 error (timeout, startup), 3 the run diverged.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import Dict, List, Optional
+
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_control.params import NOMINAL
+from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.convert import ns_to_stamp, stamp_to_ns, state_to_odometry
+from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.qos import profile
+from fo_quad_sim.model.plant import Plant
+from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
+
+__all__ = ["PlantNode", "main", "PLANT_FIELDS"]
+
+#: Scenario fields the plant takes as parameters (same names, same meaning).
+PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
+                "initial_position", "initial_yaw", "divergence_bound", "seed")
+
+
+class PlantNode(FoQuadNode, Node):
+    """The simulated vehicle (see module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("plant", **kwargs)
+        d = Scenario()
+        self.mode = declare(self, "mode", "lockstep", "lockstep | realtime")
+        self.timeout = declare(self, "timeout", 5.0, "lockstep: wall seconds to wait for a command")
+        self.startup_timeout = declare(self, "startup_timeout", 30.0, "wall seconds to wait for the graph")
+        graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes that must be ready before the start")
+        vals = {f: declare(self, f, getattr(d, f), f"scenario.{f} (see fo_quad_sim.model.scenario)")
+                for f in PLANT_FIELDS}
+        dist = declare(self, "disturbances", "[]", "extra disturbances as a JSON/YAML list")
+        mism = {k: declare(self, f"plant.{k}", getattr(NOMINAL, k), f"true plant {k} (model mismatch)")
+                for k in ("m", "Ix", "Iy", "Iz")}
+        self.scenario_json = declare(self, "scenario_json", "", "full scenario (JSON) to record")
+        try:
+            vals["disturbances"] = tuple(yaml.safe_load(dist) or [])
+            vals["plant"] = {k: v for k, v in mism.items() if v != getattr(NOMINAL, k)}
+            if self.mode not in ("lockstep", "realtime"):
+                raise ConfigError(f"plant.mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+            self.sc = scenario_from_mapping(vals)
+        except (ConfigError, ValueError) as exc:
+            raise ConfigError(f"plant: bad parameters: {exc}") from None
+        self.add_on_set_parameters_callback(self._on_set)
+        self.plant = Plant(self.sc)
+        self.every = int(round(self.sc.control_dt / self.sc.dt))
+        self.n_steps = int(round(self.sc.duration / self.sc.dt))
+        self.setup_common("plant", graph)
+        self.others = [n for n in graph if n != "plant"]
+        self.pub_clock = self.create_publisher(Clock, "/clock", profile("clock"))
+        self.pub_odom = self.create_publisher(Odometry, "odom", profile("control"))
+        self.pub_scn = self.create_publisher(String, "scenario", profile("latched"))
+        self.watch_ready("/clock", self.pub_clock)
+        self.watch_ready("odom", self.pub_odom)
+        self.watch_ready("scenario", self.pub_scn)
+        self.thrust: Dict[int, float] = {}
+        self.torque: Dict[int, tuple] = {}
+        self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"))
+        self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"))
+        self.watch_subscription("cmd/thrust")
+        self.watch_subscription("cmd/torque")
+        self.ready_nodes: Dict[str, bool] = {}
+        for n in self.others:
+            self.create_subscription(String, f"status/{n}", self._status_cb(n), profile("latched"))
+        self._clock_msg, self._odom_msg = Clock(), Odometry()  # reused: publish() serializes at once
+        self.started = False
+        self.t_wall0 = time.monotonic()
+        self.last_publish = time.monotonic()
+        self.control_steps = 0
+        self._next_progress = max(1, self.n_steps // 10)
+        self.publish_status(state="waiting", steps=0)
+        self.create_timer(0.02, self._tick)
+        self._realtime_timer = None
+        self._held = [self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0]
+
+    # ---- parameters -------------------------------------------------
+    def _on_set(self, params):
+        for p in params:
+            if p.name == "timeout":
+                if not (isinstance(p.value, float) and p.value > 0):
+                    return SetParametersResult(successful=False, reason="timeout must be > 0 s")
+                self.timeout = p.value
+                continue
+            return SetParametersResult(successful=False,
+                                       reason=f"{p.name} is fixed for a run; restart the plant to change it")
+        return SetParametersResult(successful=True)
+
+    # ---- readiness and start ---------------------------------------------
+    def _status_cb(self, name):
+        def cb(msg):
+            try:
+                st = json.loads(msg.data)
+            except ValueError:
+                return
+            self.ready_nodes[name] = bool(st.get("ready"))
+        return cb
+
+    def _tick(self):
+        now = time.monotonic()
+        if self.finished:
+            return
+        if not self.started:
+            waiting = [n for n in self.others if not self.ready_nodes.get(n)]
+            if not waiting and self.publishers_matched():
+                self._start()
+            elif now - self.t_wall0 > self.startup_timeout:
+                self._fail(f"startup timeout after {self.startup_timeout:g} s: not ready: "
+                           f"{', '.join(waiting + self.unmatched()) or '?'}", 1)
+            return
+        if self.mode == "lockstep" and now - self.last_publish > self.timeout:
+            k = self.plant.ns
+            missing = [t for t, have in (("cmd/thrust", k in self.thrust), ("cmd/torque", k in self.torque))
+                       if not have]
+            self._fail(f"lockstep timeout: no message on {', '.join(self.resolve_topic_name(t) for t in missing)} "
+                       f"for t={self.plant.t:.6g} s within {self.timeout:g} s", 1)
+
+    def _start(self):
+        self.started = True
+        self.t_run0 = time.monotonic()
+        msg = String()
+        msg.data = self.scenario_json or json.dumps(self.sc.to_dict())
+        self.pub_scn.publish(msg)
+        self.publish_status(state="running", ready=True, steps=0, mode=self.mode)
+        self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
+        if self.mode == "lockstep":
+            self._publish_step()
+        else:
+            self._publish_step()
+            self._realtime_timer = self.create_timer(self.sc.control_dt, self._realtime_step)
+
+    # ---- stepping -------------------------------------------------------
+    def _publish_step(self):
+        ns = self.plant.ns
+        ns_to_stamp(ns, self._clock_msg.clock)
+        self.pub_clock.publish(self._clock_msg)
+        self.pub_odom.publish(state_to_odometry(self.plant.x, ns, self._odom_msg))
+        self.last_publish = time.monotonic()
+
+    def _on_thrust(self, msg):
+        self.thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
+        self._try_advance()
+
+    def _on_torque(self, msg):
+        t = msg.wrench.torque
+        self.torque[stamp_to_ns(msg.header.stamp)] = (t.x, t.y, t.z)
+        self._try_advance()
+
+    def _try_advance(self):
+        if self.mode != "lockstep" or not self.started or self.finished:
+            return
+        k = self.plant.ns
+        if k in self.thrust and k in self.torque:
+            tq = self.torque.pop(k)
+            u = [self.thrust.pop(k), tq[0], tq[1], tq[2]]
+            self._advance(u)
+
+    def _realtime_step(self):
+        if self.finished:
+            return
+        k = self.plant.ns
+        if self.thrust:
+            self._held[0] = self.thrust[max(self.thrust)]
+            self.thrust.clear()
+        if self.torque:
+            self._held[1:] = list(self.torque[max(self.torque)])
+            self.torque.clear()
+        del k
+        self._advance(list(self._held))
+
+    def _advance(self, u: List[float]):
+        for _ in range(self.every):
+            if not self.plant.step(u):
+                self.control_steps += 1
+                self._fail(f"unstable: {self.plant.failure}", 3)
+                return
+            if self.plant.k >= self.n_steps:
+                break
+        self.control_steps += 1
+        if self.plant.k >= self._next_progress:
+            self._next_progress += max(1, self.n_steps // 10)
+            self.get_logger().info(f"progress t={self.plant.t:.3f} s")
+        if self.plant.k >= self.n_steps:
+            self.publish_status(state="done", steps=self.control_steps, t=self.plant.t,
+                                wall_s=round(time.monotonic() - self.t_run0, 4))
+            self.get_logger().info(f"done: {self.control_steps} control steps, t={self.plant.t:g} s")
+            self.finish(0, flush=True)
+            return
+        self._publish_step()
+
+    def _fail(self, reason: str, code: int):
+        self.get_logger().error(reason)
+        self.publish_status(state="error", error=reason, steps=self.control_steps, t=self.plant.t)
+        self.finish(code, flush=True)
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad plant``."""
+    return run_node(PlantNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

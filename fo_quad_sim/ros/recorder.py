@@ -1,0 +1,134 @@
+"""``recorder`` node: writes every topic of the graph to a rosbag2 directory (MCAP).
+
+It subscribes with serialized (raw) subscriptions, so messages are stored exactly as
+they travelled, with their ros2msg schemas, and ``ros2 bag info``, Foxglove and
+rosbags read the bag without this package.  Each message is stamped with the
+simulated time it carries (its header stamp, a diagnostics message's ``t`` value,
+else the latest stamp seen).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
+
+When the plant reports ``done`` or ``error`` the recorder waits until every stream
+has as many messages as the plant ran steps (or until no message arrived for
+``finish_grace`` seconds), then closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
+Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
+``finish_grace``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from typing import List, Optional
+
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray, String
+
+from fo_quad_msgs.contract import NODES, TOPICS
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.types import msg_class
+from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, open_writer, rosbags_qos
+
+__all__ = ["RecorderNode", "main"]
+
+
+def _diag_ns(data):
+    """Stamp of a diagnostics message: its value labelled 't' (the step it describes)."""
+    m = deserialize_message(bytes(data), Float64MultiArray)
+    for d, v in zip(m.layout.dim, m.data):
+        if d.label == "t":
+            return int(round(v * 1e9))
+    return None
+
+class RecorderNode(FoQuadNode, Node):
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        default_bag = os.path.join("bags", time.strftime("run-%Y%m%d-%H%M%S"))
+        self.bag = declare(self, "bag", default_bag, "output rosbag2 directory (must not exist)")
+        graph = declare(self, "graph_nodes", list(NODES), "nodes of the graph")
+        self.grace = declare(self, "finish_grace", 5.0, "seconds to wait for in-flight messages at the end")
+        self.setup_common("recorder", graph)
+        if os.path.exists(self.bag):
+            raise ConfigError(f"recorder: bag directory {self.bag!r} already exists")
+        os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
+        self.writer, ts = open_writer(self.bag)
+        self.closed = False
+        self.last_ns = 0
+        self.counts = {}
+        self.stream = []
+        for spec in TOPICS:
+            if spec.publisher == "recorder" or spec.publisher not in graph:
+                continue
+            name = self.resolve_topic_name(spec.name)
+            conn = self.writer.add_connection(name, spec.type, typestore=ts,
+                                              offered_qos_profiles=[rosbags_qos(spec.qos)])
+            stamped = spec.type in STAMPED_TYPES
+            self.counts[spec.name] = 0
+            if spec.per_step:
+                self.stream.append(spec.name)
+            diag = spec.type == "std_msgs/msg/Float64MultiArray"
+            self.create_subscription(msg_class(spec.type), spec.name,
+                                     self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
+            self.watch_subscription(spec.name)
+        self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
+        self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
+        self.expected = None
+        self.done_at = None
+        self.last_rx = time.monotonic()
+        self.publish_status(ready=False, bag=os.path.abspath(self.bag))
+        self.create_timer(0.05, self._tick)
+
+    def _make_cb(self, topic, conn, stamped, diag):
+        def cb(data):
+            ns = cdr_stamp_ns(data) if stamped else (_diag_ns(data) if diag else None)
+            if ns is None:
+                ns = self.last_ns
+            elif ns > self.last_ns:
+                self.last_ns = ns
+            if not self.closed:
+                self.writer.write(conn, ns, bytes(data))
+                self.counts[topic] += 1
+                self.last_rx = time.monotonic()
+        return cb
+
+    def _on_scenario(self, msg):
+        if not self.closed:
+            self.writer.set_custom_data(CUSTOM_SCENARIO_KEY, msg.data)
+
+    def _on_plant(self, msg):
+        st = json.loads(msg.data)
+        if st.get("state") in ("done", "error") and self.expected is None:
+            self.expected = int(st.get("steps", 0))
+            self.done_at = time.monotonic()
+
+    def _tick(self):
+        if not self._status.get("ready") and self.publishers_matched():
+            self.publish_status(ready=True)
+        if self.expected is None or self.closed:
+            return
+        complete = all(self.counts[t] >= self.expected for t in self.stream)
+        # Wait while messages still arrive (a loaded machine can put the recorder seconds
+        # behind the plant); give up only after finish_grace seconds of silence.
+        if complete or time.monotonic() - max(self.done_at, self.last_rx) > self.grace:
+            if not complete:
+                short = {t: c for t, c in self.counts.items() if t in self.stream and c < self.expected}
+                self.get_logger().warning(f"closing with streams short of {self.expected}: {short}")
+            self.close()
+            self.finish(0)
+
+    def close(self):
+        """Finish the bag (metadata.yaml); safe to call twice."""
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+            self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages)")
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad recorder``."""
+    return run_node(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""``reference`` node: publishes the trajectory on ``reference`` (MultiDOFJointTrajectory).
+
+In lockstep the node publishes the sample for step ``k + 1`` when ``/clock`` reaches
+step ``k`` (and the sample for step 0 before it reports ready), so the position loop
+already holds its reference when the odometry of a step arrives.  Each message is
+stamped with the time it describes; no sample beyond ``duration`` is sent.
+Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
+object), ``dt``, ``control_dt``, ``duration``, ``graph_nodes``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import List, Optional
+
+from geometry_msgs.msg import Transform, Twist
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.convert import fill_reference, ns_to_s, stamp_to_ns
+from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.qos import profile
+from fo_quad_sim.model.plant import dt_ns
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.model.trajectories import make_trajectory
+
+__all__ = ["ReferenceNode", "main"]
+
+
+class ReferenceNode(FoQuadNode, Node):
+    def __init__(self, **kwargs):
+        super().__init__("reference", **kwargs)
+        d = Scenario()
+        name = declare(self, "trajectory", d.trajectory, "helix | hover | figure8")
+        tparams = declare(self, "trajectory_params", "{}", "trajectory options as a JSON object")
+        self.dt = declare(self, "dt", d.dt, "plant step [s]")
+        self.control_dt = declare(self, "control_dt", d.control_dt, "control period [s]")
+        self.duration = declare(self, "duration", d.duration, "run length [s]")
+        graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
+        try:
+            Scenario(trajectory=name, trajectory_params=json.loads(tparams), dt=self.dt,
+                     control_dt=self.control_dt, duration=self.duration)
+            self.traj = make_trajectory(name, **json.loads(tparams))
+        except (ConfigError, ValueError) as exc:
+            raise ConfigError(f"reference: bad parameters: {exc}") from None
+        self.step_ns = dt_ns(self.control_dt)
+        self.end_ns = int(round(self.duration / self.dt)) * dt_ns(self.dt)
+        self.setup_common("reference", graph)
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("control"))
+        self.watch_ready("reference", self.pub)
+        self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
+        self.watch_subscription("/clock")
+        self._cls = (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint, Transform, Twist)
+        self._msg = MultiDOFJointTrajectory()  # reused: publish() serializes at once
+        self.sent_first = False
+        self.last_sent = -1
+        self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
+        self.create_timer(0.02, self._tick)
+        self.create_subscription(__import__("std_msgs.msg", fromlist=["String"]).String,
+                                 "status/plant", self._on_plant, profile("latched"))
+
+    def _send(self, ns: int):
+        if ns >= self.end_ns or ns <= self.last_sent:
+            return
+        m, p, tf, tw = self._cls
+        self.pub.publish(fill_reference(self.traj(ns_to_s(ns)), ns, self._msg, p, tf, tw))
+        self.last_sent = ns
+
+    def _tick(self):
+        if not self.sent_first and self.publishers_matched():
+            self._send(0)
+            self.sent_first = True
+            self.publish_status(ready=True)
+
+    def _on_clock(self, msg):
+        self._send(stamp_to_ns(msg.clock) + self.step_ns)
+
+    def _on_plant(self, msg):
+        st = json.loads(msg.data)
+        if st.get("state") in ("done", "error"):
+            self.finish(0, flush=True)
+def main(args: Optional[List[str]] = None) -> int:
+    """``ros2 run fo_quad reference``."""
+    return run_node(ReferenceNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Closed loops in-process: one run (:mod:`.runner`), many at once (:mod:`.batch`), metrics."""

@@ -1,0 +1,227 @@
+"""Batched closed loop: many scenarios stepped together, one numpy array per signal.
+
+:func:`simulate_batch` runs scenarios that share the time grid, trajectory and
+inversion limits (they may differ in controller, gains, beta, payload, delay,
+initial position and yaw) with the state of all runs in one ``(12, runs)`` array.
+Every step is the per-run loop of :mod:`fo_quad_sim.run.runner`, written on arrays:
+
+* the plant is the same :func:`~fo_quad_sim.model.dynamics.derivatives` with ``xp = numpy``;
+* the delay line is one ring buffer for every run and channel;
+* the observation and the Eq. 15 inversion are the array forms in
+  :mod:`fo_quad_sim.run.observation` and :mod:`fo_quad_control.ops.inversion`;
+* each controller group (runs of one law and one set of gains) steps its own laws on
+  its columns: LQR and FOPID are the per-run classes fed arrays, RBF-ADFOBC the
+  batched loops of :mod:`fo_quad_control.laws.rbf_adfobc` over the same arithmetic.
+
+Every operation repeats the scalar one on each element, so each run's log, and so its
+metrics, is bit-identical to :func:`~fo_quad_sim.run.runner.simulate` of that scenario
+(``test_batch`` checks it).  :func:`simulate_many` groups any list of scenarios into
+batches and runs what cannot be batched (extra disturbances, plant mismatch) one by one.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from fo_quad_control.contract import get_spec
+from fo_quad_control.laws.rbf_adfobc import BatchError, RBFAttitudeBatch, RBFPositionBatch
+from fo_quad_control.ops.inversion import InversionConfig, invert_batch
+from fo_quad_control.params import NOMINAL
+from fo_quad_msgs.codec import observe_reference
+from fo_quad_sim.model.delay import delay_steps
+from fo_quad_sim.model.dynamics import rk4_many
+from fo_quad_sim.model.plant import dt_ns as to_ns
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.model.trajectories import make_trajectory
+from fo_quad_sim.run.observation import observe_state_batch
+from fo_quad_sim.run.runner import SimLog, simulate
+
+__all__ = ["simulate_batch", "simulate_many", "batch_key", "BatchError"]
+
+#: Fields every run of one batch must share.
+SHARED = ("dt", "control_dt", "duration", "trajectory", "trajectory_params", "yaw_source", "max_tilt",
+          "u1_min", "u1_max", "window", "divergence_bound")
+
+
+def _freeze(v):
+    if isinstance(v, dict):
+        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
+    if isinstance(v, (list, tuple)):
+        return tuple(_freeze(x) for x in v)
+    return v
+
+
+def batch_key(sc: Scenario):
+    """Hashable key of the runs ``sc`` can share a batch with, or None if it must run alone."""
+    if sc.disturbances or sc.plant:
+        return None
+    return tuple(_freeze(getattr(sc, f)) for f in SHARED)
+
+
+def _law_key(sc: Scenario):
+    gains = dict(sc.gains)
+    if sc.controller == "rbf_adfobc":
+        gains.pop("beta", None)
+    return sc.controller, _freeze(gains)
+
+
+def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
+    """Position and attitude loops for runs of one law and one set of gains."""
+    sc0 = scs[0]
+    spec = get_spec(sc0.controller)
+    runs = len(scs)
+    if sc0.controller == "rbf_adfobc":
+        cfgs = []
+        for sc in scs:
+            over = dict(sc.gains)
+            over.setdefault("beta", sc.beta)
+            cfgs.append(spec.config_type.from_dict(over))
+        return RBFPositionBatch(cfgs, NOMINAL, sc0.control_dt), RBFAttitudeBatch(cfgs, NOMINAL, sc0.control_dt)
+    cfg = spec.config_type.from_dict(dict(sc0.gains))
+    return (spec.position(cfg, NOMINAL, sc0.control_dt, inv, batch=runs),
+            spec.attitude(cfg, NOMINAL, sc0.control_dt, batch=runs))
+
+
+def simulate_batch(scenarios: Sequence[Scenario], *,
+                   progress: Optional[Callable[[int, int], None]] = None) -> List[SimLog]:
+    """Run scenarios that share :data:`SHARED` together; one :class:`SimLog` per scenario."""
+    scs = list(scenarios)
+    if not scs:
+        return []
+    keys = {batch_key(sc) for sc in scs}
+    if None in keys or len(keys) != 1:
+        raise BatchError("these scenarios cannot share a batch (they differ in " +
+                         ", ".join(f for f in SHARED if len({_freeze(getattr(s, f)) for s in scs}) > 1) +
+                         " or carry extra disturbances / plant overrides)")
+    sc0 = scs[0]
+    R = len(scs)
+    p = NOMINAL
+    inv = InversionConfig(max_tilt=sc0.max_tilt, u1_max=sc0.u1_max, yaw_source=sc0.yaw_source, u1_min=sc0.u1_min)
+    groups: Dict[tuple, List[int]] = {}
+    for i, sc in enumerate(scs):
+        groups.setdefault(_law_key(sc), []).append(i)
+    laws = []
+    for idx in groups.values():
+        pos, att = _build_group([scs[i] for i in idx], inv)
+        pos.reset()
+        att.reset()
+        laws.append((np.array(idx), len(idx) == R, pos, att))
+
+    traj = make_trajectory(sc0.trajectory, **sc0.trajectory_params)
+    dt, step_ns = sc0.dt, to_ns(sc0.dt)
+    n = int(round(sc0.duration / dt))
+    every = int(round(sc0.control_dt / dt))
+    bound = sc0.divergence_bound
+    # Delay line: slot k % L holds the command of step k; channel i of run r reads k - N[i, r].
+    N = np.array([[delay_steps(sc.tau if (i + 1) in sc.delay_channels else 0.0, dt) for sc in scs]
+                  for i in range(4)])
+    L = int(N.max()) + 1
+    buf = np.empty((L, 4, R))
+    buf[:] = np.array([p.m * p.g, 0.0, 0.0, 0.0])[None, :, None]
+    ci, ri = np.arange(4)[:, None], np.arange(R)[None, :]
+    payload = np.array([float(sc.payload) for sc in scs])
+
+    x = np.array([sc.initial_state() for sc in scs], dtype=float).T.copy()
+    x_next = np.empty_like(x)
+    t_log = np.empty(n)
+    x_log = np.empty((n, 12, R))
+    r_log = np.empty((n, 4))
+    u_log = np.empty((n, 4, R))
+    s_log = np.empty((n, 3, R))
+    U = np.zeros((4, R))
+    V = np.zeros((3, R))
+    SP = np.zeros((3, R))
+    alive = np.ones(R, dtype=bool)
+    m = np.full(R, n)
+    fail = [None] * R
+    cause = [""] * R
+    clips = np.zeros(R, dtype=int)
+    final: List[Optional[np.ndarray]] = [None] * R
+    obs, ref_yaw, ref = None, None, None
+    report = max(1, n // 100)
+    with np.errstate(all="ignore"):
+        for k in range(n):
+            t = (k * step_ns) / 1e9
+            if k % every == 0:
+                ref = traj(t)
+                obs = observe_state_batch(x, obs)
+                seen = observe_reference(ref, ref_yaw)
+                ref_yaw = seen.yaw
+                # Position loops of every group, one Eq. 15 inversion for all runs, attitude loops.
+                subs = []
+                for idx, whole, pos, _att in laws:
+                    xs = obs if whole else [o[idx] for o in obs]
+                    cols = slice(None) if whole else idx
+                    V[0, cols], V[1, cols], V[2, cols] = pos.virtual(t, xs, seen)
+                    subs.append(xs)
+                psi = seen.yaw if inv.yaw_source == "desired" else obs[10]
+                u1, phd, thd, clipped = invert_batch(V[0], V[1], V[2], obs[6], obs[8], psi, inv)
+                for (idx, whole, _pos, att), xs in zip(laws, subs):
+                    cols = slice(None) if whole else idx
+                    tq = att.step(t, xs, (phd, thd, seen.yaw) if whole else (phd[idx], thd[idx], seen.yaw))
+                    U[1, cols], U[2, cols], U[3, cols] = tq[0], tq[1], tq[2]
+                U[0] = u1
+                SP[0], SP[1], SP[2] = phd, thd, seen.yaw
+                clips += clipped & alive
+                bad = alive & ~np.isfinite(U).all(axis=0)
+                for r in np.flatnonzero(bad):
+                    alive[r], m[r], fail[r] = False, k, k
+                    final[r] = x[:, r].copy()
+                    cause[r] = f"non-finite command {U[:, r].tolist()} at t={t:.6g} s"
+            t_log[k] = t
+            x_log[k] = x
+            r_log[k] = (ref.pos[0], ref.pos[1], ref.pos[2], ref.yaw)
+            u_log[k] = U
+            s_log[k] = SP
+            slot = k % L
+            buf[slot] = U
+            applied = buf[(k - N) % L, ci, ri]
+            rk4_many(x, applied, payload, p.m, p.g, p.Ix, p.Iy, p.Iz, dt, x_next)
+            x, x_next = x_next, x
+            finite = np.isfinite(x).all(axis=0)
+            out = (np.abs(x[0]) > bound) | (np.abs(x[2]) > bound) | (np.abs(x[4]) > bound)
+            for r in np.flatnonzero(alive & (~finite | out)):
+                t1 = ((k + 1) * step_ns) / 1e9
+                alive[r], m[r], fail[r] = False, k + 1, k + 1
+                final[r] = x[:, r].copy()
+                cause[r] = (f"non-finite state at t={t1:.6g} s" if not finite[r]
+                            else f"position beyond {bound} m at t={t1:.6g} s")
+            if not alive.any():
+                break
+            if progress is not None and (k + 1) % report == 0:
+                progress(k + 1, n)
+    if progress is not None:
+        progress(n, n)
+    logs = []
+    for r, sc in enumerate(scs):
+        mr = int(m[r])
+        end = x[:, r].copy() if final[r] is None else final[r]
+        logs.append(SimLog(sc, t_log[:mr].copy(), x_log[:mr, :, r].copy(), r_log[:mr].copy(),
+                           u_log[:mr, :, r].copy(), s_log[:mr, :, r].copy(), bool(alive[r]), cause[r], fail[r],
+                           int(clips[r]), end))
+    return logs
+
+
+def simulate_many(scenarios: Sequence[Scenario], *, max_batch: Optional[int] = None,
+                  progress: Optional[Callable[[int, int], None]] = None) -> List[SimLog]:
+    """Logs of ``scenarios`` (in order), batching every group that can share a batch."""
+    scs = list(scenarios)
+    out: List[Optional[SimLog]] = [None] * len(scs)
+    groups: Dict[object, List[int]] = {}
+    for i, sc in enumerate(scs):
+        key = batch_key(sc)
+        groups.setdefault(("alone", i) if key is None else key, []).append(i)
+    for key, idx in groups.items():
+        size = max_batch or len(idx)
+        for j in range(0, len(idx), size):
+            part = idx[j:j + size]
+            if key[0] == "alone" or len(part) == 1:   # one run: the scalar loop is faster, same numbers
+                logs = [simulate(scs[part[0]])]
+            else:
+                logs = simulate_batch([scs[i] for i in part], progress=progress)
+            for i, log in zip(part, logs):
+                out[i] = log
+    return out  # type: ignore[return-value]
+

@@ -1,0 +1,340 @@
+"""The paper's grids A-D (SCENARIOS.md), run as batches in parallel, and the delay margin.
+
+The runs are stepped together by the batched runner (:mod:`fo_quad_sim.run.batch`): the grid is
+split into a few batches that go to a process pool (``executor="local"``) or to a
+dask.distributed cluster (``executor="dask"``).  Each run returns its metrics; figures
+re-run nothing (the logs of the runs they need are returned with them).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
+
+from fo_quad_sim.model.scenario import Scenario
+
+__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "controller_margin", "START_YAW",
+           "BETAS", "ensemble_specs", "ensemble_summary"]
+
+BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
+CELLS_CD = ((2.0, 0.05), (2.0, 0.10), (4.0, 0.05), (4.0, 0.10))
+#: Initial yaw per controller: the conventions that reproduce Table 19 (SCENARIOS.md).
+START_YAW = {"lqr": 0.0, "fopid": math.pi, "rbf_adfobc": 0.0}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a grid: ``key`` is ``grid/controller/beta/payload/tau``."""
+
+    grid: str
+    controller: str
+    beta: float
+    payload: float
+    tau: float
+    offset: float = 0.0     # start offset in x [m] (round-off ensembles); 0 for the paper's runs
+
+    @property
+    def key(self) -> str:
+        k = f"{self.grid}/{self.controller}/{self.beta:g}/{self.payload:g}/{self.tau:g}"
+        return k + (f"@{self.offset:g}" if self.offset else "")
+
+    def scenario(self, **overrides: Any) -> Scenario:
+        if self.offset:
+            overrides.setdefault("initial_position", (self.offset, 0.0, 0.0))
+        return Scenario(controller=self.controller, beta=self.beta, payload=self.payload, tau=self.tau,
+                        initial_yaw=START_YAW.get(self.controller, 0.0), **overrides)
+
+
+def grid_runs(grids: Iterable[str] = "ABCD", betas: Sequence[float] = BETAS) -> List[RunSpec]:
+    """The runs of the grids (A: payloads at tau 0; B: delays at payload 0; C: both; D: three laws)."""
+    out: List[RunSpec] = []
+    for g in grids:
+        if g == "A":
+            out += [RunSpec("A", "rbf_adfobc", b, pl, 0.0) for pl in (0.0, 2.0, 4.0, 6.0) for b in betas]
+        elif g == "B":
+            out += [RunSpec("B", "rbf_adfobc", b, 0.0, tau) for tau in (0.05, 0.10) for b in betas]
+        elif g == "C":
+            out += [RunSpec("C", "rbf_adfobc", b, pl, tau) for pl, tau in CELLS_CD for b in betas]
+        elif g == "D":
+            out += [RunSpec("D", c, 0.5, pl, tau) for c in ("fopid", "lqr", "rbf_adfobc") for pl, tau in CELLS_CD]
+        else:
+            raise ValueError(f"grid must be one of A, B, C, D; got {g!r}")
+    return out
+
+
+def _trace(log) -> dict:
+    step = max(1, len(log.t) // 3000)  # figures need ~3000 points, not 30000
+    return {"t": log.t[::step].tolist(), "pos": log.x[::step][:, [0, 2, 4]].tolist(),
+            "ref": log.ref[::step, :3].tolist(), "u": log.u[::step].tolist()}
+
+
+def _batch(specs, overrides, keep_log, queue, tag) -> List[Tuple[str, Dict[str, Any], Optional[dict]]]:
+    """Run a list of specs as one batch (``fo_quad_sim.run.batch``); one result per spec."""
+    from fo_quad_sim.run.batch import simulate_many
+
+    progress = None
+    if queue is not None:
+        def progress(k, n):
+            queue.put((tag, k, n))
+    t0 = time.perf_counter()
+    logs = simulate_many([sp.scenario(**overrides) for sp in specs], progress=progress)
+    wall = round(time.perf_counter() - t0, 3)
+    out = []
+    for sp, log in zip(specs, logs):
+        s = log.summary()
+        s["wall_time"] = wall   # the batch's wall time (every run of it shared it)
+        s["batch_runs"] = len(specs)
+        s["grid"] = sp.grid
+        out.append((sp.key, s, _trace(log) if keep_log else None))
+    return out
+
+
+def _chunks(items: Sequence[Any], n: int) -> List[List[Any]]:
+    """``items`` in ``n`` nearly equal interleaved parts (each mixes every kind of run)."""
+    n = max(1, min(n, len(items)))
+    return [list(items[i::n]) for i in range(n)]
+
+
+def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=None):
+    """Run ``tasks`` (pairs ``(fn, args)``); yield ``(index, result)`` as they end.
+
+    A batch task (``fn is _batch``) gets a progress queue and its index appended to its
+    arguments.  Local: one process pool for every task (forked before any helper thread
+    starts); dask: ``client.submit`` of each.
+    """
+    def full(i, fn, args, q):
+        return args + (q, i) if fn is _batch else args
+
+    if executor == "local":
+        if jobs <= 1 or len(tasks) == 1:
+            for i, (fn, args) in enumerate(tasks):
+                q = _Relay(progress_steps, i) if progress_steps else None
+                yield i, fn(*full(i, fn, args, q))
+            return
+        import multiprocessing as mp
+        import queue as _queue
+        import threading
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with mp.Manager() as mgr:
+            q = mgr.Queue() if progress_steps else None
+            stop = threading.Event()
+            th = None
+            try:
+                with ProcessPoolExecutor(min(jobs, len(tasks))) as ex:
+                    futs = {ex.submit(fn, *full(i, fn, args, q)): i for i, (fn, args) in enumerate(tasks)}
+                    if q is not None:   # after the workers are forked
+                        def pump():
+                            while not stop.is_set():
+                                try:
+                                    tag, k, n = q.get(timeout=0.2)
+                                except _queue.Empty:
+                                    continue
+                                except (EOFError, OSError):
+                                    return
+                                progress_steps(tag, k, n)
+                        th = threading.Thread(target=pump, daemon=True)
+                        th.start()
+                    for f in as_completed(futs):
+                        yield futs[f], f.result()
+            finally:
+                stop.set()
+                if th is not None:
+                    th.join(1.0)
+    elif executor == "dask":
+        from distributed import Client
+        from distributed import as_completed as das_completed
+
+        if scheduler is None:
+            raise ValueError("--executor dask needs --scheduler ADDRESS")
+        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        try:
+            futs = {client.submit(fn, *full(i, fn, args, None), pure=False): i for i, (fn, args) in enumerate(tasks)}
+            for f in das_completed(list(futs)):
+                yield futs[f], f.result()
+        finally:
+            if client is not scheduler:
+                client.close()
+    else:
+        raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+
+
+class _Relay:
+    """In-process stand-in for the progress queue."""
+
+    def __init__(self, fn, tag):
+        self.fn, self.tag = fn, tag
+
+    def put(self, item):
+        self.fn(*item)
+
+
+def run_specs(specs: Sequence[RunSpec], *, jobs: int = 2, executor: str = "local", scheduler: Optional[str] = None,
+              overrides: Optional[Dict[str, Any]] = None, keep_logs: bool = False,
+              progress: Optional[Callable[[int, int, str], None]] = None, batches: Optional[int] = None,
+              margin_controllers: Sequence[str] = ()):
+    """Run ``specs``; return ``({key: summary}, {key: trace})``, or with ``margin_controllers``
+    ``({key: summary}, {key: trace}, {controller: margin summary})``.
+
+    The runs are stepped together by the batched runner, split into ``batches`` batches
+    (default: ``jobs``) that run in parallel; the margin searches of ``margin_controllers``
+    share the same workers.  ``executor``: ``local`` (a process pool of ``jobs`` workers;
+    1 runs in this process) or ``dask`` (a dask.distributed ``Client`` on ``scheduler``, or
+    a client object).  ``progress(done, total, label)`` sees simulated steps summed over
+    the batches.
+    """
+    overrides = dict(overrides or {})
+    # Deduplicate: grid C's beta = 0.5 column and grid D's RBF-ADFOBC row are the same runs.
+    same: Dict[tuple, List[RunSpec]] = {}
+    for sp in specs:
+        same.setdefault((sp.controller, sp.beta, sp.payload, sp.tau, sp.offset), []).append(sp)
+    unique = [group[0] for group in same.values()]
+    by_key = {group[0].key: group for group in same.values()}
+    parts = _chunks(unique, batches or (jobs if executor == "local" else 2)) if unique else []
+    # Longest first (the batches, then RBF-ADFOBC's margin, the slowest search), so the workers finish together.
+    order = sorted(margin_controllers, key=lambda c: ("rbf_adfobc", "fopid", "lqr").index(c)
+                   if c in ("rbf_adfobc", "fopid", "lqr") else 3)
+    tasks = [(_batch, (p, overrides, keep_logs)) for p in parts] + [(margin_summary, (c,)) for c in order]
+    results: Dict[str, Any] = {}
+    traces: Dict[str, Any] = {}
+    found: Dict[str, Any] = {}
+    steps: Dict[int, Tuple[int, int]] = {}
+
+    def on_steps(tag, k, n):
+        steps[tag] = (k, n)
+        if progress:
+            done = sum(v[0] for v in steps.values())
+            total = max(sum(v[1] for v in steps.values()), 1) * len(parts) // max(len(steps), 1)
+            progress(min(done, total - 1), total, f"{len(results)}/{len(unique)} runs done")
+
+    for i, out in _run_tasks(tasks, jobs=jobs, executor=executor, scheduler=scheduler,
+                             progress_steps=on_steps if progress else None):
+        if i >= len(parts):
+            found[order[i - len(parts)]] = out
+            continue
+        for key, s, trace in out:
+            for sp in by_key[key]:
+                results[sp.key] = dict(s, grid=sp.grid)
+                if trace is not None:
+                    traces[sp.key] = trace
+    if progress:
+        progress(1, 1, f"{len(unique)}/{len(unique)} runs done")
+    if margin_controllers:
+        return results, traces, {c: found[c] for c in margin_controllers}
+    return results, traces
+
+
+def delay_margin(ok: Callable, *, resolution: float = 1e-3, hi: float = 0.5, probes: int = 1) -> Optional[float]:
+    """Largest delay (a multiple of ``resolution``, at most ``hi``) with ``ok(tau)`` true.
+
+    Assumes ``ok`` holds from 0 up to the margin and fails beyond.  With ``probes = 1``
+    this is bisection on the integer multiples of ``resolution`` and ``ok`` takes one
+    delay; with ``probes = P > 1``, ``ok`` takes a list of delays (evaluated together,
+    e.g. as one batch) and each round splits the bracket into ``P + 1`` parts.  Returns
+    None when ``ok(0)`` already fails.
+    """
+    many = probes > 1
+    ask = (lambda taus: ok(taus)) if many else (lambda taus: [ok(t) for t in taus])
+    n_hi = int(round(hi / resolution))
+    if many:
+        if not ask([0.0])[0]:
+            return None
+        lo, up = 0, n_hi + 1      # ok(lo); "not ok" just beyond hi
+    else:
+        first = ask([0.0, n_hi * resolution])
+        if not first[0]:
+            return None
+        if first[1]:
+            return n_hi * resolution
+        lo, up = 0, n_hi          # ok(lo), not ok(up)
+    while up - lo > 1:
+        if many:
+            pts = sorted({lo + max(1, (up - lo) * (i + 1) // (probes + 1)) for i in range(probes)} - {up})
+        else:
+            pts = [(lo + up) // 2]
+        res = ask([p_ * resolution for p_ in pts])
+        for p_, good in zip(pts, res):
+            if good:
+                lo = max(lo, p_)
+            else:
+                up = min(up, p_)
+                break
+    return round(lo * resolution, 9)
+
+
+def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
+                      resolution: float = 1e-3, hi: float = 0.5, probes: int = 22,
+                      log: Callable[[str], None] = lambda m: None):
+    """Delay margin of a controller: the largest thrust-path delay with a stable run and an RMSE
+    within ``factor`` of the run at tau = 0.  ``probes`` delays are run per round as one batch.
+    Returns ``(margin, rmse_at_zero, evaluations)``.
+    """
+    from fo_quad_sim.run.batch import simulate_many
+
+    evals: Dict[float, float] = {}
+
+    def run(taus):
+        todo = [t for t in taus if t not in evals]
+        logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario() for t in todo])
+        for tau, lg in zip(todo, logs):
+            r = lg.summary()
+            evals[tau] = r["rmse"] if r["stable"] else math.inf
+            log(f"  tau {tau:.3f} s: " + ("unstable" if not r["stable"] else f"RMSE {r['rmse']:.4f}"))
+
+    run([0.0])
+    base = evals[0.0]
+
+    def ok_many(taus):
+        run(list(taus))
+        return [math.isfinite(evals[t]) and evals[t] <= factor * base for t in taus]
+
+    if probes > 1:
+        m = delay_margin(ok_many, resolution=resolution, hi=hi, probes=probes)
+    else:
+        m = delay_margin(lambda t: ok_many([t])[0], resolution=resolution, hi=hi)
+    return m, base, evals
+
+
+def ensemble_specs(n: int = 8, *, eps: float = 1e-9) -> List[RunSpec]:
+    """Grid D again, each run started ``k * eps`` m off in x for k = 1..n-1 (k = 0 is grid D itself)."""
+    return [RunSpec(sp.grid, sp.controller, sp.beta, sp.payload, sp.tau, offset=k * eps)
+            for sp in grid_runs("D") for k in range(1, n)]
+
+
+def ensemble_summary(res: Dict[str, Any], n: int = 8, *, eps: float = 1e-9) -> Dict[str, Dict[str, Any]]:
+    """Round-off sensitivity of grid D from the results of ``grid_runs("D") + ensemble_specs(n)``.
+
+    A change of 1e-9 m is far below anything physical; how much it moves a run's RMSE
+    says how many digits of that run's number mean anything.  Per grid-D key: the RMSEs
+    (None = unstable), how many were unstable and the relative spread of the stable ones.
+    """
+    out = {}
+    for sp in grid_runs("D"):
+        keys = [sp.key] + [RunSpec(sp.grid, sp.controller, sp.beta, sp.payload, sp.tau, offset=k * eps).key
+                           for k in range(1, n)]
+        r = [res[k]["rmse"] for k in keys if k in res]
+        ok = [v for v in r if v is not None]
+        out[sp.key] = {"rmse": r, "unstable": len(r) - len(ok), "offset_m": eps,
+                       "min": min(ok) if ok else None, "max": max(ok) if ok else None,
+                       "spread": (max(ok) - min(ok)) / min(ok) if len(ok) > 1 else None}
+    return out
+
+
+def margin_summary(controller: str) -> Dict[str, Any]:
+    """``controller_margin`` at the defaults, as the report stores it (picklable task)."""
+    t0 = time.perf_counter()
+    m, base, evals = controller_margin(controller)
+    return {"margin": m, "rmse_tau0": base, "evaluations": len(evals),
+            "wall_time": round(time.perf_counter() - t0, 3)}
+
+
+def progress_bar(done: int, total: int, key: str, *, stream=sys.stderr, width: int = 30) -> None:
+    """A one-line progress bar on stderr."""
+    filled = int(width * done / total) if total else width
+    stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {key[:40]:40s}")
+    if done == total:
+        stream.write("\n")
+    stream.flush()
