@@ -26,7 +26,7 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",
                 "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
                 "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python"],
-        "test": ["pytest", "hypothesis"],
+        "test": ["pytest", "hypothesis", "ruff", "import-linter"],
     },
     zip_safe=True,
     maintainer="fo_quad maintainers",

@@ -18,7 +18,7 @@ or the CLI builds one from a string with :func:`make_controllers`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Callable, Dict, Mapping, NamedTuple, Protocol, Sequence, Tuple, runtime_checkable
 
 __all__ = [
@@ -53,11 +53,14 @@ class PositionController(Protocol):
 
     dt: float
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to the initial state (integrators, estimates, filters)."""
 
-    def step(self, t: float, x: Sequence[float], ref: Any) -> PositionCommand: ...
+    def step(self, t: float, x: Sequence[float], ref: Any) -> PositionCommand:
+        """u1 [N] and the attitude setpoint for the sample at ``t``."""
 
-    def internals(self) -> Dict[str, float]: ...
+    def internals(self) -> Dict[str, float]:
+        """The last step's internal signals by name (diagnostics)."""
 
 
 @runtime_checkable
@@ -66,11 +69,14 @@ class AttitudeController(Protocol):
 
     dt: float
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to the initial state (integrators, estimates, filters)."""
 
-    def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]: ...
+    def step(self, t: float, x: Sequence[float], sp: AttitudeSetpoint) -> Tuple[float, float, float]:
+        """Torques (u2, u3, u4) [N m] for the sample at ``t``."""
 
-    def internals(self) -> Dict[str, float]: ...
+    def internals(self) -> Dict[str, float]:
+        """The last step's internal signals by name (diagnostics)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,20 @@ class ControllerSpec:
     attitude: Callable[..., AttitudeController]
     description: str = ""
 
+    def takes_beta(self) -> bool:
+        """Whether the law has a fractional order ``beta`` (the scenario's ``beta`` then reaches it)."""
+        return any(f.name == "beta" for f in fields(self.config_type))
+
+    def overrides(self, gains: Mapping[str, Any], beta: float) -> Dict[str, Any]:
+        """The law's config overrides: ``gains`` with the scenario's ``beta`` where the law has one.
+
+        A ``beta`` among the gains wins (per-law settings beat the scenario-wide one).
+        """
+        out = dict(gains)
+        if self.takes_beta():
+            out.setdefault("beta", beta)
+        return out
+
 
 REGISTRY: Dict[str, ControllerSpec] = {}
 
@@ -101,7 +121,7 @@ def register(spec: ControllerSpec) -> ControllerSpec:
 
 def _ensure_loaded() -> None:
     # Importing the law modules registers them.
-        from fo_quad_control.laws import fopid, lqr, rbf_adfobc  # noqa: F401
+    from fo_quad_control.laws import fopid, lqr, rbf_adfobc  # noqa: F401
 
 
 def available() -> list:

@@ -164,6 +164,7 @@ def test_cli_subprocess_exit_code_2_without_traceback(tmp_path):
     assert out.returncode == 2 and "Traceback" not in out.stderr and "nope" in out.stderr
 
 
+@pytest.mark.ros
 def test_replay_round_trip(tmp_path, ros_domain):
     """Replay a graph bag and record it again: counts, stamps and payloads match."""
     from fo_quad_sim.launch.bringup import graph_env, run_graph

@@ -31,6 +31,7 @@ def test_fopid_table19_within_5_percent(run_cache, payload, tau):
     assert ours == pytest.approx(TABLE19_RMSE["fopid"][(payload, tau)], rel=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("payload", [2.0, 4.0])
 def test_lqr_delay_cliff(run_cache, payload):
     taus = (0.05, 0.10, 0.11, 0.115, 0.117)

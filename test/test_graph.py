@@ -21,6 +21,8 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.offline.analysis import analyze, read_run
 from fo_quad_sim.run.runner import simulate
 
+pytestmark = pytest.mark.ros
+
 STREAMS = ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
            "/diagnostics/position", "/diagnostics/attitude")
 
@@ -62,11 +64,17 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
         assert listed[topic]["topic_metadata"]["type"]
     assert meta["duration"]["nanoseconds"] == (steps - 1) * 1_000_000
     assert json.loads(meta["custom_data"]["fo_quad.scenario"])["payload"] == 2.0
-    assert [f["path"] for f in meta["files"]] == ["bag_0.mcap"] or meta["relative_file_paths"]
+    assert meta["relative_file_paths"] == ["bag.mcap"]
+    assert [f["path"] for f in meta["files"]] == ["bag.mcap"]
+    assert (bag / "bag.mcap").stat().st_size > 0
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
         schemas = {c.topic: c.msgdef.data for c in reader.connections}
-    assert "geometry_msgs/Pose pose" in schemas["/odom"].replace("PoseWithCovariance", "Pose") or schemas["/odom"]
+    # Full ros2msg definitions, dependencies included, so other tools decode without our package.
+    assert schemas["/odom"].startswith("std_msgs/Header header\nstring child_frame_id\n"
+                                       "geometry_msgs/PoseWithCovariance pose\n")
+    assert "MSG: geometry_msgs/Quaternion" in schemas["/odom"]
+    assert "geometry_msgs/Wrench wrench" in schemas["/cmd/thrust"]
 
 
 def test_composed_graph_equals_in_process(tmp_path, ros_domain):
@@ -125,8 +133,10 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         # Invalid values are rejected with a reason; the old law keeps running.
         bad = _set(node, ex, "position_controller", "controller", "pid9000")
         assert not bad.successful and "controller must be one of" in bad.reason
+        bad = _set(node, ex, "attitude_controller", "fopid.lam", 2.5)
+        assert not bad.successful and "fopid.lam out of range" in bad.reason  # descriptor range, from the spec
         bad = _set(node, ex, "attitude_controller", "lqr.r", -1.0)
-        assert not bad.successful and "lqr.r out of range" in bad.reason     # descriptor range
+        assert not bad.successful and "lqr.r must be > 0" in bad.reason      # the spec's own check
         bad = _set(node, ex, "attitude_controller", "lqr.q", [1000.0, -20.0, 100.0])
         assert not bad.successful and "lqr.q[1] must be > 0" in bad.reason   # law's own check
         for target in ("position_controller", "attitude_controller"):
@@ -190,44 +200,3 @@ def test_ros2_run_resolves_every_executable():
                          timeout=60)
     assert out.returncode == 1
     assert "startup timeout" in out.stdout + out.stderr and "reference" in out.stdout + out.stderr
-
-
-def test_odometry_round_trip():
-    from nav_msgs.msg import Odometry
-
-    from fo_quad_msgs.convert import odometry_to_state, state_to_odometry
-
-    rng = np.random.default_rng(7)
-    for _ in range(500):
-        x = list(rng.uniform(-3, 3, 12))
-        x[8] = rng.uniform(-1.4, 1.4)   # pitch away from the ZYX singularity
-        x[6] = rng.uniform(-3.1, 3.1)
-        x[10] = rng.uniform(-3.1, 3.1)
-        back = odometry_to_state(state_to_odometry(x, 123, Odometry()))
-        np.testing.assert_allclose(back, x, atol=1e-12, rtol=0)
-    # Unwrapping keeps yaw continuous across +-pi.
-    x = [0.0] * 12
-    x[10] = np.pi + 0.2
-    back = odometry_to_state(state_to_odometry(x, 0, Odometry()), prev=[0.0] * 10 + [np.pi, 0.0])
-    assert back[10] == pytest.approx(np.pi + 0.2, abs=1e-12)
-
-
-def test_fastdds_profile_is_loopback_only():
-    import xml.etree.ElementTree as ET
-
-    from fo_quad_sim.launch.bringup import profile_path
-
-    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
-    root = ET.parse(profile_path()).getroot()
-    descs = root.findall(".//f:transport_descriptor", ns)
-    assert descs
-    for d in descs:
-        kind = d.find("f:type", ns).text
-        assert kind in ("UDPv4", "SHM"), kind
-        if kind == "UDPv4":
-            assert [a.text for a in d.findall("f:interfaceWhiteList/f:address", ns)] == ["127.0.0.1"]
-    assert root.find(".//f:useBuiltinTransports", ns).text == "false"
-    assert not root.findall(".//f:metatrafficMulticastLocatorList", ns)
-    assert not root.findall(".//f:multicastLocatorList", ns)
-    addrs = [a.text for a in root.findall(".//f:locator/f:udpv4/f:address", ns)]
-    assert addrs and set(addrs) == {"127.0.0.1"}

@@ -144,6 +144,7 @@ def grid_results():
     return {(pl, tau, b, g.get("variant", "stable")): lg.summary() for (pl, tau, b, g), lg in zip(cells, logs)}
 
 
+@pytest.mark.slow
 def test_stable_variant_is_stable_on_grid_a_and_table19(grid_results):
     for pl in (0.0, 2.0, 4.0, 6.0):
         for b in BETAS_A:
@@ -157,6 +158,7 @@ def test_stable_variant_is_stable_on_grid_a_and_table19(grid_results):
     assert s["stable"] and s["rmse"] < 1.0
 
 
+@pytest.mark.slow
 def test_diverging_runs_end_early_and_are_marked(grid_results):
     for key in ((2.0, 0.05, 0.9, "stable"), (0.0, 0.0, 0.5, "paper")):
         s = grid_results[key]
@@ -167,6 +169,7 @@ def test_diverging_runs_end_early_and_are_marked(grid_results):
     assert not grid_results[(0.0, 0.0, 0.5, "paper")]["stable"]
 
 
+@pytest.mark.slow
 def test_one_kilohertz_matches_fine_step():
     # 1 kHz control with 10 internal substeps against a 0.1 ms controller and plant.
     base = dict(controller="rbf_adfobc", beta=0.5, payload=2.0, tau=0.0, duration=5.0, window=(0.0, 5.0))

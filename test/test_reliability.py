@@ -17,6 +17,8 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.offline.analysis import analyze, read_run
 from fo_quad_sim.run.runner import simulate
 
+pytestmark = pytest.mark.ros
+
 
 def _alive(pid):
     try:
@@ -130,7 +132,7 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
         for name, value, needle in (("controller", "mpc", "controller must be one of"),
                                     ("beta", 1.0, "beta must lie in (-1, 1)"),
                                     ("fopid.lam", 2.5, "out of range"),
-                                    ("rbf_adfobc.variant", "wild", "variant must be 'paper' or 'stable'"),
+                                    ("rbf_adfobc.variant", "wild", "variant must be one of ['paper', 'stable']"),
                                     ("lqr.q", [1.0, float("nan"), 2.0], "lqr.q[1] must be finite")):
             before = node.get_parameter(name).value
             res = node.set_parameters([Parameter(name, value=value)])[0]

@@ -62,6 +62,7 @@ def test_margin_bisection_synthetic(true_margin):
     assert all(b > a for r in rounds for a, b in zip(r, r[1:]))   # increasing, no repeats
 
 
+@pytest.mark.slow
 def test_lqr_margin_is_the_cliff(capsys):
     assert cli.main(["margin", "--controller", "lqr", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

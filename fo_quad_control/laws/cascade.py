@@ -41,6 +41,7 @@ class CascadePosition:
         pass
 
     def virtual(self, t: float, x: Sequence[float], ref) -> Tuple[float, float, float]:
+        """Virtual controls (ux, uy, uz) [N] of the law; the subclass defines them."""
         raise NotImplementedError
 
     def step(self, t: float, x: Sequence[float], ref) -> PositionCommand:

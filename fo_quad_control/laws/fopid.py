@@ -21,10 +21,11 @@ from typing import Dict, Sequence, Tuple
 
 import numpy as np
 
-from fo_quad_control.config import ConfigError, check_finite, check_positive, from_mapping
+from fo_quad_control.config import ConfigError, from_mapping
 from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
 from fo_quad_control.ops.fractional import Oustaloup
+from fo_quad_msgs.params import check_fields, param
 
 __all__ = ["FOPIDConfig", "FOPIDPosition", "FOPIDAttitude"]
 
@@ -50,32 +51,21 @@ class FOPIDConfig:
         difference, the convention that brings Table 19's FOPID column within 3.5 %.
     """
 
-    kp: float = 4.0124
-    ki: float = 3.3088
-    kd: float = 2.9811
-    lam: float = 0.6861
-    mu: float = 1.1786
-    n: int = 5
-    wb: float = 1e-3
-    wh: float = 1e3
-    gravity_ff: bool = True
-    setpoint_rate: str = "filtered"
-    setpoint_bandwidth: float = 10.0
+    kp: float = param(4.0124, lo=0.0, doc="proportional gain Kp")
+    ki: float = param(3.3088, lo=0.0, doc="fractional-integral gain Ki")
+    kd: float = param(2.9811, lo=0.0, doc="fractional-derivative gain Kd")
+    lam: float = param(0.6861, lo=0.0, hi=2.0, lo_open=True, hi_open=True, doc="integral order lambda")
+    mu: float = param(1.1786, lo=0.0, hi=2.0, lo_open=True, hi_open=True, doc="derivative order mu")
+    n: int = param(5, lo=1, integer=True, doc="Oustaloup order N (2N+1 pole/zero pairs)")
+    wb: float = param(1e-3, lo=0.0, lo_open=True, unit="rad/s", doc="Oustaloup band, low edge")
+    wh: float = param(1e3, lo=0.0, lo_open=True, unit="rad/s", doc="Oustaloup band, high edge")
+    gravity_ff: bool = param(True, doc="add m g to the z virtual control")
+    setpoint_rate: str = param("filtered", choices=SetpointRate.MODES, doc="attitude-setpoint rate estimate")
+    setpoint_bandwidth: float = param(10.0, lo=0.0, lo_open=True, unit="rad/s",
+                                      doc="bandwidth of the filtered setpoint rate")
 
     def __post_init__(self) -> None:
-        if self.setpoint_rate not in SetpointRate.MODES:
-            raise ConfigError(f"fopid.setpoint_rate must be one of {SetpointRate.MODES}, got {self.setpoint_rate!r}")
-        check_positive("fopid", "setpoint_bandwidth", self.setpoint_bandwidth)
-        for name in ("kp", "ki", "kd"):
-            check_positive("fopid", name, getattr(self, name), allow_zero=True)
-        for name in ("lam", "mu"):
-            v = check_finite("fopid", name, getattr(self, name))
-            if not (0.0 < v < 2.0):
-                raise ConfigError(f"fopid.{name} must lie in (0, 2), got {v!r}")
-        if not isinstance(self.n, int) or isinstance(self.n, bool) or self.n < 1:
-            raise ConfigError(f"fopid.n must be an integer >= 1, got {self.n!r}")
-        check_positive("fopid", "wb", self.wb)
-        check_positive("fopid", "wh", self.wh)
+        check_fields(self, "fopid", skip=("gravity_ff",))
         if self.wb >= self.wh:
             raise ConfigError(f"fopid.wb must be below fopid.wh, got wb={self.wb!r}, wh={self.wh!r}")
 

@@ -27,6 +27,7 @@ from scipy.linalg import solve_continuous_are
 from fo_quad_control.config import ConfigError, check_positive, from_mapping
 from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
+from fo_quad_msgs.params import check_fields, param
 
 __all__ = ["LQRConfig", "lqr_gain", "LQRPosition", "LQRAttitude"]
 
@@ -50,21 +51,18 @@ class LQRConfig:
         1e3 N m that flip the vehicle), so results would hang on round-off.
     """
 
-    q: Tuple[float, float, float] = (1000.0, 20.0, 100.0)
-    r: float = 3.0
-    gravity_ff: bool = True
-    setpoint_rate: str = "filtered"
-    setpoint_bandwidth: float = 50.0
+    q: Tuple[float, float, float] = param((1000.0, 20.0, 100.0), lo=0.0, lo_open=True,
+                                          doc="diagonal of Q for [e, edot, xi] (Table 18)")
+    r: float = param(3.0, lo=0.0, lo_open=True, doc="input weight R (Table 18)")
+    gravity_ff: bool = param(True, doc="add m g to the z virtual control")
+    setpoint_rate: str = param("filtered", choices=SetpointRate.MODES, doc="attitude-setpoint rate estimate")
+    setpoint_bandwidth: float = param(50.0, lo=0.0, lo_open=True, unit="rad/s",
+                                      doc="bandwidth of the filtered setpoint rate")
 
     def __post_init__(self) -> None:
-        if self.setpoint_rate not in SetpointRate.MODES:
-            raise ConfigError(f"lqr.setpoint_rate must be one of {SetpointRate.MODES}, got {self.setpoint_rate!r}")
-        check_positive("lqr", "setpoint_bandwidth", self.setpoint_bandwidth)
-        if len(self.q) != 3:
+        if isinstance(self.q, (str, bytes)) or len(self.q) != 3:
             raise ConfigError(f"lqr.q must have 3 entries (e, edot, xi), got {self.q!r}")
-        for i, v in enumerate(self.q):
-            check_positive("lqr", f"q[{i}]", v)
-        check_positive("lqr", "r", self.r)
+        check_fields(self, "lqr", skip=("gravity_ff",))
         if not isinstance(self.gravity_ff, bool):
             raise ConfigError(f"lqr.gravity_ff must be true or false, got {self.gravity_ff!r}")
 

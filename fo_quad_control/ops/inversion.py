@@ -22,6 +22,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from fo_quad_control.ops.jit import jit
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import param
 
 __all__ = ["InversionConfig", "InversionResult", "invert"]
 
@@ -45,24 +47,27 @@ class InversionConfig:
         ``"desired"`` (the paper's Eq. 15) or ``"measured"``.
     """
 
-    max_tilt: float = math.pi / 2
-    u1_max: Optional[float] = None
-    yaw_source: str = "desired"
-    u1_min: Optional[float] = None
+    max_tilt: float = param(math.pi / 2, lo=0.0, hi=math.pi / 2, lo_open=True, unit="rad",
+                            doc="tilt limit of the Eq. 15 inversion")
+    u1_max: Optional[float] = param(None, lo=0.0, lo_open=True, unit="N", doc="thrust ceiling (None: none)")
+    yaw_source: str = param("desired", choices=("desired", "measured"), doc="yaw used by the Eq. 15 inversion")
+    u1_min: Optional[float] = param(None, unit="N", doc="thrust floor (None: none)")
 
     def __post_init__(self) -> None:
         if not (0 < self.max_tilt <= math.pi / 2):
-            raise ValueError(f"max_tilt must lie in (0, pi/2] rad, got {self.max_tilt!r}")
+            raise ConfigError(f"max_tilt must lie in (0, pi/2] rad, got {self.max_tilt!r}")
+        if self.u1_max is not None and not self.u1_max > 0:
+            raise ConfigError(f"u1_max must be > 0 N (or unlimited), got {self.u1_max!r}")
         lo = -math.inf if self.u1_min is None else self.u1_min
         hi = math.inf if self.u1_max is None else self.u1_max
         if not (lo < hi and (self.u1_max is None or math.isfinite(hi))
                 and (self.u1_min is None or math.isfinite(lo))):
-            raise ValueError(f"thrust limits must satisfy u1_min < u1_max (None = unlimited), "
+            raise ConfigError(f"thrust limits must satisfy u1_min < u1_max (None = unlimited), "
                              f"got u1_min={self.u1_min!r}, u1_max={self.u1_max!r}")
         object.__setattr__(self, "_lo", lo)
         object.__setattr__(self, "_hi", hi)
         if self.yaw_source not in ("desired", "measured"):
-            raise ValueError(f"yaw_source must be 'desired' or 'measured', got {self.yaw_source!r}")
+            raise ConfigError(f"yaw_source must be 'desired' or 'measured', got {self.yaw_source!r}")
 
 
 class InversionResult(NamedTuple):

@@ -18,11 +18,13 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from fo_quad_control import defaults
 from fo_quad_control.contract import AttitudeSetpoint, make_controllers
+from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state
+from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import declare, run_node
 from fo_quad_msgs.ros.qos import profile
 
@@ -30,6 +32,8 @@ __all__ = ["AttitudeControllerNode", "main"]
 
 
 class AttitudeControllerNode(ControllerNodeMixin, Node):
+    """The ``attitude_controller`` node (see the module docstring)."""
+
     loop = "attitude_controller"
 
     def __init__(self, **kwargs):
@@ -37,7 +41,8 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
 
         def extra():
-            self.extra = {"beta": declare(self, "beta", defaults.BETA, "fractional order of RBF-ADFOBC, in (-1, 1)")}
+            self.extra = {"beta": declare(self, "beta", defaults.BETA, "RBF-ADFOBC",
+                                          spec=spec_of(RBFADFOBCConfig, "beta"))}
 
         self.setup_controller(graph, extra)
         self.pub_torque = self.create_publisher(WrenchStamped, "cmd/torque", profile("control"))
@@ -53,16 +58,13 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
 
     def _build_law(self, name, gains, extra=None):
         e = extra or self.extra
-        if not -1.0 < float(e["beta"]) < 1.0:
-            raise ValueError(f"beta must lie in (-1, 1), got {e['beta']!r}")
-        g = dict(gains)
-        if name == "rbf_adfobc":
-            g.setdefault("beta", e["beta"])
+        g = self.law_overrides(name, gains, e["beta"])
         _, att = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=InversionConfig(),
                                   overrides=g)
         return att
 
     def on_pair(self, ns, odom, sp_msg):
+        """One control step: odometry and attitude setpoint of the same stamp in, torques out."""
         x = odometry_to_state(odom, self.prev_x)
         v = sp_msg.vector
         sp = AttitudeSetpoint(v.x, v.y, v.z)

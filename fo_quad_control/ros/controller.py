@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from typing import Any, Callable, Dict, Optional
 
 from nav_msgs.msg import Odometry
@@ -21,13 +20,18 @@ from rcl_interfaces.msg import SetParametersResult
 from std_msgs.msg import String
 
 from fo_quad_control import defaults
-from fo_quad_control.contract import REGISTRY, available
+from fo_quad_control.contract import REGISTRY, available, get_spec
+from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["ControllerNodeMixin"]
+
+#: The nodes' scenario-wide beta has the range of the law that uses it.
+BETA = spec_of(RBFADFOBCConfig, "beta")
 
 
 class ControllerNodeMixin(FoQuadNode):
@@ -36,6 +40,7 @@ class ControllerNodeMixin(FoQuadNode):
     loop: str = ""
 
     def setup_controller(self, graph, extra_params: Callable[[], None]) -> None:
+        """Declare the law parameters, build the active law and install the set-parameters check."""
         self.law_name = declare(self, "controller", defaults.CONTROLLER, f"law of both loops: {', '.join(available())}")
         self.control_dt = declare(self, "control_dt", defaults.CONTROL_DT, "control period [s]")
         self.gains: Dict[str, Dict[str, Any]] = {}
@@ -54,7 +59,13 @@ class ControllerNodeMixin(FoQuadNode):
         self.swaps = 0
         self.add_on_set_parameters_callback(self._on_set)
 
+    def law_overrides(self, name: str, gains: Dict[str, Any], beta: Any) -> Dict[str, Any]:
+        """The law's overrides with the node's ``beta`` (checked against the law's own range)."""
+        BETA.check(self.get_name(), "beta", beta)
+        return get_spec(name).overrides(gains, beta)
+
     def status_fields(self) -> Dict[str, Any]:
+        """What the node's status topic says about its law."""
         return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps}
 
     # ---- parameter changes ---------------------------------------------------
@@ -107,9 +118,11 @@ class ControllerNodeMixin(FoQuadNode):
 
     # loop-specific parameters (``self.extra``, declared by the node's ``extra`` callback)
     def extra_values(self) -> Dict[str, Any]:
+        """The loop's own parameters (not a law's gains) as they stand."""
         return dict(getattr(self, "extra", {}))
 
     def set_extra_values(self, values: Dict[str, Any]) -> None:
+        """Commit the loop's own parameters of an accepted change."""
         self.extra = dict(values)
 
     # the plumbing both loops share
@@ -139,6 +152,7 @@ class ControllerNodeMixin(FoQuadNode):
         self.create_timer(0.02, self._ready_tick)
 
     def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
+        """One control step with both inputs of stamp ``ns``; the node defines it."""
         raise NotImplementedError
 
     def _ready_tick(self) -> None:
@@ -161,9 +175,3 @@ def finite_or_none(v: float) -> Optional[float]:
     """ROS parameters carry +-inf for 'unlimited'; the core wants None."""
     return None if math.isinf(v) else v
 
-
-def as_json(obj: Any) -> str:
-    return json.dumps(obj, default=str)
-
-
-_ = time

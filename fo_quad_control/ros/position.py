@@ -20,11 +20,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fo_quad_control import defaults
 from fo_quad_control.contract import make_controllers
+from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state, reference_from_msg
+from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import declare, run_node
 from fo_quad_msgs.ros.qos import profile
 
@@ -32,6 +34,8 @@ __all__ = ["PositionControllerNode", "main"]
 
 
 class PositionControllerNode(ControllerNodeMixin, Node):
+    """The ``position_controller`` node (see the module docstring)."""
+
     loop = "position_controller"
 
     def __init__(self, **kwargs):
@@ -40,11 +44,14 @@ class PositionControllerNode(ControllerNodeMixin, Node):
 
         def extra():
             self.extra = {
-                "yaw_source": declare(self, "yaw_source", defaults.YAW_SOURCE, "desired | measured (Eq. 15)"),
-                "max_tilt": declare(self, "max_tilt", defaults.MAX_TILT, "tilt limit of Eq. 15 [rad]"),
-                "u1_min": declare(self, "u1_min", float("-inf"), "thrust floor [N], -inf = none"),
-                "u1_max": declare(self, "u1_max", float("inf"), "thrust ceiling [N], inf = none"),
-                "beta": declare(self, "beta", defaults.BETA, "fractional order of RBF-ADFOBC, in (-1, 1)"),
+                "yaw_source": declare(self, "yaw_source", defaults.YAW_SOURCE,
+                                      spec=spec_of(InversionConfig, "yaw_source")),
+                "max_tilt": declare(self, "max_tilt", defaults.MAX_TILT, spec=spec_of(InversionConfig, "max_tilt")),
+                "u1_min": declare(self, "u1_min", float("-inf"), "-inf = none",
+                                  spec=spec_of(InversionConfig, "u1_min")),
+                "u1_max": declare(self, "u1_max", float("inf"), "inf = none",
+                                  spec=spec_of(InversionConfig, "u1_max")),
+                "beta": declare(self, "beta", defaults.BETA, "RBF-ADFOBC", spec=spec_of(RBFADFOBCConfig, "beta")),
             }
 
         self.setup_controller(graph, extra)
@@ -66,18 +73,15 @@ class PositionControllerNode(ControllerNodeMixin, Node):
     def _build_law(self, name, gains, extra=None):
         e = extra or self.extra
         beta = e["beta"]
-        if not -1.0 < float(beta) < 1.0:
-            raise ValueError(f"beta must lie in (-1, 1), got {beta!r}")
         inv = InversionConfig(max_tilt=float(e["max_tilt"]), yaw_source=e["yaw_source"],
                               u1_min=finite_or_none(float(e["u1_min"])),
                               u1_max=finite_or_none(float(e["u1_max"])))
-        g = dict(gains)
-        if name == "rbf_adfobc":
-            g.setdefault("beta", beta)
+        g = self.law_overrides(name, gains, beta)
         pos, _ = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=inv, overrides=g)
         return pos
 
     def on_pair(self, ns, odom, ref_msg):
+        """One control step: odometry and reference of the same stamp in, thrust and setpoint out."""
         x = odometry_to_state(odom, self.prev_x)
         ref = reference_from_msg(ref_msg, self.prev_yaw)
         self.prev_x, self.prev_yaw = x, ref.yaw

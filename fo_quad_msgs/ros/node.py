@@ -6,7 +6,6 @@ Imports rclpy; the core never imports this module.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
@@ -22,21 +21,13 @@ from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from fo_quad_msgs.errors import FoQuadError
 from fo_quad_msgs.contract import BY_NAME, expected_subscribers
+from fo_quad_msgs.errors import FoQuadError
+from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["prepare_environment", "FoQuadNode", "run_node", "declare_dataclass", "param_value",
            "make_executor"]
-
-#: Fields whose ROS parameter descriptors carry a range: (min, max), inclusive.
-RANGES: Dict[str, tuple] = {
-    "beta": (-1.0, 1.0), "payload": (-20.0, 20.0), "tau": (0.0, 10.0), "dt": (1e-6, 1.0),
-    "control_dt": (1e-6, 1.0), "duration": (1e-3, 1e6), "max_tilt": (1e-6, math.pi / 2),
-    "kp": (0.0, 1e6), "ki": (0.0, 1e6), "kd": (0.0, 1e6), "lam": (0.0, 2.0), "mu": (0.0, 2.0),
-    "r": (1e-12, 1e12), "setpoint_bandwidth": (1e-6, 1e6), "timeout": (0.01, 3600.0),
-}
-
 
 def prepare_environment() -> None:
     """Keep DDS on loopback unless the user said otherwise (call before ``rclpy.init``)."""
@@ -80,21 +71,39 @@ def param_value(value: Any) -> Any:
     return value
 
 
-def declare(node, name: str, default: Any, description: str, *, read_only: bool = False) -> Any:
-    """Declare one parameter with a descriptor (type, description, range where known)."""
+def descriptor(name: str, default: Any, description: str = "", spec: Optional[ParamSpec] = None, *,
+               read_only: bool = False) -> ParameterDescriptor:
+    """The ROS descriptor of one parameter: type, description and, from ``spec``, its range.
+
+    ROS ranges are closed, so an open bound (``beta`` in (-1, 1)) is stated in the
+    description and enforced by the law's own check when the value is set.
+    """
+    text = description if spec is None else (f"{description}: " if description else "") + spec.describe()
+    desc = ParameterDescriptor(description=text, type=_ros_type(default), read_only=read_only)
+    if spec is None or spec.lo is None or spec.hi is None:
+        return desc
+    if isinstance(default, float) or (isinstance(default, (list, tuple)) and default
+                                      and isinstance(default[0], float)):
+        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi))]
+    elif isinstance(default, int) and not isinstance(default, bool):
+        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi))]
+    return desc
+
+
+def declare(node, name: str, default: Any, description: str = "", *, spec: Optional[ParamSpec] = None,
+            read_only: bool = False) -> Any:
+    """Declare one parameter with its descriptor (type, description, range from ``spec``)."""
     if isinstance(default, tuple):
         default = list(default)
-    desc = ParameterDescriptor(description=description, type=_ros_type(default), read_only=read_only)
-    rng = RANGES.get(name.split(".")[-1])
-    if rng is not None and isinstance(default, float):
-        desc.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-    elif rng is not None and isinstance(default, int) and not isinstance(default, bool):
-        desc.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]))]
+    desc = descriptor(name, default, description, spec, read_only=read_only)
     return param_value(node.declare_parameter(name, default, desc).value)
 
 
 def declare_dataclass(node, prefix: str, cls: type) -> Dict[str, Any]:
-    """Declare every field of a config dataclass as ``prefix.field``; return the values."""
+    """Declare every field of a config dataclass as ``prefix.field``; return the values.
+
+    Each descriptor comes from the field's :class:`~fo_quad_msgs.params.ParamSpec`.
+    """
     out = {}
     for f in fields(cls):
         if f.name.startswith("_"):
@@ -102,7 +111,9 @@ def declare_dataclass(node, prefix: str, cls: type) -> Dict[str, Any]:
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
         if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):
             continue  # no ROS parameter type (per-channel maps live in the scenario YAML)
-        out[f.name] = declare(node, f"{prefix}.{f.name}", default, f"{cls.__name__}.{f.name} (see docs)")
+        spec = spec_of(f)
+        out[f.name] = declare(node, f"{prefix}.{f.name}", default, "" if spec else f"{cls.__name__}.{f.name}",
+                              spec=spec)
     return out
 
 
@@ -117,6 +128,7 @@ class FoQuadNode:
     finished: bool = False
 
     def setup_common(self, node_name: str, graph_nodes: Sequence[str]) -> None:
+        """Create the status publisher and the readiness bookkeeping of node ``node_name``."""
         self.done_future = Future()
         self._graph_nodes = tuple(graph_nodes)
         self._status_pub = self.create_publisher(String, f"status/{node_name}", profile("latched"))

@@ -70,7 +70,6 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait until every topic has this many subscribers before starting")
     b = sub.add_parser("bench", help="per-step cost of each controller and in-process speed (benchmark)")
     b.add_argument("--steps", type=int, default=2000, help="control steps timed per controller")
-    b.add_argument("--graph", action="store_true", help=argparse.SUPPRESS)  # default now; kept for old scripts
     b.add_argument("--no-graph", action="store_true", help="skip (d), the node graph's real-time factor")
     b.add_argument("--no-paper", action="store_true", help="skip (c), the wall time of the paper's grids A-D")
     b.add_argument("--batch-seconds", type=float, default=3.0, help="simulated seconds of the (b) runs")

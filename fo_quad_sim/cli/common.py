@@ -39,6 +39,7 @@ def format_summary(s: Dict[str, Any], show_clips: bool = True) -> str:
 
 
 def parse_window(text: Optional[str]):
+    """The ``--window T0:T1`` flag as a (t0, t1) pair in seconds, or None."""
     if text is None:
         return None
     try:

@@ -10,8 +10,7 @@ import time
 from typing import Any, Dict, Optional
 
 from fo_quad_msgs.errors import ConfigError
-
-from fo_quad_sim.cli.common import scenario_from_args, format_summary
+from fo_quad_sim.cli.common import format_summary, scenario_from_args
 
 
 def _default_bag(sc) -> str:

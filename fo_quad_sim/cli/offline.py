@@ -48,6 +48,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    """``fo-quad export``: a bag to CSV files."""
     from fo_quad_sim.offline.analysis import export_csv
 
     for f in export_csv(args.bag, args.csv):
@@ -56,6 +57,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    """``fo-quad replay``: republish a bag with its clock."""
     from fo_quad_sim.ros.replay import replay
 
     n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,

@@ -6,7 +6,7 @@ import argparse
 import json
 import time
 
-from fo_quad_sim.cli.common import scenario_from_args, format_summary
+from fo_quad_sim.cli.common import format_summary, scenario_from_args
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -28,6 +28,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_controllers(args: argparse.Namespace) -> int:
+    """``fo-quad controllers``: the registered laws."""
     from fo_quad_control.contract import REGISTRY, available
 
     for name in available():

@@ -33,6 +33,7 @@ class Constant:
         _check_channel(self.channel)
 
     def __call__(self, t: float) -> float:
+        """The disturbance at time ``t`` [s]."""
         return self.value
 
 
@@ -49,6 +50,7 @@ class Step:
         _check_channel(self.channel)
 
     def __call__(self, t: float) -> float:
+        """The disturbance at time ``t`` [s]."""
         return self.value if self.t0 <= t < self.t1 else 0.0
 
 
@@ -66,6 +68,7 @@ class Sinusoid:
         _check_channel(self.channel)
 
     def __call__(self, t: float) -> float:
+        """The disturbance at time ``t`` [s]."""
         return self.amplitude * math.sin(2 * math.pi * self.freq * t + self.phase) + self.offset
 
 
@@ -95,6 +98,7 @@ class Gust:
         object.__setattr__(self, "_phases", tuple(rng.uniform(0, 2 * math.pi, self.n)))
 
     def __call__(self, t: float) -> float:
+        """The disturbance at time ``t`` [s]."""
         amp = self.rms * math.sqrt(2.0 / self.n)
         return amp * sum(math.sin(2 * math.pi * f * t + ph) for f, ph in zip(self._freqs, self._phases))
 
@@ -128,6 +132,7 @@ class DisturbanceSet:
                 self._varying.append(it)
 
     def __call__(self, t: float) -> list:
+        """d1..d6 at time ``t`` [s]: the sum of every disturbance on each channel."""
         d = list(self._const)
         for it in self._varying:
             d[it.channel - 1] += it(t)

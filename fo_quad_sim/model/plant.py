@@ -2,7 +2,7 @@
 
 Both the in-process runner and the plant node step this same object, so the two
 produce the same trajectory.  Time is kept as an integer step count; the time of
-step ``k`` is ``k * dt_ns / 1e9`` seconds (:func:`step_ns`), the value every node
+step ``k`` is ``k * dt_ns / 1e9`` seconds (:func:`dt_ns`), the value every node
 derives from a message stamp.
 """
 

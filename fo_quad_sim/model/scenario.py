@@ -16,21 +16,16 @@ import yaml
 
 from fo_quad_control import defaults
 from fo_quad_control.config import ConfigError
-from fo_quad_control.contract import available
+from fo_quad_control.contract import available, get_spec
+from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
+from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import QuadParams
+from fo_quad_msgs.params import check_number, param, param_like, spec_of
 from fo_quad_sim.model.delay import delay_steps
 from fo_quad_sim.model.disturbances import make_disturbance
 from fo_quad_sim.model.trajectories import TRAJECTORIES
 
 __all__ = ["Scenario", "ConfigError", "load_scenario", "scenario_from_mapping"]
-
-
-def _num(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"scenario.{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(f"scenario.{name} must be finite, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -84,72 +79,77 @@ class Scenario:
         Seed for random disturbances.
     """
 
-    controller: str = defaults.CONTROLLER
-    beta: float = defaults.BETA
-    payload: float = 2.0
-    tau: float = 0.05
-    delay_channels: Tuple[int, ...] = (1,)
-    duration: float = 30.0
-    dt: float = 0.001
-    control_dt: float = defaults.CONTROL_DT
-    trajectory: str = "helix"
+    controller: str = param(defaults.CONTROLLER, doc="law of both loops")
+    beta: float = param_like(spec_of(RBFADFOBCConfig, "beta"), defaults.BETA)
+    payload: float = param(2.0, unit="m/s^2", doc="the paper's payload, the constant disturbance d3")
+    tau: float = param(0.05, lo=0.0, unit="s", doc="transport delay on delay_channels, a multiple of dt")
+    delay_channels: Tuple[int, ...] = param((1,), doc="inputs (1..4) the delay acts on")
+    duration: float = param(30.0, lo=0.0, lo_open=True, unit="s", doc="simulated time")
+    dt: float = param(0.001, lo=0.0, hi=1.0, lo_open=True, unit="s", doc="plant (RK4) step")
+    control_dt: float = param(defaults.CONTROL_DT, lo=0.0, lo_open=True, unit="s",
+                              doc="control period, a multiple of dt")
+    trajectory: str = param("helix", doc="reference trajectory")
     trajectory_params: Dict[str, float] = field(default_factory=dict)
-    initial_position: Tuple[float, float, float] = (0.0, 0.0, 0.0)
-    initial_yaw: float = 0.0
-    yaw_source: str = defaults.YAW_SOURCE
-    max_tilt: float = defaults.MAX_TILT
-    u1_min: Optional[float] = None
-    u1_max: Optional[float] = None
+    initial_position: Tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="m", doc="start position")
+    initial_yaw: float = param(0.0, unit="rad", doc="start yaw")
+    yaw_source: str = param_like(spec_of(InversionConfig, "yaw_source"), defaults.YAW_SOURCE)
+    max_tilt: float = param_like(spec_of(InversionConfig, "max_tilt"), defaults.MAX_TILT)
+    u1_min: Optional[float] = param(None, unit="N", doc="thrust floor of the inversion (None: none)")
+    u1_max: Optional[float] = param(None, lo=0.0, lo_open=True, unit="N",
+                                    doc="thrust ceiling of the inversion (None: none)")
     disturbances: Tuple[Dict[str, Any], ...] = ()
     plant: Dict[str, float] = field(default_factory=dict)
     gains: Dict[str, Any] = field(default_factory=dict)
-    window: Tuple[float, float] = (0.0, 30.0)
-    divergence_bound: float = 100.0
-    seed: int = 0
+    window: Tuple[float, float] = param((0.0, 30.0), lo=0.0, unit="s", doc="metrics window [t0, t1]")
+    divergence_bound: float = param(100.0, lo=0.0, lo_open=True, unit="m",
+                                    doc="a position beyond this on any axis ends the run as unstable")
+    seed: int = param(0, lo=0, integer=True, doc="seed of random disturbances")
 
     def __post_init__(self) -> None:
         at = [""]
         try:
-            self._validate(at)
+            for check in (self._check_law, self._check_timing, self._check_path, self._check_inversion,
+                          self._check_world, self._check_metrics):
+                check(at)
         except ConfigError:
             raise
         except (TypeError, ValueError, AttributeError) as exc:
             name = at[0]
             raise ConfigError(f"scenario.{name} has an invalid value {getattr(self, name, None)!r}: {exc}") from None
 
-    def _validate(self, at: list) -> None:
-        """Check every field in turn; ``at[0]`` names the field being checked."""
+    def _spec(self, at: list, name: str) -> Any:
+        """Check field ``name`` against its spec; ``at[0]`` names the field being checked."""
+        at[0] = name
+        return spec_of(Scenario, name).check("scenario", name, getattr(self, name))
+
+    def _check_law(self, at: list) -> None:
         at[0] = "controller"
         if not isinstance(self.controller, str) or self.controller not in available():
             raise ConfigError(f"scenario.controller must be one of {available()}, got {self.controller!r}")
-        at[0] = "beta"
-        beta = _num("beta", self.beta)
-        if not -1.0 < beta < 1.0:
-            raise ConfigError(f"scenario.beta must lie in (-1, 1), got {self.beta!r}")
-        at[0] = "payload"
-        _num("payload", self.payload)
-        at[0] = "dt"
-        dt = _num("dt", self.dt)
-        if dt <= 0:
-            raise ConfigError(f"scenario.dt must be > 0 s, got {self.dt!r}")
-        if dt > 1.0:
-            raise ConfigError(f"scenario.dt must be <= 1 s, got {self.dt!r}")
+        self._spec(at, "beta")
+        at[0] = "gains"
+        if not isinstance(self.gains, Mapping):
+            raise ConfigError(f"scenario.gains must be a mapping, got {self.gains!r}")
+        try:   # the chosen law must accept the gain overrides
+            get_spec(self.controller).config_type.from_dict(dict(self.gains))
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"scenario.gains: {exc}") from None
+
+    def _check_timing(self, at: list) -> None:
+        check_number("scenario.payload", self.payload)
+        dt = self._spec(at, "dt")
         if abs(dt * 1e9 - round(dt * 1e9)) > 1e-3 or dt < 1e-6:
             raise ConfigError(f"scenario.dt must be a whole number of nanoseconds >= 1 us, got {self.dt!r}")
-        at[0] = "control_dt"
-        cdt = _num("control_dt", self.control_dt)
-        if cdt <= 0:
-            raise ConfigError(f"scenario.control_dt must be > 0 s, got {self.control_dt!r}")
+        cdt = self._spec(at, "control_dt")
         try:
             delay_steps(cdt, dt, name="control_dt")
         except ValueError as exc:
             raise ConfigError(f"scenario.{exc}") from None
         if cdt < dt:
             raise ConfigError(f"scenario.control_dt must be >= dt ({dt}), got {self.control_dt!r}")
-        at[0] = "tau"
-        tau = _num("tau", self.tau)
-        if tau < 0:
-            raise ConfigError(f"scenario.tau must be >= 0 s, got {self.tau!r}")
+        tau = self._spec(at, "tau")
         try:
             delay_steps(tau, dt, name="tau")
         except ValueError as exc:
@@ -159,10 +159,9 @@ class Scenario:
         if not chans or any(isinstance(c, bool) or c not in (1, 2, 3, 4) for c in chans):
             raise ConfigError(f"scenario.delay_channels must list inputs among 1..4, got {self.delay_channels!r}")
         object.__setattr__(self, "delay_channels", chans)
-        at[0] = "duration"
-        dur = _num("duration", self.duration)
-        if dur <= 0:
-            raise ConfigError(f"scenario.duration must be > 0 s, got {self.duration!r}")
+        self._spec(at, "duration")
+
+    def _check_path(self, at: list) -> None:
         at[0] = "trajectory"
         if self.trajectory not in TRAJECTORIES:
             raise ConfigError(f"scenario.trajectory must be one of {sorted(TRAJECTORIES)}, got {self.trajectory!r}")
@@ -170,7 +169,7 @@ class Scenario:
         if not isinstance(self.trajectory_params, Mapping):
             raise ConfigError(f"scenario.trajectory_params must be a mapping, got {self.trajectory_params!r}")
         for key, value in self.trajectory_params.items():
-            _num(f"trajectory_params.{key}", value)
+            check_number(f"scenario.trajectory_params.{key}", value)
         try:
             TRAJECTORIES[self.trajectory](**dict(self.trajectory_params))
         except TypeError as exc:
@@ -179,22 +178,25 @@ class Scenario:
         if len(tuple(self.initial_position)) != 3:
             raise ConfigError(f"scenario.initial_position must have 3 entries, got {self.initial_position!r}")
         object.__setattr__(self, "initial_position",
-                           tuple(_num("initial_position", v) for v in self.initial_position))
-        at[0] = "initial_yaw"
-        _num("initial_yaw", self.initial_yaw)
+                           tuple(check_number("scenario.initial_position", v) for v in self.initial_position))
+        self._spec(at, "initial_yaw")
+
+    def _check_inversion(self, at: list) -> None:
         at[0] = "yaw_source"
         if self.yaw_source not in ("desired", "measured"):
             raise ConfigError(f"scenario.yaw_source must be 'desired' or 'measured', got {self.yaw_source!r}")
         at[0] = "max_tilt"
-        tilt = _num("max_tilt", self.max_tilt)
-        if not 0 < tilt <= math.pi / 2:
+        tilt = check_number("scenario.max_tilt", self.max_tilt)
+        if not spec_of(Scenario, "max_tilt").contains(tilt):
             raise ConfigError(f"scenario.max_tilt must lie in (0, pi/2] rad, got {self.max_tilt!r}")
         at[0] = "u1_min"
-        lo = -math.inf if self.u1_min is None else _num("u1_min", self.u1_min)
-        hi = math.inf if self.u1_max is None else _num("u1_max", self.u1_max)
+        lo = -math.inf if self.u1_min is None else check_number("scenario.u1_min", self.u1_min)
+        hi = math.inf if self.u1_max is None else check_number("scenario.u1_max", self.u1_max)
         if hi <= 0 or lo >= hi:
             raise ConfigError(f"scenario.u1_max must be > 0 N and above u1_min, got "
                               f"u1_min={self.u1_min!r}, u1_max={self.u1_max!r}")
+
+    def _check_world(self, at: list) -> None:
         at[0] = "disturbances"
         if isinstance(self.disturbances, (str, bytes, Mapping)):
             raise ConfigError(f"scenario.disturbances must be a list of mappings, got {self.disturbances!r}")
@@ -204,7 +206,7 @@ class Scenario:
                 raise ConfigError(f"scenario.disturbances[{i}] must be a mapping, got {d!r}")
             for key, value in d.items():
                 if key not in ("kind", "channel", "seed", "n"):
-                    _num(f"disturbances[{i}].{key}", value)
+                    check_number(f"scenario.disturbances[{i}].{key}", value)
             try:
                 make_disturbance(d)
             except (ValueError, TypeError) as exc:
@@ -217,32 +219,18 @@ class Scenario:
         for key, value in dict(self.plant).items():
             if key not in names:
                 raise ConfigError(f"scenario.plant has unknown key {key!r}; allowed: {sorted(names)}")
-            if _num(f"plant.{key}", value) <= 0:
+            if check_number(f"scenario.plant.{key}", value) <= 0:
                 raise ConfigError(f"scenario.plant.{key} must be > 0, got {value!r}")
-        at[0] = "gains"
-        if not isinstance(self.gains, Mapping):
-            raise ConfigError(f"scenario.gains must be a mapping, got {self.gains!r}")
+        self._spec(at, "divergence_bound")
+        self._spec(at, "seed")
+
+    def _check_metrics(self, at: list) -> None:
         at[0] = "window"
         w = tuple(self.window)
-        if len(w) != 2 or _num("window", w[0]) < 0 or _num("window", w[1]) <= w[0]:
+        if (len(w) != 2 or check_number("scenario.window", w[0]) < 0
+                or check_number("scenario.window", w[1]) <= w[0]):
             raise ConfigError(f"scenario.window must be [t0, t1] with 0 <= t0 < t1, got {self.window!r}")
         object.__setattr__(self, "window", (float(w[0]), float(w[1])))
-        at[0] = "divergence_bound"
-        if _num("divergence_bound", self.divergence_bound) <= 0:
-            raise ConfigError(f"scenario.divergence_bound must be > 0 m, got {self.divergence_bound!r}")
-        at[0] = "seed"
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"scenario.seed must be a non-negative integer, got {self.seed!r}")
-        # The chosen law must accept the gain overrides.
-        from fo_quad_control.contract import get_spec
-        spec = get_spec(self.controller)
-        extra = dict(self.gains)
-        try:
-            spec.config_type.from_dict(extra)
-        except ConfigError:
-            raise
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"scenario.gains: {exc}") from None
 
     def initial_state(self) -> list:
         """The 12-state at t = 0: at rest at ``initial_position``, level, yaw ``initial_yaw``."""

@@ -25,6 +25,7 @@ class Helix:
     yaw: float = math.pi
 
     def __call__(self, t: float) -> RefSample:
+        """The reference sample at time ``t`` [s]."""
         r, w = self.radius, self.omega
         s, c = math.sin(w * t), math.cos(w * t)
         return RefSample(
@@ -46,6 +47,7 @@ class Hover:
     yaw: float = math.pi
 
     def __call__(self, t: float) -> RefSample:
+        """The reference sample at time ``t`` [s]."""
         zero = (0.0, 0.0, 0.0)
         return RefSample(pos=(self.x, self.y, self.z), vel=zero, acc=zero, jerk=zero, yaw=self.yaw)
 
@@ -60,6 +62,7 @@ class FigureEight:
     yaw: float = math.pi
 
     def __call__(self, t: float) -> RefSample:
+        """The reference sample at time ``t`` [s]."""
         a, w = self.a, self.omega
         s1, c1 = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)

@@ -19,7 +19,7 @@ from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from fo_quad_msgs.convert import odometry_to_state, stamp_to_ns
+from fo_quad_msgs.convert import diagnostics_from_msg, odometry_to_state, stamp_to_ns
 from fo_quad_msgs.errors import BagError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse
@@ -160,7 +160,7 @@ def read_run(path: str | Path) -> RunData:
                 torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
             elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
                 msg = deserialize(raw, mt)
-                vals = {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}
+                vals = diagnostics_from_msg(msg)
                 key = topic.rsplit("diagnostics/", 1)[1]
                 diags.setdefault(key, {})[int(round(vals.get("t", 0.0) * 1e9))] = vals
             elif mt == "std_msgs/msg/String" and topic.rsplit("/", 1)[-1] == "scenario":

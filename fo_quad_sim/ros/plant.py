@@ -31,16 +31,20 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from fo_quad_msgs.errors import ConfigError
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_stamp, stamp_to_ns, state_to_odometry
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
+
+TIMEOUT = ParamSpec("lockstep: wall time to wait for a command", "s", lo=0.0, hi=3600.0, lo_open=True)
+STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph", "s", lo=0.0, hi=3600.0, lo_open=True)
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
 PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
@@ -54,10 +58,10 @@ class PlantNode(FoQuadNode, Node):
         super().__init__("plant", **kwargs)
         d = Scenario()
         self.mode = declare(self, "mode", "lockstep", "lockstep | realtime")
-        self.timeout = declare(self, "timeout", 5.0, "lockstep: wall seconds to wait for a command")
-        self.startup_timeout = declare(self, "startup_timeout", 30.0, "wall seconds to wait for the graph")
+        self.timeout = declare(self, "timeout", 5.0, spec=TIMEOUT)
+        self.startup_timeout = declare(self, "startup_timeout", 30.0, spec=STARTUP_TIMEOUT)
         graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes that must be ready before the start")
-        vals = {f: declare(self, f, getattr(d, f), f"scenario.{f} (see fo_quad_sim.model.scenario)")
+        vals = {f: declare(self, f, getattr(d, f), spec=spec_of(Scenario, f))
                 for f in PLANT_FIELDS}
         dist = declare(self, "disturbances", "[]", "extra disturbances as a JSON/YAML list")
         mism = {k: declare(self, f"plant.{k}", getattr(NOMINAL, k), f"true plant {k} (model mismatch)")
@@ -107,8 +111,8 @@ class PlantNode(FoQuadNode, Node):
     def _on_set(self, params):
         for p in params:
             if p.name == "timeout":
-                if not (isinstance(p.value, float) and p.value > 0):
-                    return SetParametersResult(successful=False, reason="timeout must be > 0 s")
+                if not (isinstance(p.value, float) and TIMEOUT.contains(p.value)):
+                    return SetParametersResult(successful=False, reason=f"timeout must be {TIMEOUT.range_text()} s")
                 self.timeout = p.value
                 continue
             return SetParametersResult(successful=False,
@@ -152,10 +156,8 @@ class PlantNode(FoQuadNode, Node):
         self.pub_scn.publish(msg)
         self.publish_status(state="running", ready=True, steps=0, mode=self.mode)
         self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
-        if self.mode == "lockstep":
-            self._publish_step()
-        else:
-            self._publish_step()
+        self._publish_step()
+        if self.mode == "realtime":
             self._realtime_timer = self.create_timer(self.sc.control_dt, self._realtime_step)
 
     # ---- stepping -------------------------------------------------------
@@ -187,14 +189,12 @@ class PlantNode(FoQuadNode, Node):
     def _realtime_step(self):
         if self.finished:
             return
-        k = self.plant.ns
         if self.thrust:
             self._held[0] = self.thrust[max(self.thrust)]
             self.thrust.clear()
         if self.torque:
             self._held[1:] = list(self.torque[max(self.torque)])
             self.torque.clear()
-        del k
         self._advance(list(self._held))
 
     def _advance(self, u: List[float]):

@@ -26,6 +26,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_msgs.contract import NODES, TOPICS
+from fo_quad_msgs.convert import diagnostics_from_msg
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
@@ -37,13 +38,12 @@ __all__ = ["RecorderNode", "main"]
 
 def _diag_ns(data):
     """Stamp of a diagnostics message: its value labelled 't' (the step it describes)."""
-    m = deserialize_message(bytes(data), Float64MultiArray)
-    for d, v in zip(m.layout.dim, m.data):
-        if d.label == "t":
-            return int(round(v * 1e9))
-    return None
+    t = diagnostics_from_msg(deserialize_message(bytes(data), Float64MultiArray)).get("t")
+    return None if t is None else int(round(t * 1e9))
 
 class RecorderNode(FoQuadNode, Node):
+    """The ``recorder`` node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
         default_bag = os.path.join("bags", time.strftime("run-%Y%m%d-%H%M%S"))

@@ -21,10 +21,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_reference, ns_to_s, stamp_to_ns
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import dt_ns
-from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
 
@@ -32,14 +33,16 @@ __all__ = ["ReferenceNode", "main"]
 
 
 class ReferenceNode(FoQuadNode, Node):
+    """The ``reference`` node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("reference", **kwargs)
         d = Scenario()
         name = declare(self, "trajectory", d.trajectory, "helix | hover | figure8")
         tparams = declare(self, "trajectory_params", "{}", "trajectory options as a JSON object")
-        self.dt = declare(self, "dt", d.dt, "plant step [s]")
-        self.control_dt = declare(self, "control_dt", d.control_dt, "control period [s]")
-        self.duration = declare(self, "duration", d.duration, "run length [s]")
+        self.dt = declare(self, "dt", d.dt, spec=spec_of(Scenario, "dt"))
+        self.control_dt = declare(self, "control_dt", d.control_dt, spec=spec_of(Scenario, "control_dt"))
+        self.duration = declare(self, "duration", d.duration, spec=spec_of(Scenario, "duration"))
         graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
         try:
             Scenario(trajectory=name, trajectory_params=json.loads(tparams), dt=self.dt,

@@ -14,7 +14,6 @@ from typing import Optional, Sequence
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from fo_quad_msgs.ros.node import prepare_environment
@@ -56,9 +55,7 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
         for c in conns:
             latched = any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
                           for q in getattr(c.ext, "offered_qos_profiles", []) or [])
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 10_000,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            qos = profile("latched" if latched else "control")   # the contract's profiles, as recorded
             pubs[c.id] = node.create_publisher(msg_class(c.msgtype), c.topic, qos)
         if wait_subscribers:
             import json

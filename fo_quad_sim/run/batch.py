@@ -62,8 +62,8 @@ def batch_key(sc: Scenario):
 
 def _law_key(sc: Scenario):
     gains = dict(sc.gains)
-    if sc.controller == "rbf_adfobc":
-        gains.pop("beta", None)
+    if get_spec(sc.controller).takes_beta():
+        gains.pop("beta", None)   # beta may differ inside a batch
     return sc.controller, _freeze(gains)
 
 
@@ -73,11 +73,7 @@ def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
     spec = get_spec(sc0.controller)
     runs = len(scs)
     if sc0.controller == "rbf_adfobc":
-        cfgs = []
-        for sc in scs:
-            over = dict(sc.gains)
-            over.setdefault("beta", sc.beta)
-            cfgs.append(spec.config_type.from_dict(over))
+        cfgs = [spec.config_type.from_dict(spec.overrides(sc.gains, sc.beta)) for sc in scs]
         return RBFPositionBatch(cfgs, NOMINAL, sc0.control_dt), RBFAttitudeBatch(cfgs, NOMINAL, sc0.control_dt)
     cfg = spec.config_type.from_dict(dict(sc0.gains))
     return (spec.position(cfg, NOMINAL, sc0.control_dt, inv, batch=runs),

@@ -28,7 +28,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from fo_quad_control.contract import make_controllers
+from fo_quad_control.contract import get_spec, make_controllers
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.codec import observe_reference, observe_state
@@ -82,9 +82,7 @@ class SimLog:
 def build_controllers(sc: Scenario):
     """The position and attitude loops of the scenario, on the nominal model."""
     inv = InversionConfig(max_tilt=sc.max_tilt, u1_max=sc.u1_max, yaw_source=sc.yaw_source, u1_min=sc.u1_min)
-    overrides = dict(sc.gains)
-    if sc.controller == "rbf_adfobc":
-        overrides.setdefault("beta", sc.beta)
+    overrides = get_spec(sc.controller).overrides(sc.gains, sc.beta)
     return make_controllers(sc.controller, params=NOMINAL, dt=sc.control_dt, inversion=inv,
                             overrides=overrides)
 

@@ -38,10 +38,12 @@ class RunSpec:
 
     @property
     def key(self) -> str:
+        """The run's name in results.json, e.g. ``D/lqr/0.5/2/0.05``."""
         k = f"{self.grid}/{self.controller}/{self.beta:g}/{self.payload:g}/{self.tau:g}"
         return k + (f"@{self.offset:g}" if self.offset else "")
 
     def scenario(self, **overrides: Any) -> Scenario:
+        """The run's scenario, with ``overrides`` applied."""
         if self.offset:
             overrides.setdefault("initial_position", (self.offset, 0.0, 0.0))
         return Scenario(controller=self.controller, beta=self.beta, payload=self.payload, tau=self.tau,

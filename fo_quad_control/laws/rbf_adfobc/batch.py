@@ -127,6 +127,7 @@ class Channel:
         self.reset()
 
     def reset(self, theta_y: float = 0.0, theta_z: float = 0.0) -> None:
+        """Back to the initial estimates; ``theta_y``, ``theta_z`` seed the gyroscopic ones."""
         self._bank = _Bank([[self.cfg]], (self.J,), (self.kind,), self.dt, self.g, self.fractional,
                            ((theta_y, theta_z),))
         self.z1_0 = None
@@ -188,6 +189,7 @@ class RBFBatchLoop:
         self.reset()
 
     def reset(self) -> None:
+        """Back to the initial estimates and an Oustaloup filter at rest."""
         self.bank.reset()
         self.z1_0 = None
         self._pre = None
@@ -234,9 +236,11 @@ class RBFPositionBatch:
         self.loop = RBFBatchLoop(cfgs, (params.m,) * 3, ("pos", "pos", "z"), dt, params.g, True, ("x", "y", "z"))
 
     def reset(self) -> None:
+        """Back to the initial estimates."""
         self.loop.reset()
 
     def virtual(self, t: float, x, ref):
+        """Virtual controls (ux, uy, uz) [N] of every run, tilt-limited, as arrays."""
         u = self.loop.step(t, _rows3(x[0], x[2], x[4], self.runs), _rows3(x[1], x[3], x[5], self.runs),
                            np.array(ref.pos, dtype=float)[:, None], np.array(ref.vel, dtype=float)[:, None],
                            keep=self.keep)
@@ -268,10 +272,12 @@ class RBFAttitudeBatch:
         self._rate = SetpointRate(float(dt), mode, bw)
 
     def reset(self) -> None:
+        """Back to the initial estimates; forget the previous setpoint."""
         self.loop.reset()
         self._rate.reset()
 
     def step(self, t: float, x, sp):
+        """Torques (u2, u3, u4) [N m] of every run, as arrays."""
         rd = self._rate(sp)
         n = self.runs
         u = self.loop.step(t, _rows3(x[6], x[8], x[10], n), _rows3(x[7], x[9], x[11], n),

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fo_quad_control.config import ConfigError, check_finite, check_positive, from_mapping
+from fo_quad_control.config import ConfigError, check_positive, from_mapping
 from fo_quad_control.laws.cascade import SetpointRate
+from fo_quad_msgs.params import check_fields, param
 
 __all__ = ["RBFADFOBCConfig"]
 
@@ -70,49 +71,50 @@ class RBFADFOBCConfig:
 
     CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
 
-    a1: float = 5.0
-    a2: float = 5.0
-    b1: float = 1.0
-    b2: float = 1.0
-    c1: float = 5.0
-    c2: float = 5.0
-    gamma1: float = 10.0
-    gamma2: float = 10.0
-    gamma3: float = 10.0
-    nu1: float = 10.0
-    nu2: float = 10.0
-    nu3: float = 10.0
-    h: float = 2.0
-    r: float = 0.1
-    lam: float = 2.0
-    eps: float = 0.01
-    beta: float = 0.5
-    variant: str = "stable"
-    tau_hat: float = 0.05
-    fo_n: int = 5
-    fo_wb: float = 1e-3
-    fo_wh: float = 1e3
-    fo_start: str = "auto"
-    rbf_lo: float = -2.0
-    rbf_hi: float = 2.0
-    rbf_nodes: int = 5
-    rbf_width: float = 2.0
-    substeps: int = 10
-    nominal_coords: object = "auto"
-    gravity_free_compensator: object = "auto"
-    rho_term: object = "auto"
-    fractional_attitude: object = "auto"
-    compensator: object = "auto"
-    estimate_bounds: object = "auto"
-    theta1_init: float = 0.0
-    theta3_init: float = 0.0
-    theta2_init_scale: float = 1.0
-    y1_leak: object = "auto"
-    tilt_limit: object = "auto"
-    gravity_ff: bool = True
-    setpoint_rate: str = "filtered"
-    setpoint_bandwidth: float = 50.0
-    per_channel: object = None
+    a1: float = param(5.0, lo=0.0, lo_open=True, doc="Table 2 a of network 1")
+    a2: float = param(5.0, lo=0.0, lo_open=True, doc="Table 2 a of network 2")
+    b1: float = param(1.0, lo=0.0, lo_open=True, doc="Table 2 b of network 1")
+    b2: float = param(1.0, lo=0.0, lo_open=True, doc="Table 2 b of network 2")
+    c1: float = param(5.0, lo=0.0, lo_open=True, doc="backstepping gain c.1 (Table 2)")
+    c2: float = param(5.0, lo=0.0, lo_open=True, doc="backstepping gain c.2 (Table 2)")
+    gamma1: float = param(10.0, lo=0.0, lo_open=True, doc="adaptation gain of theta1 (network 1 weight)")
+    gamma2: float = param(10.0, lo=0.0, lo_open=True, doc="adaptation gain of theta2 (inertia estimate)")
+    gamma3: float = param(10.0, lo=0.0, lo_open=True, doc="adaptation gain of theta3 (network 2 weight)")
+    nu1: float = param(10.0, lo=0.0, unit="1/s", doc="sigma-modification rate of theta1")
+    nu2: float = param(10.0, lo=0.0, unit="1/s", doc="sigma-modification rate of theta2")
+    nu3: float = param(10.0, lo=0.0, unit="1/s", doc="sigma-modification rate of theta3")
+    h: float = param(2.0, lo=0.0, doc="gain of the fractional term E")
+    r: float = param(0.1, lo=0.0, unit="1/s", doc="decay rate of the fractional term, exp(-r t)")
+    lam: float = param(2.0, lo=0.0, lo_open=True, doc="compensator gain lambda (Eq. 20)")
+    eps: float = param(0.01, lo=0.0, lo_open=True, doc="threshold epsilon of rho(z, eps)")
+    beta: float = param(0.5, lo=-1.0, hi=1.0, lo_open=True, hi_open=True, doc="fractional order beta")
+    variant: str = param("stable", choices=("paper", "stable"), doc="paper (the law as written) | stable (ours)")
+    tau_hat: float = param(0.05, lo=0.0, lo_open=True, unit="s", doc="the controller's own delay estimate")
+    fo_n: int = param(5, lo=1, integer=True, doc="Oustaloup order N")
+    fo_wb: float = param(1e-3, lo=0.0, lo_open=True, unit="rad/s", doc="Oustaloup band, low edge")
+    fo_wh: float = param(1e3, lo=0.0, lo_open=True, unit="rad/s", doc="Oustaloup band, high edge")
+    fo_start: str = param("auto", choices=("caputo", "rl", "auto"), doc="fractional operator start")
+    rbf_lo: float = param(-2.0, doc="lowest RBF center")
+    rbf_hi: float = param(2.0, doc="highest RBF center")
+    rbf_nodes: int = param(5, lo=1, integer=True, doc="RBF nodes per network")
+    rbf_width: float = param(2.0, lo=0.0, lo_open=True, doc="common RBF width eta")
+    substeps: int = param(10, lo=1, integer=True, doc="Euler substeps of the internal states per control period")
+    nominal_coords: object = param("auto", doc="nominal J in tau/(2J): true, false or auto (the variant's)")
+    gravity_free_compensator: object = param("auto", doc="z compensator fed without gravity: true, false or auto")
+    rho_term: object = param("auto", doc="the h z1 rho(z2, eps) E cross-term: true, false or auto")
+    fractional_attitude: object = param("auto", doc="fractional term in the attitude channels: true, false or auto")
+    compensator: object = param("auto", doc="run the Pade compensation system: true, false or auto")
+    estimate_bounds: object = param("auto", doc="inertia-estimate projection 'lo,hi' x nominal, none or auto")
+    theta1_init: float = param(0.0, lo=0.0, doc="initial theta1")
+    theta3_init: float = param(0.0, lo=0.0, doc="initial theta3")
+    theta2_init_scale: float = param(1.0, lo=0.0, lo_open=True, doc="initial inertia estimate / nominal")
+    y1_leak: object = param("auto", doc="extra leak of y1 [1/s] (>= 0) or auto")
+    tilt_limit: object = param("auto", doc="tilt the position loop may ask for [rad] (> 0) or auto")
+    gravity_ff: bool = param(True, doc="the z channel's u = theta2 (Q + g)")
+    setpoint_rate: str = param("filtered", choices=SetpointRate.MODES, doc="attitude-setpoint rate estimate")
+    setpoint_bandwidth: float = param(50.0, lo=0.0, lo_open=True, unit="rad/s",
+                                      doc="bandwidth of the filtered setpoint rate")
+    per_channel: object = param(None, doc="overrides per channel (x, y, z, roll, pitch, yaw), YAML only")
 
     _STABLE = {"nominal_coords": True, "gravity_free_compensator": True, "rho_term": False,
                "fractional_attitude": False, "compensator": True, "estimate_bounds": (0.5, 2.0),
@@ -121,30 +123,14 @@ class RBFADFOBCConfig:
               "fractional_attitude": True, "compensator": True, "estimate_bounds": None,
               "y1_leak": 0.0, "tilt_limit": math.pi / 2, "fo_start": "caputo"}
     _NUMERIC = ("y1_leak", "tilt_limit")
+    _SWITCHES = ("nominal_coords", "gravity_free_compensator", "rho_term", "fractional_attitude", "compensator",
+                 "estimate_bounds", "y1_leak", "tilt_limit", "gravity_ff", "per_channel")
 
     def __post_init__(self) -> None:
         o = "rbf_adfobc"
-        for name in ("a1", "a2", "b1", "b2", "c1", "c2", "gamma1", "gamma2", "gamma3", "lam", "eps",
-                     "tau_hat", "fo_wb", "fo_wh", "rbf_width", "setpoint_bandwidth"):
-            check_positive(o, name, getattr(self, name))
-        check_positive(o, "theta2_init_scale", self.theta2_init_scale)
-        for name in ("nu1", "nu2", "nu3", "h", "r", "theta1_init", "theta3_init"):
-            check_positive(o, name, getattr(self, name), allow_zero=True)
-        b = check_finite(o, "beta", self.beta)
-        if not -1.0 < b < 1.0:
-            raise ConfigError(f"{o}.beta must lie in (-1, 1), got {self.beta!r}")
-        if self.variant not in ("paper", "stable"):
-            raise ConfigError(f"{o}.variant must be 'paper' or 'stable', got {self.variant!r}")
-        if self.fo_start not in ("caputo", "rl", "auto"):
-            raise ConfigError(f"{o}.fo_start must be 'caputo', 'rl' or 'auto', got {self.fo_start!r}")
-        for name in ("fo_n", "rbf_nodes", "substeps"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"{o}.{name} must be an integer >= 1, got {v!r}")
+        check_fields(self, o, skip=self._SWITCHES)
         if self.fo_wb >= self.fo_wh:
             raise ConfigError(f"{o}.fo_wb must be below fo_wh, got {self.fo_wb!r} >= {self.fo_wh!r}")
-        if self.setpoint_rate not in SetpointRate.MODES:
-            raise ConfigError(f"{o}.setpoint_rate must be one of {SetpointRate.MODES}, got {self.setpoint_rate!r}")
         defaults = self._STABLE if self.variant == "stable" else self._PAPER
         for name, default in defaults.items():
             v = getattr(self, name)

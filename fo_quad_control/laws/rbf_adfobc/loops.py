@@ -72,6 +72,7 @@ class RBFPosition(CascadePosition):
         return float(ux[0]), float(uy[0]), float(uz[0])
 
     def internals(self) -> Dict[str, float]:
+        """The inversion's signals plus z1, z2, alpha, E and the estimates per channel."""
         out = super().internals()
         out.update(self.loop.internals(("x", "y", "z")))
         return out

@@ -1,0 +1,52 @@
+"""The import-layer check (``.importlinter``, run by ``make test``) passes on the tree and
+fails on each kind of import that runs back up."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LINT = Path(sys.executable).with_name("lint-imports")
+PACKAGES = ("fo_quad_msgs", "fo_quad_control", "fo_quad_sim")
+
+pytestmark = pytest.mark.skipif(not LINT.exists(), reason="import-linter is not installed (pip install .[test])")
+
+
+def _copy(tmp_path):
+    for pkg in PACKAGES:
+        shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / ".importlinter", tmp_path / ".importlinter")
+    return tmp_path
+
+
+def _lint(cwd):
+    return subprocess.run([str(LINT), "--no-cache"], cwd=cwd, capture_output=True, text=True)
+
+
+def test_the_tree_keeps_every_contract(tmp_path):
+    out = _lint(_copy(tmp_path))
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "0 broken" in out.stdout
+
+
+@pytest.mark.parametrize("module, line, contract", [
+    ("fo_quad_msgs/convert.py", "from fo_quad_control.params import NOMINAL", "One-way layers"),
+    ("fo_quad_control/laws/lqr.py", "from fo_quad_sim.model.scenario import Scenario", "One-way layers"),
+    ("fo_quad_sim/model/dynamics.py", "import rclpy", "rclpy and ROS messages only under ros/"),
+    ("fo_quad_control/ops/fractional.py", "from std_msgs.msg import String", "rclpy and ROS messages only under ros/"),
+    ("fo_quad_sim/run/runner.py", "from fo_quad_sim.ros.plant import PlantNode", "rclpy and ROS messages only"),
+    ("fo_quad_sim/model/plant.py", "from fo_quad_sim.run.metrics import rmse", "Inside fo_quad_sim"),
+])
+def test_an_import_back_up_breaks_a_contract(tmp_path, module, line, contract):
+    tree = _copy(tmp_path)
+    path = tree / module
+    # Inside a function, as a lazy import would hide it: the check must still see it.
+    path.write_text(path.read_text() + f"\n\ndef _sneaky():\n    {line}  # noqa\n")
+    out = _lint(tree)
+    assert out.returncode != 0
+    broken = out.stdout.split("Broken contracts", 1)[1]
+    assert contract in broken
+    assert module.replace("/", ".")[:-3] in broken
