@@ -42,7 +42,7 @@ class InversionConfig:
     u1_min, u1_max : float or None
         Thrust limits [N]; None means unlimited.  The defaults are unlimited
         because the paper's baseline tables are only reproduced with an unsaturated
-        thrust (see the README); a physical vehicle wants ``u1_min = 0``.
+        thrust (docs/findings.md); a physical vehicle wants ``u1_min = 0``.
     yaw_source : str
         ``"desired"`` (the paper's Eq. 15) or ``"measured"``.
     """
