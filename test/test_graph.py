@@ -85,6 +85,18 @@ def test_composed_graph_equals_in_process(tmp_path, ros_domain):
     _assert_matches_in_process(bag, sc)
 
 
+def test_graph_takes_the_scenario_beta(tmp_path, ros_domain):
+    # beta reaches the law over the graph: the graph equals sim at beta = -0.5, which differs
+    # from the default 0.5 (a law built with the wrong beta would fail the comparison).
+    sc = Scenario(controller="rbf_adfobc", beta=-0.5, duration=0.5, payload=2.0, tau=0.05)
+    bag = tmp_path / "bag"
+    res = run_graph(sc, bag=str(bag), domain=ros_domain)
+    assert res.ok, res.error
+    _assert_matches_in_process(bag, sc)
+    other = simulate(sc.with_(beta=0.5))
+    assert np.max(np.abs(np.asarray(other.u) - np.asarray(simulate(sc).u))) > 1e-3
+
+
 def _ros_client(domain):
     import rclpy
     from rclpy.context import Context

@@ -49,14 +49,19 @@ def test_any_node_killed(tmp_path, ros_domain, victim):
         assert res.codes["plant"] == 1
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_signal_to_bringup_stops_children_and_finalizes_bag(tmp_path, ros_domain, sig):
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # as a background job of a non-interactive shell
+
+
+@pytest.mark.parametrize("sig, inherited", [(signal.SIGINT, None), (signal.SIGTERM, None),
+                                            (signal.SIGINT, _ignore_sigint)])
+def test_signal_to_bringup_stops_children_and_finalizes_bag(tmp_path, ros_domain, sig, inherited):
     bag = tmp_path / "bag"
     exe = Path(sys.prefix) / "bin" / "fo-quad"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     proc = subprocess.Popen([str(exe), "run", "--controller", "lqr", "--duration", "60", "--bag", str(bag),
                              "--logs", str(tmp_path / "logs")], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=inherited)
     plant_log = tmp_path / "logs" / "plant.log"
     t_end = time.monotonic() + 60
     while time.monotonic() < t_end and not (plant_log.exists() and "progress" in plant_log.read_text()):

@@ -123,3 +123,14 @@ def test_fuzz_controller_configs_only_config_error(name, data):
         get_spec(name).config_type.from_dict(data)
     except CE:
         pass
+
+
+def test_node_parameters_carry_beta_once():
+    from fo_quad_sim.launch.bringup import node_parameters
+
+    for sc, beta in ((Scenario(beta=-0.5), -0.5), (Scenario(beta=-0.5, gains={"beta": 0.3}), 0.3),
+                     (Scenario(controller="lqr", beta=0.1), 0.1)):
+        params = node_parameters(sc, bag=None)
+        for node in ("position_controller", "attitude_controller"):
+            assert params[node]["beta"] == beta
+            assert not any(k.endswith(".beta") for k in params[node])

@@ -45,7 +45,8 @@ class ControllerNodeMixin(FoQuadNode):
         self.control_dt = declare(self, "control_dt", defaults.CONTROL_DT, "control period [s]")
         self.gains: Dict[str, Dict[str, Any]] = {}
         for name in available():
-            self.gains[name] = declare_dataclass(self, name, REGISTRY[name].config_type)
+            # beta is one parameter of the node ("beta"), not a gain of each law that has one.
+            self.gains[name] = declare_dataclass(self, name, REGISTRY[name].config_type, skip=("beta",))
         extra_params()
         self.setup_common(self.loop, graph)
         try:

@@ -99,14 +99,15 @@ def declare(node, name: str, default: Any, description: str = "", *, spec: Optio
     return param_value(node.declare_parameter(name, default, desc).value)
 
 
-def declare_dataclass(node, prefix: str, cls: type) -> Dict[str, Any]:
+def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ()) -> Dict[str, Any]:
     """Declare every field of a config dataclass as ``prefix.field``; return the values.
 
-    Each descriptor comes from the field's :class:`~fo_quad_msgs.params.ParamSpec`.
+    Each descriptor comes from the field's :class:`~fo_quad_msgs.params.ParamSpec`; fields
+    named in ``skip`` are left out (the node carries them as parameters of its own).
     """
     out = {}
     for f in fields(cls):
-        if f.name.startswith("_"):
+        if f.name.startswith("_") or f.name in skip:
             continue
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
         if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):

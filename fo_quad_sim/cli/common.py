@@ -52,7 +52,12 @@ def parse_window(text: Optional[str]):
 
 
 def sigterm_as_interrupt() -> None:
-    """SIGTERM takes the same clean path as Ctrl-C (children stopped, bag finalized)."""
+    """SIGINT and SIGTERM take the clean path of Ctrl-C (children stopped, bag finalized).
+
+    SIGINT is restored too: a process started in the background of a non-interactive
+    shell inherits SIGINT ignored, and would then let Ctrl-C (or a supervisor's SIGINT)
+    pass unnoticed.
+    """
     import signal
 
     def handler(signum, frame):
@@ -60,5 +65,6 @@ def sigterm_as_interrupt() -> None:
 
     try:
         signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     except ValueError:  # not in the main thread (e.g. called from a test thread)
         pass

@@ -156,8 +156,11 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
     graph = [n for n in START_ORDER if n != "recorder" or bag]
     from fo_quad_control.contract import get_spec
 
-    gains = {f"{sc.controller}.{k}": (list(v) if isinstance(v, tuple) else v) for k, v in sc.gains.items()}
-    get_spec(sc.controller)
+    spec = get_spec(sc.controller)
+    own = dict(sc.gains)
+    # The law's beta (a gain override wins over the scenario's, as in-process) is the nodes' "beta".
+    beta = own.pop("beta", sc.beta) if spec.takes_beta() else sc.beta
+    gains = {f"{sc.controller}.{k}": (list(v) if isinstance(v, tuple) else v) for k, v in own.items()}
     plant = {
         "mode": mode, "timeout": float(timeout), "graph_nodes": graph,
         "payload": float(sc.payload), "tau": float(sc.tau), "delay_channels": list(sc.delay_channels),
@@ -170,7 +173,7 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
     for k, v in sc.plant.items():
         plant[f"plant.{k}"] = float(v)
     common = {"controller": sc.controller, "control_dt": float(sc.control_dt), "graph_nodes": graph,
-              "beta": float(sc.beta), **gains}
+              "beta": float(beta), **gains}
     params = {
         "plant": plant,
         "reference": {"trajectory": sc.trajectory, "trajectory_params": json.dumps(sc.trajectory_params),
@@ -253,6 +256,14 @@ def _progress_line(log: Path) -> Optional[str]:
     return lines[-1].split("progress", 1)[1].strip(" :") if lines else None
 
 
+def _default_signals() -> None:
+    """In a node's child process: SIGINT and SIGTERM at their defaults, whatever we inherited,
+    so the SIGINT that stops a node is never ignored.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration) -> GraphResult:
     tmp = Path(tempfile.mkdtemp(prefix="fo_quad_"))
     pfile = write_params(params, tmp / "params.yaml")
@@ -269,7 +280,8 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             out = open(logs / f"{name}.log", "w")
             procs[name] = subprocess.Popen(
                 [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", str(pfile)],
-                env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+                env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
+                preexec_fn=_default_signals)
         plant = procs["plant"]
         if on_start:
             on_start(procs)

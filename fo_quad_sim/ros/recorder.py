@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import time
 from typing import List, Optional
@@ -105,6 +106,14 @@ class RecorderNode(FoQuadNode, Node):
             self.done_at = time.monotonic()
 
     def _tick(self):
+        if _STOP_SIGNALS & signal.sigpending():
+            # Ctrl-C or SIGTERM, held back while a message was being written: finish the bag
+            # between two messages, never in the middle of one.
+            sig = signal.sigtimedwait(_STOP_SIGNALS, 0)
+            self.get_logger().info(f"{signal.Signals(sig.si_signo).name}: closing the bag")
+            self.close()
+            self.finish(130)
+            return
         if not self._status.get("ready") and self.publishers_matched():
             self.publish_status(ready=True)
         if self.expected is None or self.closed:
@@ -125,8 +134,14 @@ class RecorderNode(FoQuadNode, Node):
             self.closed = True
             self.writer.close()
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages)")
+#: Signals that stop the recorder.  As a process of its own it blocks them and polls for them
+#: (``_tick``), so a stop never lands inside a write and the bag is always closed whole.
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad recorder``."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)   # before any thread exists: all inherit it
     return run_node(RecorderNode, args)
 
 
