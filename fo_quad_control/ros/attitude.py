@@ -81,7 +81,7 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.steps += 1
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad attitude_controller``."""
-    return run_node(AttitudeControllerNode, args)
+    return run_node(AttitudeControllerNode, args, name="attitude_controller")
 
 
 if __name__ == "__main__":

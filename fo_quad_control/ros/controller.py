@@ -25,7 +25,7 @@ from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
-from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
+from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, declare_dataclass, param_value
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["ControllerNodeMixin"]
@@ -161,7 +161,7 @@ class ControllerNodeMixin(FoQuadNode):
             self.publish_status(ready=True)
 
     def _on_plant_status(self, msg) -> None:
-        if json.loads(msg.data).get("state") in ("done", "error"):
+        if json.loads(msg.data).get("state") in FINAL_STATES:
             self.finish(0, flush=True)
 
     def diagnostics(self, t: float) -> Dict[str, float]:

@@ -100,7 +100,7 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.steps += 1
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad position_controller``."""
-    return run_node(PositionControllerNode, args)
+    return run_node(PositionControllerNode, args, name="position_controller")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import MISSING, fields
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
@@ -18,6 +20,7 @@ from rcl_interfaces.msg import ParameterType as T
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import String
 
@@ -118,6 +121,42 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
     return out
 
 
+#: The signals that stop a node: Ctrl-C and SIGTERM.
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+#: A node process that has not finished this long after a stop signal exits anyway.
+STOP_GRACE_S = 5.0
+#: What a stop-signal watcher saw: the signal's number, or None.
+_STOP: Dict[str, Any] = {"sig": None}
+
+#: How long a node waits for the run to start (the plant's ``running``) before it gives up.
+STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph and the plant's start", "s", lo=0.0, hi=86400.0,
+                            lo_open=True)
+
+#: States of ``status/plant`` after which the run is over for every node.
+FINAL_STATES = ("done", "error", "interrupted")
+
+
+def take_stop_signals() -> None:
+    """Route SIGINT and SIGTERM of this process to the nodes' own stop path.
+
+    The handler only records the signal (rclpy's own handlers are not installed, see
+    :func:`run_node`); each node's timer then stops the node cleanly between two callbacks
+    (the plant tells the graph, the recorder closes its bag), never in the middle of one.
+    A second signal, or a node still running :data:`STOP_GRACE_S` after the first, ends
+    the process at once.
+    """
+    def handler(signum, frame):
+        if _STOP["sig"] is not None:
+            os._exit(128 + signum)
+        _STOP["sig"] = signum
+        timer = threading.Timer(STOP_GRACE_S, os._exit, args=(128 + signum,))
+        timer.daemon = True
+        timer.start()
+
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, handler)
+
+
 class FoQuadNode:
     """Mixin for fo_quad nodes: status topic, readiness, a finish flag and exit code.
 
@@ -138,6 +177,43 @@ class FoQuadNode:
         self._watch: List[tuple] = []
         self._watch_sub: List[str] = []
         self._by_name = BY_NAME
+        self._t_setup = time.monotonic()
+        self._plant_state: Optional[str] = None
+        if node_name != "plant":   # the plant waits for the others with a timeout of its own
+            self._startup_timeout = declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
+            self.create_subscription(String, "status/plant", self._note_plant_state, profile("latched"))
+        self._stop_timer = self.create_timer(0.05, self._check_stop)
+
+    def _note_plant_state(self, msg) -> None:
+        try:
+            self._plant_state = json.loads(msg.data).get("state")
+        except ValueError:
+            pass
+
+    def _check_stop(self) -> None:
+        if self.finished:
+            return
+        sig = _STOP["sig"]
+        if sig is not None:
+            self.on_stop(signal.Signals(sig).name)
+            return
+        if (self._plant_state is None or self._plant_state == "waiting") and hasattr(self, "_startup_timeout") \
+                and time.monotonic() - self._t_setup > self._startup_timeout:
+            waiting = self.unmatched()
+            if self._plant_state is None:
+                waiting.append(f"the plant ({self.resolve_topic_name('status/plant')}: nothing heard)")
+            else:
+                waiting.append("the plant's start (it is still waiting for the graph)")
+            reason = f"startup timeout after {self._startup_timeout:g} s: waited for {', '.join(waiting)}"
+            self.get_logger().error(reason)
+            self.publish_status(state="error", error=reason)
+            self.finish(1, flush=True)
+
+    def on_stop(self, signame: str) -> None:
+        """Stop on a signal: say so on the status topic (the plant ends the run) and finish."""
+        self.get_logger().info(f"{signame}: stopping")
+        self.publish_status(state="stopped", reason=signame)
+        self.finish(128 + signal.Signals[signame].value, flush=True)
 
     def watch_ready(self, topic: str, publisher) -> None:
         """Count ``publisher`` among those that must be matched before ready."""
@@ -202,11 +278,15 @@ class FoQuadNode:
 
 
 def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
-             *, executor_kind: Optional[str] = None) -> int:
+             *, executor_kind: Optional[str] = None, name: str = "") -> int:
     """Init rclpy, build the node, spin until it finishes or is interrupted; return its code."""
     prepare_environment()
-
-    rclpy.init(args=args)
+    argv = sys.argv[1:] if args is None else list(args)
+    if "-h" in argv or "--help" in argv:
+        print(_usage(factory, name))
+        return 0
+    take_stop_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
@@ -229,6 +309,15 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
                 node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _usage(factory: Callable[..., Any], name: str) -> str:
+    """``--help`` of a node executable: how to start it and where its parameters are told."""
+    doc = (sys.modules[factory.__module__].__doc__ or "").strip()
+    usage = f"usage: ros2 run fo_quad {name or '<node>'} [--ros-args -p NAME:=VALUE ... | --params-file FILE]"
+    return (f"{usage}\n\n{doc}\n\n"
+            "Parameters, their units and ranges: ros2 param describe on the running node, "
+            "or docs/node_graph.md.")
 
 
 def spin(ex, *nodes) -> None:

@@ -273,6 +273,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
     t0 = time.monotonic()
     result = GraphResult(bag=bag)
     interrupted = False
+    stopped: set = set()
     try:
         for name in START_ORDER:
             if name not in params:
@@ -308,6 +309,10 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                 print(f"  {where} of {duration:g} s simulated, {time.monotonic() - t0:.0f} s wall",
                       file=sys.stderr, flush=True)
         if "recorder" in procs:
+            if plant.returncode is not None and plant.returncode < 0 and procs["recorder"].poll() is None:
+                # The plant died without a last word: the recorder closes the bag now, not after 120 s.
+                procs["recorder"].send_signal(signal.SIGINT)
+                stopped.add("recorder")
             try:
                 procs["recorder"].wait(timeout=120.0)  # it leaves by itself after finish_grace of silence
             except subprocess.TimeoutExpired:
@@ -320,7 +325,6 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         t_end = time.monotonic() + (0.0 if interrupted else 5.0)
         while time.monotonic() < t_end and any(p.poll() is None for p in procs.values()):
             time.sleep(0.05)
-        stopped = set()
         for name, p in procs.items():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)

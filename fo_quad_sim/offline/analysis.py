@@ -200,15 +200,18 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     sc = run.scenario
     w = tuple(window or sc.get("window") or DEFAULT_WINDOW)
     state = run.plant_status.get("state")
-    stable = state == "done" if state else True
+    # An interrupted run did not diverge: its metrics are those of the steps it completed.
+    stable = state in ("done", "interrupted") if state else True
     cause = None
-    if state == "error":
+    if state in ("error", "interrupted"):
         cause = run.plant_status.get("error")
     out = {
         "bag": str(path), "controller": sc.get("controller"), "beta": sc.get("beta"),
         "payload": sc.get("payload"), "tau": sc.get("tau"), "duration": sc.get("duration"),
         "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
     }
+    if state == "interrupted":
+        out["interrupted"] = True
     expected = run.plant_status.get("steps")
     if run.warning:
         out["warning"] = run.warning
@@ -217,7 +220,7 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
             stable = False
             out["stable"] = False
             out["cause"] = "the run did not finish in the bag (truncated)"
-    if expected is not None and int(expected) != len(run.t) and not run.warning:
+    if expected is not None and int(expected) > len(run.t) and not run.warning:
         out["warning"] = (f"{path}: {int(expected) - len(run.t)} of {int(expected)} control steps are "
                           f"missing from the bag; metrics use the {len(run.t)} complete ones")
     if stable and len(run.t):

@@ -19,6 +19,7 @@ Exit codes: 0 done, 1 error (timeout, startup), 3 the run diverged.
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import time
 from typing import Dict, List, Optional
@@ -36,7 +37,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_stamp, stamp_to_ns, state_to_odometry
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
-from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import STARTUP_TIMEOUT, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
@@ -44,7 +45,6 @@ from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
 TIMEOUT = ParamSpec("lockstep: wall time to wait for a command", "s", lo=0.0, hi=3600.0, lo_open=True)
-STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph", "s", lo=0.0, hi=3600.0, lo_open=True)
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
 PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
@@ -127,6 +127,14 @@ class PlantNode(FoQuadNode, Node):
             except ValueError:
                 return
             self.ready_nodes[name] = bool(st.get("ready"))
+            if self.finished:
+                return
+            if st.get("state") == "stopped":
+                # Another node was stopped (Ctrl-C, SIGTERM): the run cannot go on without it.
+                self._end("interrupted", f"{name} stopped ({st.get('reason', 'signal')}) at t = {self.plant.t:.3f} s",
+                          1)
+            elif st.get("state") == "error":
+                self._fail(f"{name}: {st.get('error', 'error')}", 1)
         return cb
 
     def _tick(self):
@@ -218,12 +226,25 @@ class PlantNode(FoQuadNode, Node):
         self._publish_step()
 
     def _fail(self, reason: str, code: int):
-        self.get_logger().error(reason)
-        self.publish_status(state="error", error=reason, steps=self.control_steps, t=self.plant.t)
+        self._end("error", reason, code)
+
+    def _end(self, state: str, reason: str, code: int):
+        """End the run: the final status (``error`` or ``interrupted``) with its cause, flushed."""
+        if state == "error":
+            self.get_logger().error(reason)
+        else:
+            self.get_logger().warning(reason)
+        self.publish_status(state=state, error=reason, steps=self.control_steps, t=self.plant.t)
         self.finish(code, flush=True)
+
+    def on_stop(self, signame: str) -> None:
+        """Stopped by a signal: tell the graph the run was interrupted (every node then leaves)."""
+        self._end("interrupted", f"interrupted at t = {self.plant.t:.3f} s ({signame})", 128 + signal.Signals[signame])
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad plant``."""
-    return run_node(PlantNode, args)
+    return run_node(PlantNode, args, name="plant")
 
 
 if __name__ == "__main__":

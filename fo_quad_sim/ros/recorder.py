@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 from fo_quad_msgs.contract import NODES, TOPICS
 from fo_quad_msgs.convert import diagnostics_from_msg
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, open_writer, rosbags_qos
@@ -77,6 +77,8 @@ class RecorderNode(FoQuadNode, Node):
         self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.expected = None
+        self._stopping = None   # wall time of a stop signal
+        self._stop_code = 0
         self.done_at = None
         self.last_rx = time.monotonic()
         self.publish_status(ready=False, bag=os.path.abspath(self.bag))
@@ -101,19 +103,11 @@ class RecorderNode(FoQuadNode, Node):
 
     def _on_plant(self, msg):
         st = json.loads(msg.data)
-        if st.get("state") in ("done", "error") and self.expected is None:
+        if st.get("state") in FINAL_STATES and self.expected is None:
             self.expected = int(st.get("steps", 0))
             self.done_at = time.monotonic()
 
     def _tick(self):
-        if _STOP_SIGNALS & signal.sigpending():
-            # Ctrl-C or SIGTERM, held back while a message was being written: finish the bag
-            # between two messages, never in the middle of one.
-            sig = signal.sigtimedwait(_STOP_SIGNALS, 0)
-            self.get_logger().info(f"{signal.Signals(sig.si_signo).name}: closing the bag")
-            self.close()
-            self.finish(130)
-            return
         if not self._status.get("ready") and self.publishers_matched():
             self.publish_status(ready=True)
         if self.expected is None or self.closed:
@@ -126,7 +120,22 @@ class RecorderNode(FoQuadNode, Node):
                 short = {t: c for t, c in self.counts.items() if t in self.stream and c < self.expected}
                 self.get_logger().warning(f"closing with streams short of {self.expected}: {short}")
             self.close()
-            self.finish(0)
+            self.finish(self._stop_code)
+
+    def on_stop(self, signame: str) -> None:
+        """Stop on a signal: say so, record the plant's last status (how the run ended), close.
+
+        Called every tick until finished: the bag closes once the plant's final status is in
+        (the plant ends the run when it hears the recorder stopped) or after 1.5 s.
+        """
+        if self._stopping is None:
+            self._stopping = time.monotonic()
+            self._stop_code = 128 + signal.Signals[signame]
+            self.get_logger().info(f"{signame}: closing the bag after the plant's last status")
+            self.publish_status(state="stopped", reason=signame)
+        if self.expected is not None or time.monotonic() - self._stopping > 1.5:
+            self.close()
+            self.finish(self._stop_code, flush=True)
 
     def close(self):
         """Finish the bag (metadata.yaml); safe to call twice."""
@@ -134,15 +143,9 @@ class RecorderNode(FoQuadNode, Node):
             self.closed = True
             self.writer.close()
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages)")
-#: Signals that stop the recorder.  As a process of its own it blocks them and polls for them
-#: (``_tick``), so a stop never lands inside a write and the bag is always closed whole.
-_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
-
-
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad recorder``."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)   # before any thread exists: all inherit it
-    return run_node(RecorderNode, args)
+    return run_node(RecorderNode, args, name="recorder")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_reference, ns_to_s, stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
-from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
@@ -84,11 +84,13 @@ class ReferenceNode(FoQuadNode, Node):
 
     def _on_plant(self, msg):
         st = json.loads(msg.data)
-        if st.get("state") in ("done", "error"):
+        if st.get("state") in FINAL_STATES:
             self.finish(0, flush=True)
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad reference``."""
-    return run_node(ReferenceNode, args)
+    return run_node(ReferenceNode, args, name="reference")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,105 @@
+"""The graph as a ROS user starts it: the five lib/fo_quad executables by hand (what
+``ros2 run fo_quad <node>`` execs), then Ctrl-C on one of them ends the whole graph."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fo_quad_sim.offline.analysis import analyze, read_run
+
+pytestmark = pytest.mark.ros
+
+LIB = Path(sys.prefix) / "lib" / "fo_quad"
+NODES = ("recorder", "reference", "position_controller", "attitude_controller", "plant")
+GRAPH = "graph_nodes:=[" + ",".join(NODES) + "]"
+
+
+def _start(tmp_path, order, duration=60.0):
+    procs, logs = {}, {}
+    for name in order:
+        args = [str(LIB / name), "--ros-args", "-p", GRAPH, "-p", "controller:=lqr"]
+        if name in ("plant", "reference"):
+            args += ["-p", f"duration:={duration}"]
+        if name == "recorder":
+            args += ["-p", f"bag:={tmp_path / 'bag'}"]
+        logs[name] = tmp_path / f"{name}.log"
+        procs[name] = subprocess.Popen(args, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT,
+                                       start_new_session=True)
+    return procs, logs
+
+
+def _wait_running(logs, timeout=60.0):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if "progress" in logs["plant"].read_text():
+            return
+        time.sleep(0.05)
+    raise AssertionError("the plant never made progress:\n" + logs["plant"].read_text())
+
+
+def _stop_all(procs):
+    for p in procs.values():
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
+@pytest.mark.parametrize("victim, cause", [
+    ("plant", "interrupted at t = "),
+    ("position_controller", "position_controller stopped (SIGINT) at t = "),
+    ("recorder", "recorder stopped (SIGINT) at t = "),
+])
+def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_domain, victim, cause):
+    procs, logs = _start(tmp_path, NODES)
+    try:
+        _wait_running(logs)
+        t0 = time.monotonic()
+        procs[victim].send_signal(signal.SIGINT)
+        for p in procs.values():
+            p.wait(timeout=max(0.1, t0 + 4.0 - time.monotonic()))   # the target is 2 s; 4 s of slack for CI
+        elapsed = time.monotonic() - t0
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes[victim] == 128 + signal.SIGINT
+    assert all(c >= 0 for c in codes.values()), codes          # nobody killed, nobody crashed
+    assert not any("Traceback" in log.read_text() for log in logs.values())
+    assert elapsed < 4.0
+    assert (tmp_path / "bag" / "metadata.yaml").exists()
+    out = analyze(tmp_path / "bag")
+    assert out["interrupted"] is True and out["stable"] is True
+    assert out["cause"].startswith(cause)
+    assert out["rmse"] is not None
+    expected = read_run(tmp_path / "bag").plant_status["steps"]
+    # The step the plant stopped at may be in the bag whole (its commands were computed) though
+    # the plant never applied them.
+    assert 100 < out["steps"] <= expected + 1
+    if out["steps"] < expected:   # steps the plant ran after the bag's last complete one, counted
+        assert f": {expected - out['steps']} of {expected} control steps are missing" in out["warning"]
+    else:
+        assert "warning" not in out
+
+
+def test_node_help_prints_usage_and_starts_nothing():
+    out = subprocess.run([str(LIB / "plant"), "--help"], capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ))
+    assert out.returncode == 0
+    assert out.stdout.startswith("usage: ros2 run fo_quad plant [--ros-args")
+    assert "integrates Eq. 11" in out.stdout
+
+
+def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
+    log = tmp_path / "position_controller.log"
+    t0 = time.monotonic()
+    out = subprocess.run([str(LIB / "position_controller"), "--ros-args", "-p", "startup_timeout:=1.0"],
+                         stdout=open(log, "w"), stderr=subprocess.STDOUT, timeout=60)
+    assert out.returncode == 1 and time.monotonic() - t0 < 30
+    text = log.read_text()
+    assert "startup timeout after 1 s: waited for" in text
+    assert "odom (no publisher yet)" in text and "reference (no publisher yet)" in text
+    assert "the plant (/status/plant: nothing heard)" in text
