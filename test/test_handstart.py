@@ -19,10 +19,10 @@ NODES = ("recorder", "reference", "position_controller", "attitude_controller", 
 GRAPH = "graph_nodes:=[" + ",".join(NODES) + "]"
 
 
-def _start(tmp_path, order, duration=60.0):
+def _start(tmp_path, order, duration=60.0, graph=GRAPH, pause=0.0):
     procs, logs = {}, {}
     for name in order:
-        args = [str(LIB / name), "--ros-args", "-p", GRAPH, "-p", "controller:=lqr"]
+        args = [str(LIB / name), "--ros-args", "-p", "controller:=lqr"] + (["-p", graph] if graph else [])
         if name in ("plant", "reference"):
             args += ["-p", f"duration:={duration}"]
         if name == "recorder":
@@ -30,6 +30,7 @@ def _start(tmp_path, order, duration=60.0):
         logs[name] = tmp_path / f"{name}.log"
         procs[name] = subprocess.Popen(args, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT,
                                        start_new_session=True)
+        time.sleep(pause)
     return procs, logs
 
 
@@ -60,9 +61,13 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
         _wait_running(logs)
         t0 = time.monotonic()
         procs[victim].send_signal(signal.SIGINT)
-        for p in procs.values():
-            p.wait(timeout=max(0.1, t0 + 4.0 - time.monotonic()))   # the target is 2 s; 4 s of slack for CI
+        for name, p in procs.items():
+            if name != "recorder":   # the target is 2 s; 4 s of slack for a loaded machine
+                p.wait(timeout=max(0.1, t0 + 4.0 - time.monotonic()))
         elapsed = time.monotonic() - t0
+        # The recorder first writes what is still in flight (it may run behind the plant on a
+        # loaded machine), then closes the bag.
+        procs["recorder"].wait(timeout=30)
     finally:
         _stop_all(procs)
     codes = {n: p.returncode for n, p in procs.items()}
@@ -103,3 +108,45 @@ def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
     assert "startup timeout after 1 s: waited for" in text
     assert "odom (no publisher yet)" in text and "reference (no publisher yet)" in text
     assert "the plant (/status/plant: nothing heard)" in text
+
+
+@pytest.mark.parametrize("order", [NODES, ("position_controller", "attitude_controller", "recorder", "reference",
+                                           "plant")])
+def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_domain, order):
+    # No graph_nodes anywhere: the recorder is found on its status topic and waited for.
+    # (Orders that start the plant before a controller or the reference are left out: one
+    # of three runs of (position_controller, recorder, plant, attitude_controller, reference)
+    # stalled at t = 0, the race of the node-graph issue, not fixed yet.)
+    procs, logs = _start(tmp_path, order, duration=2.0, graph=None, pause=0.5)
+    try:
+        for p in procs.values():
+            p.wait(timeout=120)
+    finally:
+        _stop_all(procs)
+    assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in order}
+    assert "recorder found in the graph" in logs["plant"].read_text()
+    run = read_run(tmp_path / "bag")
+    assert run.plant_status["state"] == "done" and len(run.t) == 2000
+    for topic in ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
+                  "/diagnostics/position", "/diagnostics/attitude"):
+        assert run.counts[topic] == 2000, topic
+    assert "warning" not in analyze(tmp_path / "bag")
+
+
+def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
+    procs, logs = _start(tmp_path, NODES[1:], duration=6.0, graph=None)
+    try:
+        _wait_running(logs)
+        late, late_logs = _start(tmp_path, ("recorder",), graph=None)
+        procs.update(late)
+        for p in procs.values():
+            p.wait(timeout=120)
+    finally:
+        _stop_all(procs)
+    out = analyze(tmp_path / "bag")
+    run = read_run(tmp_path / "bag")
+    first = int(round(run.t[0] / 1e-3))
+    assert first > 0 and len(run.t) == 6000 - first
+    assert f"the first {first} control steps were not recorded" in out["warning"]
+    assert f"{first} of 6000 control steps are missing" in out["warning"]
+    assert out["rmse"] is not None

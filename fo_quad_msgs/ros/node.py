@@ -24,7 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from fo_quad_msgs.contract import BY_NAME, expected_subscribers
+from fo_quad_msgs.contract import BY_NAME, NODES, expected_subscribers
 from fo_quad_msgs.errors import FoQuadError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.qos import profile
@@ -127,6 +127,8 @@ STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 STOP_GRACE_S = 5.0
 #: What a stop-signal watcher saw: the signal's number, or None.
 _STOP: Dict[str, Any] = {"sig": None}
+#: The fo_quad nodes of this process (the stop-signal watcher reads their exit codes).
+_NODES: List[Any] = []
 
 #: How long a node waits for the run to start (the plant's ``running``) before it gives up.
 STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph and the plant's start", "s", lo=0.0, hi=86400.0,
@@ -139,22 +141,39 @@ FINAL_STATES = ("done", "error", "interrupted")
 def take_stop_signals() -> None:
     """Route SIGINT and SIGTERM of this process to the nodes' own stop path.
 
-    The handler only records the signal (rclpy's own handlers are not installed, see
-    :func:`run_node`); each node's timer then stops the node cleanly between two callbacks
-    (the plant tells the graph, the recorder closes its bag), never in the middle of one.
-    A second signal, or a node still running :data:`STOP_GRACE_S` after the first, ends
-    the process at once.
+    rclpy's own handlers are not installed (see :func:`run_node`).  Python's C-level handler
+    writes each signal to a wakeup pipe, which a watcher thread reads, so a signal is seen
+    even while the main thread sits in a C call (an executor wait, a DDS teardown).  The
+    first signal is noted, and each node's timer then stops the node cleanly between two
+    callbacks (the plant tells the graph, the recorder closes its bag), never in the middle
+    of one.  A second signal, a process whose nodes have all finished (stuck in teardown),
+    or a node still running :data:`STOP_GRACE_S` after the first signal, ends the process at
+    once, with the nodes' own exit code where they finished.
     """
-    def handler(signum, frame):
-        if _STOP["sig"] is not None:
-            os._exit(128 + signum)
-        _STOP["sig"] = signum
-        timer = threading.Timer(STOP_GRACE_S, os._exit, args=(128 + signum,))
-        timer.daemon = True
-        timer.start()
-
+    r, w = os.pipe()
+    os.set_blocking(w, False)
     for sig in STOP_SIGNALS:
-        signal.signal(sig, handler)
+        signal.signal(sig, lambda signum, frame: None)   # the work is done by the watcher below
+    signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+
+    def exit_now(sig: int) -> None:
+        codes = [n.exit_code for n in _NODES if n.finished]
+        os._exit(codes[0] if _NODES and len(codes) == len(_NODES) else 128 + sig)
+
+    def watch() -> None:
+        while True:
+            data = os.read(r, 1)
+            if not data or data[0] not in STOP_SIGNALS:
+                continue
+            sig = data[0]
+            if _STOP["sig"] is not None or (_NODES and all(n.finished for n in _NODES)):
+                exit_now(sig)
+            _STOP["sig"] = sig
+            timer = threading.Timer(STOP_GRACE_S, exit_now, args=(sig,))
+            timer.daemon = True
+            timer.start()
+
+    threading.Thread(target=watch, name="fo_quad-stop-signals", daemon=True).start()
 
 
 class FoQuadNode:
@@ -170,9 +189,10 @@ class FoQuadNode:
     def setup_common(self, node_name: str, graph_nodes: Sequence[str]) -> None:
         """Create the status publisher and the readiness bookkeeping of node ``node_name``."""
         self.done_future = Future()
+        _NODES.append(self)
         self._graph_nodes = tuple(graph_nodes)
         self._status_pub = self.create_publisher(String, f"status/{node_name}", profile("latched"))
-        self._status: Dict[str, Any] = {"node": node_name, "ready": False}
+        self._status: Dict[str, Any] = {"node": node_name, "ready": False, "graph": list(self._graph_nodes)}
         self._String = String
         self._watch: List[tuple] = []
         self._watch_sub: List[str] = []
@@ -182,6 +202,9 @@ class FoQuadNode:
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
             self._startup_timeout = declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
             self.create_subscription(String, "status/plant", self._note_plant_state, profile("latched"))
+        for peer in NODES:
+            if peer not in (node_name, "plant"):
+                self.create_subscription(String, f"status/{peer}", self._peer_cb(peer), profile("latched"))
         self._stop_timer = self.create_timer(0.05, self._check_stop)
 
     def _note_plant_state(self, msg) -> None:
@@ -217,7 +240,7 @@ class FoQuadNode:
 
     def watch_ready(self, topic: str, publisher) -> None:
         """Count ``publisher`` among those that must be matched before ready."""
-        self._watch.append((topic, publisher, expected_subscribers(topic, self._graph_nodes)))
+        self._watch.append((topic, publisher))
 
     def watch_subscription(self, topic: str) -> None:
         """Count a subscription among those that must see their publisher before ready.
@@ -225,9 +248,7 @@ class FoQuadNode:
         A writer can see a reader before the reader sees the writer; samples sent in
         that window are lost to a volatile reader, so both sides are waited for.
         """
-        spec = self._by_name[topic]
-        if spec.publisher in self._graph_nodes:
-            self._watch_sub.append(topic)
+        self._watch_sub.append(topic)
 
     def publishers_matched(self) -> bool:
         """True when every watched publisher has its expected subscriptions and every
@@ -237,11 +258,53 @@ class FoQuadNode:
 
     def unmatched(self) -> List[str]:
         """Watched topics still short of subscriptions (or of their publisher)."""
-        out = [f"{t} ({p.get_subscription_count()}/{n})" for t, p, n in self._watch
-               if p.get_subscription_count() < n]
+        out = []
+        for t, p in self._watch:
+            n = expected_subscribers(t, self._graph_nodes)
+            if p.get_subscription_count() < n:
+                out.append(f"{t} ({p.get_subscription_count()}/{n})")
         out += [f"{t} (no publisher yet)" for t in self._watch_sub
-                if self.count_publishers(self.resolve_topic_name(t)) < 1]
+                if self._by_name[t].publisher in self._graph_nodes
+                and self.count_publishers(self.resolve_topic_name(t)) < 1]
         return out
+
+    # ---- who is in the graph ------------------------------------------------------
+    def _peer_cb(self, name: str):
+        def cb(msg):
+            try:
+                st = json.loads(msg.data)
+            except ValueError:
+                return
+            if not self.run_started():
+                # A peer, or a node a peer knows of (its status lists its graph), joins ours.
+                for n in [name] + [g for g in st.get("graph", ()) if g in NODES]:
+                    if n not in self._graph_nodes and n != self._status["node"]:
+                        self.join_graph(n)
+            self.on_peer_status(name, st)
+        return cb
+
+    def run_started(self) -> bool:
+        """Whether the plant has started the run (the graph is fixed from then on)."""
+        return self._plant_state not in (None, "waiting")
+
+    def join_graph(self, name: str) -> None:
+        """Count node ``name`` in the graph: found on its status topic, so wait for it too.
+
+        ``graph_nodes`` names the nodes a node waits for at the start; a node that shows up
+        before the run starts (a recorder started by hand, say) joins, so it hears the
+        run from step 0.  Every status carries the node's graph, so a node also learns of
+        nodes its peers found.  Readiness is withdrawn until the new node is matched too.
+        """
+        self._graph_nodes = self._graph_nodes + (name,)
+        self.get_logger().info(f"{name} found in the graph: waiting for it too")
+        self.publish_status(ready=False, graph=list(self._graph_nodes))
+        self.on_graph_grew(name)
+
+    def on_graph_grew(self, name: str) -> None:
+        """Hook: node ``name`` joined the graph before the start."""
+
+    def on_peer_status(self, name: str, status: Dict[str, Any]) -> None:
+        """Hook: the status of node ``name`` changed."""
 
     def publish_status(self, **fields_: Any) -> None:
         """Publish the node's status (latched JSON) with ``fields_`` merged in."""

@@ -220,9 +220,16 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
             stable = False
             out["stable"] = False
             out["cause"] = "the run did not finish in the bag (truncated)"
+    notes = []
+    cdt = float(sc.get("control_dt") or 0.001)
+    if len(run.t) and run.t[0] > 0.5 * cdt:
+        notes.append(f"the bag starts at t = {run.t[0]:.3f} s: the first {int(round(run.t[0] / cdt))} control "
+                     f"steps were not recorded (the recorder joined after the run began)")
     if expected is not None and int(expected) > len(run.t) and not run.warning:
-        out["warning"] = (f"{path}: {int(expected) - len(run.t)} of {int(expected)} control steps are "
-                          f"missing from the bag; metrics use the {len(run.t)} complete ones")
+        notes.append(f"{int(expected) - len(run.t)} of {int(expected)} control steps are missing from the bag; "
+                     f"metrics use the {len(run.t)} complete ones")
+    if notes and not run.warning:
+        out["warning"] = f"{path}: " + "; ".join(notes)
     if stable and len(run.t):
         out["rmse"] = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], w)
         out["u_rms"] = control_rms(run.t, run.u, w)

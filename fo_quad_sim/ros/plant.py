@@ -80,7 +80,6 @@ class PlantNode(FoQuadNode, Node):
         self.every = int(round(self.sc.control_dt / self.sc.dt))
         self.n_steps = int(round(self.sc.duration / self.sc.dt))
         self.setup_common("plant", graph)
-        self.others = [n for n in graph if n != "plant"]
         self.pub_clock = self.create_publisher(Clock, "/clock", profile("clock"))
         self.pub_odom = self.create_publisher(Odometry, "odom", profile("control"))
         self.pub_scn = self.create_publisher(String, "scenario", profile("latched"))
@@ -94,8 +93,6 @@ class PlantNode(FoQuadNode, Node):
         self.watch_subscription("cmd/thrust")
         self.watch_subscription("cmd/torque")
         self.ready_nodes: Dict[str, bool] = {}
-        for n in self.others:
-            self.create_subscription(String, f"status/{n}", self._status_cb(n), profile("latched"))
         self._clock_msg, self._odom_msg = Clock(), Odometry()  # reused: publish() serializes at once
         self.started = False
         self.t_wall0 = time.monotonic()
@@ -120,22 +117,25 @@ class PlantNode(FoQuadNode, Node):
         return SetParametersResult(successful=True)
 
     # ---- readiness and start ---------------------------------------------
-    def _status_cb(self, name):
-        def cb(msg):
-            try:
-                st = json.loads(msg.data)
-            except ValueError:
-                return
-            self.ready_nodes[name] = bool(st.get("ready"))
-            if self.finished:
-                return
-            if st.get("state") == "stopped":
-                # Another node was stopped (Ctrl-C, SIGTERM): the run cannot go on without it.
-                self._end("interrupted", f"{name} stopped ({st.get('reason', 'signal')}) at t = {self.plant.t:.3f} s",
-                          1)
-            elif st.get("state") == "error":
-                self._fail(f"{name}: {st.get('error', 'error')}", 1)
-        return cb
+    @property
+    def others(self) -> List[str]:
+        """The nodes the plant waits for (``graph_nodes`` and any found before the start)."""
+        return [n for n in self._graph_nodes if n != "plant"]
+
+    def run_started(self) -> bool:
+        """Whether the run has started (the graph is fixed from then on)."""
+        return self.started
+
+    def on_peer_status(self, name: str, st: Dict) -> None:
+        """Readiness of the others; a node that stops or fails ends the run."""
+        self.ready_nodes[name] = bool(st.get("ready"))
+        if self.finished:
+            return
+        if st.get("state") == "stopped":
+            # Another node was stopped (Ctrl-C, SIGTERM): the run cannot go on without it.
+            self._end("interrupted", f"{name} stopped ({st.get('reason', 'signal')}) at t = {self.plant.t:.3f} s", 1)
+        elif st.get("state") == "error":
+            self._fail(f"{name}: {st.get('error', 'error')}", 1)
 
     def _tick(self):
         now = time.monotonic()

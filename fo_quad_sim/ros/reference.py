@@ -82,6 +82,11 @@ class ReferenceNode(FoQuadNode, Node):
     def _on_clock(self, msg):
         self._send(stamp_to_ns(msg.clock) + self.step_ns)
 
+    def on_graph_grew(self, name: str) -> None:
+        """A node joined before the start: send the first sample again once it is matched."""
+        self.sent_first = False
+        self.last_sent = -1
+
     def _on_plant(self, msg):
         st = json.loads(msg.data)
         if st.get("state") in FINAL_STATES:
