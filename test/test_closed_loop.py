@@ -41,7 +41,7 @@ def test_lqr_delay_cliff(run_cache, payload):
     for tau in (0.12, 0.13):
         log = run_cache(controller="lqr", payload=payload, tau=tau, initial_yaw=0.0)
         assert not log.stable
-        assert "beyond" in log.cause or "non-finite" in log.cause
+        assert log.cause.startswith("position beyond 100.0 m at t=")   # divergence, detected by the bound
         assert log.summary()["rmse"] is None
         assert np.all(np.isfinite(log.x)), "an unstable run keeps only finite rows"
 
