@@ -11,13 +11,11 @@ the last output of the law it replaces (bumpless transfer).
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any, Callable, Dict, Optional
 
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from std_msgs.msg import String
 
 from fo_quad_control import defaults
 from fo_quad_control.contract import REGISTRY, available, get_spec
@@ -25,7 +23,7 @@ from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
-from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, declare_dataclass, param_value
+from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["ControllerNodeMixin"]
@@ -149,7 +147,6 @@ class ControllerNodeMixin(FoQuadNode):
         self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))
         self.watch_subscription("odom")
         self.watch_subscription(second_topic)
-        self.create_subscription(String, "status/plant", self._on_plant_status, profile("latched"))
         self.create_timer(0.02, self._ready_tick)
 
     def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
@@ -159,10 +156,6 @@ class ControllerNodeMixin(FoQuadNode):
     def _ready_tick(self) -> None:
         if not self._status.get("ready") and self.publishers_matched():
             self.publish_status(ready=True)
-
-    def _on_plant_status(self, msg) -> None:
-        if json.loads(msg.data).get("state") in FINAL_STATES:
-            self.finish(0, flush=True)
 
     def diagnostics(self, t: float) -> Dict[str, float]:
         """The law's internals plus the step time and the active law's index."""

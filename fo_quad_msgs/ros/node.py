@@ -12,7 +12,7 @@ import sys
 import threading
 import time
 from dataclasses import MISSING, fields
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -209,9 +209,16 @@ class FoQuadNode:
 
     def _note_plant_state(self, msg) -> None:
         try:
-            self._plant_state = json.loads(msg.data).get("state")
+            st = json.loads(msg.data)
         except ValueError:
-            pass
+            return
+        self._plant_state = st.get("state")
+        self.on_plant_status(st)
+
+    def on_plant_status(self, status: Dict[str, Any]) -> None:
+        """Hook: the plant's status changed; by default a node leaves once the run is over."""
+        if status.get("state") in FINAL_STATES:
+            self.finish(0, flush=True)
 
     def _check_stop(self) -> None:
         if self.finished:
@@ -395,23 +402,3 @@ def spin(ex, *nodes) -> None:
         return
     while ctx.ok() and not all(n.finished for n in nodes):
         ex.spin_once(timeout_sec=0.1)
-
-
-def wait_until(pred: Callable[[], bool], timeout: float, spin: Callable[[], None]) -> bool:
-    """Spin until ``pred()`` or ``timeout`` seconds; return ``pred()``."""
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        spin()
-    return pred()
-
-
-def main_guard(fn: Callable[[], int]) -> None:  # pragma: no cover - thin wrapper
-    """``sys.exit(fn())``."""
-    sys.exit(fn())
-
-
-def iter_names(values: Iterable[str]) -> List[str]:
-    """Non-empty names of a string-array parameter."""
-    return [v for v in values if v]

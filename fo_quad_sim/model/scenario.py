@@ -122,6 +122,15 @@ class Scenario:
         at[0] = name
         return spec_of(Scenario, name).check("scenario", name, getattr(self, name))
 
+    def _multiple_of_dt(self, at: list, name: str, dt: float) -> float:
+        """Field ``name`` checked against its spec and as a whole number of plant steps."""
+        value = self._spec(at, name)
+        try:
+            delay_steps(value, dt, name=name)
+        except ValueError as exc:
+            raise ConfigError(f"scenario.{exc}") from None
+        return value
+
     def _check_law(self, at: list) -> None:
         at[0] = "controller"
         if not isinstance(self.controller, str) or self.controller not in available():
@@ -142,18 +151,10 @@ class Scenario:
         dt = self._spec(at, "dt")
         if abs(dt * 1e9 - round(dt * 1e9)) > 1e-3 or dt < 1e-6:
             raise ConfigError(f"scenario.dt must be a whole number of nanoseconds >= 1 us, got {self.dt!r}")
-        cdt = self._spec(at, "control_dt")
-        try:
-            delay_steps(cdt, dt, name="control_dt")
-        except ValueError as exc:
-            raise ConfigError(f"scenario.{exc}") from None
+        cdt = self._multiple_of_dt(at, "control_dt", dt)
         if cdt < dt:
             raise ConfigError(f"scenario.control_dt must be >= dt ({dt}), got {self.control_dt!r}")
-        tau = self._spec(at, "tau")
-        try:
-            delay_steps(tau, dt, name="tau")
-        except ValueError as exc:
-            raise ConfigError(f"scenario.{exc}") from None
+        self._multiple_of_dt(at, "tau", dt)
         at[0] = "delay_channels"
         chans = tuple(self.delay_channels)
         if not chans or any(isinstance(c, bool) or c not in (1, 2, 3, 4) for c in chans):

@@ -15,7 +15,6 @@ Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import sys
@@ -74,7 +73,6 @@ class RecorderNode(FoQuadNode, Node):
             self.create_subscription(msg_class(spec.type), spec.name,
                                      self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
             self.watch_subscription(spec.name)
-        self.create_subscription(String, "status/plant", self._on_plant, profile("latched"))
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.expected = None
         self._stopping = None   # wall time of a stop signal
@@ -101,8 +99,8 @@ class RecorderNode(FoQuadNode, Node):
         if not self.closed:
             self.writer.set_custom_data(CUSTOM_SCENARIO_KEY, msg.data)
 
-    def _on_plant(self, msg):
-        st = json.loads(msg.data)
+    def on_plant_status(self, st):
+        """The run is over: note how many steps the plant ran; the bag closes once they are in."""
         if st.get("state") in FINAL_STATES and self.expected is None:
             self.expected = int(st.get("steps", 0))
             self.done_at = time.monotonic()

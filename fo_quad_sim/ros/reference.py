@@ -23,7 +23,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_reference, ns_to_s, stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
-from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
@@ -63,8 +63,6 @@ class ReferenceNode(FoQuadNode, Node):
         self.last_sent = -1
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
         self.create_timer(0.02, self._tick)
-        self.create_subscription(__import__("std_msgs.msg", fromlist=["String"]).String,
-                                 "status/plant", self._on_plant, profile("latched"))
 
     def _send(self, ns: int):
         if ns >= self.end_ns or ns <= self.last_sent:
@@ -86,11 +84,6 @@ class ReferenceNode(FoQuadNode, Node):
         """A node joined before the start: send the first sample again once it is matched."""
         self.sent_first = False
         self.last_sent = -1
-
-    def _on_plant(self, msg):
-        st = json.loads(msg.data)
-        if st.get("state") in FINAL_STATES:
-            self.finish(0, flush=True)
 
 
 def main(args: Optional[List[str]] = None) -> int:
