@@ -89,8 +89,11 @@ CELLS = [  # controller, beta, payload, tau, initial yaw, gains
     ("rbf_adfobc", -0.5, 0.0, 0.10, 0.0, {}),
     ("rbf_adfobc", 0.0, 4.0, 0.0, 0.0, {}),
     ("rbf_adfobc", 0.9, 6.0, 0.0, 0.0, {}),
+    ("rbf_adfobc", 0.5, 2.0, 0.05, 0.0, {"variant": "stable"}),
     ("rbf_adfobc", 0.5, 0.0, 0.0, 0.0, {"variant": "paper"}),       # diverges within milliseconds
-    ("rbf_adfobc", 0.1, 2.0, 0.0, 0.0, {"per_channel": {"z": {"c1": 3.0}}}),
+    ("rbf_adfobc", 0.1, 2.0, 0.0, 0.0, {"variant": "stable", "per_channel": {"z": {"c1": 3.0}}}),
+    ("rbf_adfobc", -0.5, 2.0, 0.10, 0.0, {"frac_gain": 0.3}),     # our variant, fractional term on
+    ("rbf_adfobc", 0.5, 4.0, 0.05, 0.0, {"tau_estimation": False, "gamma_mass": 1.0, "gamma_inertia": 1.0}),
 ]
 
 
@@ -123,7 +126,7 @@ def test_batched_metrics_equal_per_run(pair):
     # The grid is not trivial: stable and unstable runs, different numbers.
     stable = [s.summary()["rmse"] for s in single if s.stable]
     assert len(stable) == len(CELLS) - 1 and len(set(stable)) == len(stable)
-    assert not single[8].stable and single[8].fail_step < 100
+    assert not single[9].stable and single[9].fail_step < 100
 
 
 def test_a_run_alone_equals_the_same_run_in_a_batch(pair):

@@ -87,8 +87,10 @@ def test_composed_graph_equals_in_process(tmp_path, ros_domain):
 
 def test_graph_takes_the_scenario_beta(tmp_path, ros_domain):
     # beta reaches the law over the graph: the graph equals sim at beta = -0.5, which differs
-    # from the default 0.5 (a law built with the wrong beta would fail the comparison).
-    sc = Scenario(controller="rbf_adfobc", beta=-0.5, duration=0.5, payload=2.0, tau=0.05)
+    # from the default 0.5 (a law built with the wrong beta would fail the comparison).  Our
+    # variant with its fractional term on, so beta matters.
+    sc = Scenario(controller="rbf_adfobc", beta=-0.5, duration=0.5, payload=2.0, tau=0.05,
+                  gains={"frac_gain": 0.3})
     bag = tmp_path / "bag"
     res = run_graph(sc, bag=str(bag), domain=ros_domain)
     assert res.ok, res.error

@@ -56,7 +56,7 @@ class IntegerOrderABC:
 
 
 def test_beta_zero_is_integer_order_backstepping():
-    cfg = RBFADFOBCConfig(beta=0.0)
+    cfg = RBFADFOBCConfig(beta=0.0, variant="stable")
     ch = Channel(cfg, M, "pos", 1e-3)
     ref = IntegerOrderABC(1e-3)
     rng = np.random.default_rng(3)
@@ -70,7 +70,7 @@ def test_beta_zero_is_integer_order_backstepping():
 
 
 def test_beta_zero_fractional_term_zero_in_closed_loop():
-    log_sc = Scenario(controller="rbf_adfobc", beta=0.0, duration=0.5, tau=0.0)
+    log_sc = Scenario(controller="rbf_adfobc", beta=0.0, duration=0.5, tau=0.0, gains={"variant": "stable"})
     from fo_quad_sim.run.runner import build_controllers
     pos, att = build_controllers(log_sc)
     assert pos.loop.op is None and att.loop.op is None  # no filter at all
@@ -82,7 +82,7 @@ def test_compensator_cancels_the_pade_delay():
     # xi - u, xi' = -(2/tau) xi + (4/tau) u.  With tau_hat = tau the compensator's y2 is xi
     # and z2' = u/m + d1 - alpha1' - xdd_d (CONTROL_LAW.md section 3).
     dt, tau, d1 = 1e-4, 0.05, 0.7
-    cfg = RBFADFOBCConfig(beta=0.5, tau_hat=tau, substeps=1, y1_leak=0.0, estimate_bounds="none")
+    cfg = RBFADFOBCConfig(beta=0.5, tau_hat=tau, substeps=1, y1_leak=0.0, estimate_bounds="none", variant="stable")
     ch = Channel(cfg, M, "pos", dt)
     from fo_quad_control.ops.fractional import Oustaloup
     op = Oustaloup(0.5, dt)
@@ -107,7 +107,7 @@ def test_compensator_cancels_the_pade_delay():
 
 @pytest.mark.parametrize("kind", ["pos", "z", "att"])
 def test_adaptive_law_signs(kind):
-    cfg = RBFADFOBCConfig(beta=0.0, substeps=1, compensator=False, estimate_bounds="none")
+    cfg = RBFADFOBCConfig(beta=0.0, substeps=1, compensator=False, estimate_bounds="none", variant="stable")
     J = 0.0062 if kind == "att" else M
     ch = Channel(cfg, J, kind, 1e-4)
     ch.reset(theta_y=0.0, theta_z=0.0)
@@ -136,9 +136,10 @@ def test_adaptive_law_signs(kind):
 def grid_results():
     from fo_quad_sim.run.batch import simulate_many
 
-    cells = [(pl, 0.0, b, {}) for pl in (0.0, 2.0, 4.0, 6.0) for b in BETAS_A]
-    cells += [(pl, tau, 0.5, {}) for pl in (2.0, 4.0) for tau in (0.05, 0.10)]
-    cells += [(2.0, 0.05, 0.9, {}), (0.0, 0.0, 0.5, {"variant": "paper"})]
+    st = {"variant": "stable"}
+    cells = [(pl, 0.0, b, st) for pl in (0.0, 2.0, 4.0, 6.0) for b in BETAS_A]
+    cells += [(pl, tau, 0.5, st) for pl in (2.0, 4.0) for tau in (0.05, 0.10)]
+    cells += [(2.0, 0.05, 0.9, st), (0.0, 0.0, 0.5, {"variant": "paper"})]
     logs = simulate_many([Scenario(controller="rbf_adfobc", beta=b, payload=pl, tau=tau, gains=g)
                           for pl, tau, b, g in cells])
     return {(pl, tau, b, g.get("variant", "stable")): lg.summary() for (pl, tau, b, g), lg in zip(cells, logs)}
@@ -173,7 +174,7 @@ def test_diverging_runs_end_early_and_are_marked(grid_results):
 def test_one_kilohertz_matches_fine_step():
     # 1 kHz control with 10 internal substeps against a 0.1 ms controller and plant.
     base = dict(controller="rbf_adfobc", beta=0.5, payload=2.0, tau=0.0, duration=5.0, window=(0.0, 5.0))
-    coarse = simulate(Scenario(**base)).summary()
-    fine = simulate(Scenario(dt=1e-4, control_dt=1e-4, gains={"substeps": 1}, **base)).summary()
+    coarse = simulate(Scenario(gains={"variant": "stable"}, **base)).summary()
+    fine = simulate(Scenario(dt=1e-4, control_dt=1e-4, gains={"substeps": 1, "variant": "stable"}, **base)).summary()
     assert coarse["stable"] and fine["stable"]
     assert coarse["rmse"] == pytest.approx(fine["rmse"], rel=0.05)

@@ -137,7 +137,8 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
         for name, value, needle in (("controller", "mpc", "controller must be one of"),
                                     ("beta", 1.0, "beta must lie in (-1, 1)"),
                                     ("fopid.lam", 2.5, "out of range"),
-                                    ("rbf_adfobc.variant", "wild", "variant must be one of ['paper', 'stable']"),
+                                    ("rbf_adfobc.variant", "wild",
+                                     "variant must be one of ['paper', 'stable', 'predictor']"),
                                     ("lqr.q", [1.0, float("nan"), 2.0], "lqr.q[1] must be finite")):
             before = node.get_parameter(name).value
             res = node.set_parameters([Parameter(name, value=value)])[0]

@@ -11,8 +11,13 @@ from fo_quad_sim.study.sweep import delay_margin, grid_runs, run_specs
 
 
 def test_grids_have_the_papers_run_counts():
-    assert [len(grid_runs(g)) for g in "ABCD"] == [28, 14, 28, 12]
-    assert len({(s.controller, s.beta, s.payload, s.tau) for s in grid_runs("ABCD")}) == 78  # C/D share 4
+    one = ("rbf_adfobc",)
+    assert [len(grid_runs(g, rbf=one)) for g in "ABCD"] == [28, 14, 28, 12]
+    assert len({(s.controller, s.beta, s.payload, s.tau) for s in grid_runs("ABCD", rbf=one)}) == 78  # C/D share 4
+    # by default both RBF-ADFOBC variants run: ours and stable, each on every RBF-ADFOBC cell
+    assert [len(grid_runs(g)) for g in "ABCD"] == [56, 28, 56, 16]
+    both = grid_runs("ABCD")
+    assert {s.scenario().gains.get("variant") for s in both if s.controller.startswith("rbf")} == {None, "stable"}
 
 
 def test_small_grid_report_has_every_table_and_figure(tmp_path, capsys):
@@ -87,7 +92,7 @@ def test_roundoff_ensemble_specs_and_summary():
     from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary
 
     extra = ensemble_specs(3)
-    assert len(extra) == 12 * 2 and len({s.key for s in extra}) == 24
+    assert len(extra) == 16 * 2 and len({s.key for s in extra}) == 32   # 4 laws x 4 cells x 2 offsets
     assert all("@" in s.key and s.scenario().initial_position[0] == s.offset > 0 for s in extra)
     res = {sp.key: {"rmse": 1.0} for sp in grid_runs("D")}
     res.update({sp.key: {"rmse": None if sp.controller == "lqr" else 1.0 + sp.offset * 1e9 / 10} for sp in extra})
@@ -103,9 +108,10 @@ def test_control_figures_of_grids_a_b_c(tmp_path):
     assert cli.main(["paper", "--grids", "A,B,C", "--duration", "1", "--out", str(out), "--no-margins",
                      "--json"]) == 0
     files = {p.name for p in out.iterdir()}
-    for f in ("fig3_grid_a_tracks.png", "fig4_grid_a_controls.png", "fig5_grid_b_tracks.png",
-              "fig6_grid_b_controls.png", "fig7_grid_c_tracks.png", "fig8_grid_c_controls.png"):
-        assert f in files and (out / f).stat().st_size > 10_000, f
+    for stem in ("fig3_grid_a_tracks", "fig4_grid_a_controls", "fig5_grid_b_tracks",
+                 "fig6_grid_b_controls", "fig7_grid_c_tracks", "fig8_grid_c_controls"):
+        for f in (f"{stem}.png", f"{stem}_stable.png"):    # our variant and stable, each
+            assert f in files and (out / f).stat().st_size > 10_000, f
     assert {f"table{n}.csv" for n in range(3, 18)} <= files
     text = (out / "report.md").read_text()
     assert all(f"## Table {n}:" in text for n in range(3, 18))

@@ -44,11 +44,19 @@ class CascadePosition:
         """Virtual controls (ux, uy, uz) [N] of the law; the subclass defines them."""
         raise NotImplementedError
 
+    def inversion_attitude(self, x: Sequence[float]):
+        """Roll and pitch [rad] the Eq. 15 inversion divides by: the measured ones (the paper's).
+
+        Called after :meth:`virtual`; a law may name others (arrays in a batch).
+        """
+        return x[6], x[8]
+
     def step(self, t: float, x: Sequence[float], ref) -> PositionCommand:
         """One control step: Eq. 13 virtual controls, Eq. 15 inversion."""
         ux, uy, uz = self.virtual(t, x, ref)
         psi = ref.yaw if self.inversion.yaw_source == "desired" else x[10]
-        res = invert(ux, uy, uz, x[6], x[8], psi, self.inversion)
+        phi, theta = self.inversion_attitude(x)
+        res = invert(ux, uy, uz, phi, theta, psi, self.inversion)
         if res.clipped:
             self.clip_count += 1
         self.last_virtual = (ux, uy, uz)

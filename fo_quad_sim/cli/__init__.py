@@ -25,6 +25,8 @@ __all__ = ["main", "build_parser"]
 def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="FILE", help="scenario YAML file (default: built-in defaults)")
     p.add_argument("--controller", help="lqr | fopid | rbf_adfobc (both loops)")
+    p.add_argument("--variant", choices=("predictor", "stable", "paper"),
+                   help="RBF-ADFOBC variant: predictor (ours, default), stable, paper (the literal law)")
     p.add_argument("--beta", type=float, help="fractional order of RBF-ADFOBC, in (-1, 1)")
     p.add_argument("--payload", type=float, help="payload: the constant disturbance d3 [m/s^2]")
     p.add_argument("--tau", type=float, help="thrust-path transport delay [s], a multiple of dt")
@@ -90,7 +92,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="round-off sensitivity: grid D N times, starts 1e-9 m apart (0: skip; default 8)")
     pp.add_argument("--json", action="store_true", help="print results.json to stdout")
     mg = sub.add_parser("margin", help="delay margin on the thrust-path delay, to 1 ms (batched multisection)")
-    mg.add_argument("--controller", required=True)
+    mg.add_argument("--controller", required=True,
+                    help="lqr | fopid | rbf_adfobc (our variant) | rbf_adfobc_stable")
+    mg.add_argument("--known-delay", action="store_true",
+                    help="rbf_adfobc: tau_hat = the true delay, online estimate off")
     mg.add_argument("--beta", type=float, default=0.5)
     mg.add_argument("--payload", type=float, default=2.0)
     mg.add_argument("--factor", type=float, default=2.0, help="allowed RMSE growth over tau = 0")

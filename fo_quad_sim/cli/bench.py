@@ -17,13 +17,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     (a) controller step cost, (b) in-process steps per second single-run and batched,
     (c) wall time of the paper's grids, (d) the node graph's real-time factor.
     """
-    from fo_quad_control.contract import available
     from fo_quad_msgs.codec import observe_state
     from fo_quad_sim.model.scenario import Scenario
     from fo_quad_sim.model.trajectories import Helix
     from fo_quad_sim.run.batch import simulate_batch
     from fo_quad_sim.run.runner import build_controllers, simulate
-    from fo_quad_sim.study.sweep import grid_runs, run_specs
+    from fo_quad_sim.study.sweep import LAWS, grid_runs, run_specs
 
     out: Dict[str, Any] = {"controllers": {}, "machine": {"cpus": os.cpu_count()}}
     traj = Helix()
@@ -31,12 +30,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     n_steps = int(round(secs / 1e-3))
     grid = grid_runs("ABCD")
     unique = {(g.controller, g.beta, g.payload, g.tau): g for g in grid}
-    for name in available():
-        sc = Scenario(controller=name, duration=1.0)
+    for name, (law, gains) in LAWS.items():     # rbf_adfobc: our variant; rbf_adfobc_stable beside it
+        sc = Scenario(controller=law, gains=gains, duration=1.0)
         pos, att = build_controllers(sc)
         pos.reset()
         att.reset()
-        log = simulate(Scenario(controller=name, duration=args.steps * sc.control_dt, tau=0.0))
+        log = simulate(sc.with_(duration=args.steps * sc.control_dt, tau=0.0))
         states = [observe_state(x) for x in log.x]
         t0 = time.perf_counter()
         for k, x in enumerate(states):
@@ -63,7 +62,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         run_specs(grid, jobs=2)
         wall = time.perf_counter() - t0
         t0 = time.perf_counter()
-        run_specs(grid + ensemble_specs(8), jobs=2, margin_controllers=("lqr", "fopid", "rbf_adfobc"))
+        run_specs(grid + ensemble_specs(8), jobs=2, margin_controllers=tuple(LAWS))
         full = time.perf_counter() - t0
         per_run = sum(30.0 * 1e3 / out["controllers"][c]["single_steps_per_s"] for c, *_ in unique)
         out["paper"] = {"runs": len(unique), "grid_wall_s": round(wall, 1), "jobs": 2,
@@ -81,10 +80,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     print(f"(a) per control step (both loops), scalar path:  [{out['machine']['cpus']} CPUs]")
     for name, r in out["controllers"].items():
-        print(f"      {name:11s} {r['step_us']:8.1f} us")
+        print(f"      {name:17s} {r['step_us']:8.1f} us")
     print(f"(b) in-process closed loop, 1 ms steps, {secs:g} s runs:")
     for name, r in out["controllers"].items():
-        print(f"      {name:11s} single {r['single_steps_per_s']:7d} steps/s (RTF {r['single_real_time_factor']:.2f}x)"
+        print(f"      {name:17s} single {r['single_steps_per_s']:7d} steps/s (RTF {r['single_real_time_factor']:.2f}x)"
               f"   batched x{r['batch_runs']:<3d} {r['batched_run_steps_per_s']:8d} run-steps/s"
               f"   speed-up {r['batched_speedup']:.2f}x")
     if "paper" in out:
@@ -92,7 +91,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"(c) fo-quad paper grids A-D ({pp['runs']} runs x 30 s, {pp['jobs']} jobs): "
               f"{pp['grid_wall_s']:.1f} s wall;"
               f" one run at a time would take ~{pp['per_run_estimate_s']:.0f} s ({pp['speedup_vs_per_run']:.1f}x);\n"
-              f"    with the 3 delay margins and the 84-run round-off ensemble (the `paper` default): "
+              f"    with the {len(LAWS)} delay margins and the {len(ensemble_specs(8))}-run round-off ensemble "
+              f"(the `paper` default): "
               f"{pp['with_margins_and_ensemble_wall_s']:.1f} s")
     if "graph" in out:
         g = out["graph"]

@@ -15,9 +15,13 @@ def scenario_from_args(args: argparse.Namespace):
     keys = ("controller", "beta", "payload", "tau", "duration", "initial_yaw", "yaw_source",
             "dt", "control_dt")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
-    if args.config:
-        return load_scenario(args.config, **overrides)
-    return scenario_from_mapping(overrides, Scenario())
+    sc = load_scenario(args.config, **overrides) if args.config else scenario_from_mapping(overrides, Scenario())
+    variant = getattr(args, "variant", None)
+    if variant is not None:
+        if sc.controller != "rbf_adfobc":
+            raise ConfigError(f"--variant applies to rbf_adfobc, not to {sc.controller!r}")
+        sc = sc.with_(gains=dict(sc.gains, variant=variant))
+    return sc
 
 
 def _fmt(v: Optional[float]) -> str:

@@ -30,7 +30,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
         raise ConfigError(f"--ensemble must be 0 or >= 2, got {args.ensemble}")
     extra = ensemble_specs(n_ens) if n_ens else []
     t0 = time.perf_counter()
-    mcs = () if args.no_margins else ("lqr", "fopid", "rbf_adfobc")
+    mcs = () if args.no_margins else ("lqr", "fopid", "rbf_adfobc", "rbf_adfobc_stable")
     if mcs and not args.json:
         print("grids" + (", round-off ensemble" if extra else "") + " and delay margins, on the same workers ...",
               file=sys.stderr, flush=True)
@@ -50,7 +50,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
         print(json.dumps(obj, default=str))
     else:
         print(f"report: {Path(args.out) / 'report.md'} ({len(res)} runs"
-              + (f", {len(extra)} round-off runs" if extra else "") + (", 3 delay margins" if found else "")
+              + (f", {len(extra)} round-off runs" if extra else "") + (f", {len(found)} delay margins" if found else "")
               + f" in {grid_wall:.1f} s)")
         for c in obj["claims"]:
             print(f"  - {c}")
@@ -64,9 +64,12 @@ def cmd_margin(args: argparse.Namespace) -> int:
     log = (lambda m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
     if args.probes < 1:
         raise ConfigError(f"--probes must be >= 1, got {args.probes}")
+    if args.known_delay and args.controller != "rbf_adfobc":
+        raise ConfigError("--known-delay applies to rbf_adfobc (our variant) only")
     m, base, evals = controller_margin(args.controller, beta=args.beta, payload=args.payload,
-                                       factor=args.factor, probes=args.probes, log=log)
-    out = {"controller": args.controller, "beta": args.beta, "payload": args.payload, "factor": args.factor,
+                                       factor=args.factor, probes=args.probes, log=log, known_delay=args.known_delay)
+    out = {"controller": args.controller, "known_delay": args.known_delay, "beta": args.beta,
+           "payload": args.payload, "factor": args.factor,
            "margin": m, "rmse_tau0": base, "evaluations": len(evals)}
     if args.json:
         print(json.dumps(out))

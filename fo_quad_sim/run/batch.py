@@ -27,6 +27,7 @@ import numpy as np
 
 from fo_quad_control.contract import get_spec
 from fo_quad_control.laws.rbf_adfobc import BatchError, RBFAttitudeBatch, RBFPositionBatch
+from fo_quad_control.laws.rbf_adfobc.predictor import PredictorAttitudeBatch, PredictorPositionBatch
 from fo_quad_control.ops.inversion import InversionConfig, invert_batch
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.codec import observe_reference
@@ -74,6 +75,9 @@ def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
     runs = len(scs)
     if sc0.controller == "rbf_adfobc":
         cfgs = [spec.config_type.from_dict(spec.overrides(sc.gains, sc.beta)) for sc in scs]
+        if cfgs[0].variant == "predictor":
+            return (PredictorPositionBatch(cfgs, NOMINAL, sc0.control_dt, inv),
+                    PredictorAttitudeBatch(cfgs, NOMINAL, sc0.control_dt))
         return RBFPositionBatch(cfgs, NOMINAL, sc0.control_dt), RBFAttitudeBatch(cfgs, NOMINAL, sc0.control_dt)
     cfg = spec.config_type.from_dict(dict(sc0.gains))
     return (spec.position(cfg, NOMINAL, sc0.control_dt, inv, batch=runs),
@@ -129,6 +133,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     U = np.zeros((4, R))
     V = np.zeros((3, R))
     SP = np.zeros((3, R))
+    PH, TH = np.zeros(R), np.zeros(R)
     alive = np.ones(R, dtype=bool)
     m = np.full(R, n)
     fail = [None] * R
@@ -153,12 +158,20 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
                     V[0, cols], V[1, cols], V[2, cols] = pos.virtual(t, xs, seen)
                     subs.append(xs)
                 psi = seen.yaw if inv.yaw_source == "desired" else obs[10]
-                u1, phd, thd, clipped = invert_batch(V[0], V[1], V[2], obs[6], obs[8], psi, inv)
+                PH[:], TH[:] = obs[6], obs[8]
+                for (idx, whole, pos, _att), xs in zip(laws, subs):
+                    if hasattr(pos, "inversion_attitude"):   # a law that names the angles Eq. 15 divides by
+                        cols = slice(None) if whole else idx
+                        PH[cols], TH[cols] = pos.inversion_attitude(xs)
+                u1, phd, thd, clipped = invert_batch(V[0], V[1], V[2], PH, TH, psi, inv)
                 for (idx, whole, _pos, att), xs in zip(laws, subs):
                     cols = slice(None) if whole else idx
                     tq = att.step(t, xs, (phd, thd, seen.yaw) if whole else (phd[idx], thd[idx], seen.yaw))
                     U[1, cols], U[2, cols], U[3, cols] = tq[0], tq[1], tq[2]
                 U[0] = u1
+                for idx, whole, pos, _att in laws:
+                    if hasattr(pos, "commit"):   # laws that keep their own command history
+                        pos.commit(u1 if whole else u1[idx])
                 SP[0], SP[1], SP[2] = phd, thd, seen.yaw
                 clips += clipped & alive
                 bad = alive & ~np.isfinite(U).all(axis=0)

@@ -17,17 +17,25 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 from fo_quad_sim.model.scenario import Scenario
 
 __all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "controller_margin", "START_YAW",
-           "BETAS", "ensemble_specs", "ensemble_summary"]
+           "BETAS", "ensemble_specs", "ensemble_summary", "LAWS", "RBF_LAWS"]
 
 BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
 CELLS_CD = ((2.0, 0.05), (2.0, 0.10), (4.0, 0.05), (4.0, 0.10))
 #: Initial yaw per controller: the conventions that reproduce Table 19 (SCENARIOS.md).
-START_YAW = {"lqr": 0.0, "fopid": math.pi, "rbf_adfobc": 0.0}
+START_YAW = {"lqr": 0.0, "fopid": math.pi, "rbf_adfobc": 0.0, "rbf_adfobc_stable": 0.0}
+#: The laws a study runs, by label: (registered controller, gains).  ``rbf_adfobc`` is the
+#: default variant (ours, ``predictor``); ``rbf_adfobc_stable`` the paper's structure with our
+#: documented deviations, kept beside it.
+LAWS = {"fopid": ("fopid", {}), "lqr": ("lqr", {}), "rbf_adfobc": ("rbf_adfobc", {}),
+        "rbf_adfobc_stable": ("rbf_adfobc", {"variant": "stable"})}
+RBF_LAWS = ("rbf_adfobc", "rbf_adfobc_stable")
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of a grid: ``key`` is ``grid/controller/beta/payload/tau``."""
+    """One run of a grid: ``key`` is ``grid/controller/beta/payload/tau``; ``controller`` is a
+    label of :data:`LAWS` (or any registered law).
+    """
 
     grid: str
     controller: str
@@ -46,22 +54,28 @@ class RunSpec:
         """The run's scenario, with ``overrides`` applied."""
         if self.offset:
             overrides.setdefault("initial_position", (self.offset, 0.0, 0.0))
-        return Scenario(controller=self.controller, beta=self.beta, payload=self.payload, tau=self.tau,
+        law, gains = LAWS.get(self.controller, (self.controller, {}))
+        if gains:
+            overrides["gains"] = dict(gains, **overrides.get("gains", {}))
+        return Scenario(controller=law, beta=self.beta, payload=self.payload, tau=self.tau,
                         initial_yaw=START_YAW.get(self.controller, 0.0), **overrides)
 
 
-def grid_runs(grids: Iterable[str] = "ABCD", betas: Sequence[float] = BETAS) -> List[RunSpec]:
-    """The runs of the grids (A: payloads at tau 0; B: delays at payload 0; C: both; D: three laws)."""
+def grid_runs(grids: Iterable[str] = "ABCD", betas: Sequence[float] = BETAS,
+              rbf: Sequence[str] = RBF_LAWS) -> List[RunSpec]:
+    """The runs of the grids (A: payloads at tau 0; B: delays at payload 0; C: both; D: the
+    baselines and RBF-ADFOBC); ``rbf``: the RBF-ADFOBC labels run (ours and ``stable``).
+    """
     out: List[RunSpec] = []
     for g in grids:
         if g == "A":
-            out += [RunSpec("A", "rbf_adfobc", b, pl, 0.0) for pl in (0.0, 2.0, 4.0, 6.0) for b in betas]
+            out += [RunSpec("A", r, b, pl, 0.0) for r in rbf for pl in (0.0, 2.0, 4.0, 6.0) for b in betas]
         elif g == "B":
-            out += [RunSpec("B", "rbf_adfobc", b, 0.0, tau) for tau in (0.05, 0.10) for b in betas]
+            out += [RunSpec("B", r, b, 0.0, tau) for r in rbf for tau in (0.05, 0.10) for b in betas]
         elif g == "C":
-            out += [RunSpec("C", "rbf_adfobc", b, pl, tau) for pl, tau in CELLS_CD for b in betas]
+            out += [RunSpec("C", r, b, pl, tau) for r in rbf for pl, tau in CELLS_CD for b in betas]
         elif g == "D":
-            out += [RunSpec("D", c, 0.5, pl, tau) for c in ("fopid", "lqr", "rbf_adfobc") for pl, tau in CELLS_CD]
+            out += [RunSpec("D", c, 0.5, pl, tau) for c in ("fopid", "lqr") + tuple(rbf) for pl, tau in CELLS_CD]
         else:
             raise ValueError(f"grid must be one of A, B, C, D; got {g!r}")
     return out
@@ -197,8 +211,8 @@ def run_specs(specs: Sequence[RunSpec], *, jobs: int = 2, executor: str = "local
     by_key = {group[0].key: group for group in same.values()}
     parts = _chunks(unique, batches or (jobs if executor == "local" else 2)) if unique else []
     # Longest first (the batches, then RBF-ADFOBC's margin, the slowest search), so the workers finish together.
-    order = sorted(margin_controllers, key=lambda c: ("rbf_adfobc", "fopid", "lqr").index(c)
-                   if c in ("rbf_adfobc", "fopid", "lqr") else 3)
+    slow_first = ("rbf_adfobc_stable", "rbf_adfobc", "fopid", "lqr")
+    order = sorted(margin_controllers, key=lambda c: slow_first.index(c) if c in slow_first else len(slow_first))
     tasks = [(_batch, (p, overrides, keep_logs)) for p in parts] + [(margin_summary, (c,)) for c in order]
     results: Dict[str, Any] = {}
     traces: Dict[str, Any] = {}
@@ -269,10 +283,11 @@ def delay_margin(ok: Callable, *, resolution: float = 1e-3, hi: float = 0.5, pro
 
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
                       resolution: float = 1e-3, hi: float = 0.5, probes: int = 22,
-                      log: Callable[[str], None] = lambda m: None):
+                      log: Callable[[str], None] = lambda m: None, known_delay: bool = False):
     """Delay margin of a controller: the largest thrust-path delay with a stable run and an RMSE
     within ``factor`` of the run at tau = 0.  ``probes`` delays are run per round as one batch.
-    Returns ``(margin, rmse_at_zero, evaluations)``.
+    ``known_delay`` (our RBF-ADFOBC variant only): each run's ``tau_hat`` is its true delay and
+    the online estimate is off.  Returns ``(margin, rmse_at_zero, evaluations)``.
     """
     from fo_quad_sim.run.batch import simulate_many
 
@@ -280,7 +295,10 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
 
     def run(taus):
         todo = [t for t in taus if t not in evals]
-        logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario() for t in todo])
+        def known(t):
+            return {"gains": {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
+                              "tau_max": max(0.6, t)}} if known_delay else {}
+        logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t)) for t in todo])
         for tau, lg in zip(todo, logs):
             r = lg.summary()
             evals[tau] = r["rmse"] if r["stable"] else math.inf

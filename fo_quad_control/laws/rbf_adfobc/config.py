@@ -27,7 +27,8 @@ class RBFADFOBCConfig:
     beta : float
         Fractional order, in (-1, 1).
     variant : str
-        ``paper`` or ``stable`` (sets the defaults of the switches below when they are None).
+        ``predictor`` (default: our delay-robust law, the fields at the end), ``stable`` or
+        ``paper`` (sets the defaults of the switches below when they are "auto").
     tau_hat : float
         The controller's own delay estimate [s] (> 0; never the plant's true delay).
     fo_n, fo_wb, fo_wh : Oustaloup order and band [rad/s].
@@ -66,7 +67,13 @@ class RBFADFOBCConfig:
     setpoint_rate, setpoint_bandwidth : attitude-setpoint rate estimate (see cascade).
     per_channel : dict or None
         Overrides per channel, e.g. ``{"z": {"c1": 3.0}, "roll": {"beta": 0.1}}``; keys
-        ``x, y, z, roll, pitch, yaw``, values any of the fields above (Table 2 per channel).
+        ``x, y, z, roll, pitch, yaw``, values any of the fields above (Table 2 per channel;
+        ``paper`` and ``stable`` only).
+    k_pos ... frac_gain
+        The ``predictor`` variant's own parameters (see
+        :mod:`fo_quad_control.laws.rbf_adfobc.predictor`).  Of the fields above it also uses
+        ``beta``, ``r``, ``fo_*``, ``rbf_*``, ``tau_hat`` (its initial delay estimate),
+        ``estimate_bounds`` (bounds of the mass and inertia estimates) and ``tilt_limit``.
     """
 
     CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -88,7 +95,8 @@ class RBFADFOBCConfig:
     lam: float = param(2.0, lo=0.0, lo_open=True, doc="compensator gain lambda (Eq. 20)")
     eps: float = param(0.01, lo=0.0, lo_open=True, doc="threshold epsilon of rho(z, eps)")
     beta: float = param(0.5, lo=-1.0, hi=1.0, lo_open=True, hi_open=True, doc="fractional order beta")
-    variant: str = param("stable", choices=("paper", "stable"), doc="paper (the law as written) | stable (ours)")
+    variant: str = param("predictor", choices=("paper", "stable", "predictor"),
+                         doc="predictor (our delay-robust law, default) | stable (paper's structure, ours) | paper")
     tau_hat: float = param(0.05, lo=0.0, lo_open=True, unit="s", doc="the controller's own delay estimate")
     fo_n: int = param(5, lo=1, integer=True, doc="Oustaloup order N")
     fo_wb: float = param(1e-3, lo=0.0, lo_open=True, unit="rad/s", doc="Oustaloup band, low edge")
@@ -115,23 +123,66 @@ class RBFADFOBCConfig:
     setpoint_bandwidth: float = param(50.0, lo=0.0, lo_open=True, unit="rad/s",
                                       doc="bandwidth of the filtered setpoint rate")
     per_channel: object = param(None, doc="overrides per channel (x, y, z, roll, pitch, yaw), YAML only")
+    # --- the predictor variant only (docs/rbf_adfobc_reproduction.md, "Our variant")
+    k_pos: float = param(4.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: backstepping gain, position")
+    k_att: float = param(20.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: backstepping gain, attitude")
+    filter_pos: float = param(40.0, lo=0.0, lo_open=True, unit="rad/s",
+                              doc="predictor: command filter of the position virtual controls")
+    filter_att: float = param(60.0, lo=0.0, lo_open=True, unit="rad/s",
+                              doc="predictor: command filter of the roll and pitch setpoints")
+    filter_rate: float = param(150.0, lo=0.0, lo_open=True, unit="rad/s",
+                               doc="predictor: command filter of the attitude loop's virtual rates")
+    filter_yaw: float = param(2.0, lo=0.0, lo_open=True, unit="rad/s",
+                              doc="predictor: command filter of the yaw setpoint (the heading turns smoothly)")
+    filter_zeta: float = param(1.0, lo=0.0, lo_open=True, doc="predictor: damping ratio of the command filters")
+    tau_hat_torque: float = param(0.0, lo=0.0, hi=1.0, unit="s",
+                                  doc="predictor: delay assumed on u2..u4 (0: torques not delayed)")
+    tau_estimation: bool = param(True, doc="predictor: estimate the thrust delay online, starting from tau_hat")
+    tau_max: float = param(0.6, lo=0.0, hi=2.0, lo_open=True, unit="s", doc="predictor: largest delay estimate")
+    tau_candidates: int = param(61, lo=2, hi=200, integer=True,
+                                doc="predictor: delay models compared, evenly on [0, tau_max]")
+    tau_rate: float = param(4.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: speed of the delay estimate")
+    tau_memory: float = param(1.0, lo=0.0, lo_open=True, unit="s",
+                              doc="predictor: memory of the delay models' residual energy")
+    tau_contrast: float = param(0.3, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
+                                doc="predictor: residual contrast below which the delay estimate holds")
+    observer_pos: float = param(20.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: velocity-observer gain")
+    observer_att: float = param(50.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: rate-observer gain")
+    learn_pos: float = param(20.0, lo=0.0, doc="predictor: learning rate of the position networks")
+    learn_att: float = param(50.0, lo=0.0, doc="predictor: learning rate of the attitude networks")
+    weight_radius: float = param(15.0, lo=0.0, lo_open=True, doc="predictor: radius of the weight ball (projection)")
+    gamma_mass: float = param(0.0, lo=0.0, doc="predictor: adaptation gain of the mass estimate")
+    gamma_inertia: float = param(0.0, lo=0.0, doc="predictor: adaptation gain of the inertia estimates")
+    yaw_correction: bool = param(True, doc="predictor: hand Eq. 15 forces rotated for the measured yaw")
+    exact_inversion: bool = param(True, doc="predictor: Eq. 15 divides by the attitude that makes the force "
+                                            "(false: by the measured one, the paper's)")
+    frac_gain: float = param(0.0, lo=0.0, doc="predictor: gain h of the fractional term (0: off)")
 
     _STABLE = {"nominal_coords": True, "gravity_free_compensator": True, "rho_term": False,
                "fractional_attitude": False, "compensator": True, "estimate_bounds": (0.5, 2.0),
                "y1_leak": 20.0, "tilt_limit": 1.0, "fo_start": "caputo"}
+    _PREDICTOR = {"nominal_coords": True, "gravity_free_compensator": True, "rho_term": False,
+                  "fractional_attitude": False, "compensator": False, "estimate_bounds": (0.5, 2.0),
+                  "y1_leak": 0.0, "tilt_limit": 1.3, "fo_start": "caputo"}
     _PAPER = {"nominal_coords": False, "gravity_free_compensator": False, "rho_term": True,
               "fractional_attitude": True, "compensator": True, "estimate_bounds": None,
               "y1_leak": 0.0, "tilt_limit": math.pi / 2, "fo_start": "caputo"}
     _NUMERIC = ("y1_leak", "tilt_limit")
     _SWITCHES = ("nominal_coords", "gravity_free_compensator", "rho_term", "fractional_attitude", "compensator",
-                 "estimate_bounds", "y1_leak", "tilt_limit", "gravity_ff", "per_channel")
+                 "estimate_bounds", "y1_leak", "tilt_limit", "gravity_ff", "per_channel", "tau_estimation",
+                 "yaw_correction", "exact_inversion")
 
     def __post_init__(self) -> None:
         o = "rbf_adfobc"
         check_fields(self, o, skip=self._SWITCHES)
+        for name in ("tau_estimation", "yaw_correction", "exact_inversion"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{o}.{name} must be true or false, got {getattr(self, name)!r}")
+        if self.variant == "predictor" and self.tau_hat > self.tau_max:
+            raise ConfigError(f"{o}.tau_hat must not exceed tau_max, got {self.tau_hat!r} > {self.tau_max!r}")
         if self.fo_wb >= self.fo_wh:
             raise ConfigError(f"{o}.fo_wb must be below fo_wh, got {self.fo_wb!r} >= {self.fo_wh!r}")
-        defaults = self._STABLE if self.variant == "stable" else self._PAPER
+        defaults = {"stable": self._STABLE, "paper": self._PAPER}.get(self.variant, self._PREDICTOR)
         for name, default in defaults.items():
             v = getattr(self, name)
             if isinstance(v, str) and v in ("auto", "none"):

@@ -50,8 +50,9 @@ from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition
 from fo_quad_control.laws.rbf_adfobc.batch import RBFAttitudeBatch, RBFPositionBatch
 from fo_quad_control.laws.rbf_adfobc.config import RBFADFOBCConfig
+from fo_quad_control.laws.rbf_adfobc.predictor import PredictorAttitude, PredictorPosition
 
-__all__ = ["RBFPosition", "RBFAttitude"]
+__all__ = ["RBFPosition", "RBFAttitude", "position_loop", "attitude_loop"]
 
 
 class RBFPosition(CascadePosition):
@@ -100,5 +101,19 @@ class RBFAttitude:
         return self.loop.internals(("roll", "pitch", "yaw"))
 
 
-register(ControllerSpec("rbf_adfobc", RBFADFOBCConfig, RBFPosition, RBFAttitude,
+def position_loop(cfg: RBFADFOBCConfig, params, dt: float, inversion):
+    """The position loop of ``cfg.variant``: our predictor variant, or the paper's structure."""
+    if cfg.variant == "predictor":
+        return PredictorPosition(cfg, params, dt, inversion)
+    return RBFPosition(cfg, params, dt, inversion)
+
+
+def attitude_loop(cfg: RBFADFOBCConfig, params, dt: float):
+    """The attitude loop of ``cfg.variant``."""
+    if cfg.variant == "predictor":
+        return PredictorAttitude(cfg, params, dt)
+    return RBFAttitude(cfg, params, dt)
+
+
+register(ControllerSpec("rbf_adfobc", RBFADFOBCConfig, position_loop, attitude_loop,
                         "RBF-ADFOBC, adaptive fractional-order backstepping (Sections 3-4)"))
