@@ -19,10 +19,11 @@ NODES = ("recorder", "reference", "position_controller", "attitude_controller", 
 GRAPH = "graph_nodes:=[" + ",".join(NODES) + "]"
 
 
-def _start(tmp_path, order, duration=60.0, graph=GRAPH, pause=0.0):
+def _start(tmp_path, order, duration=60.0, graph=GRAPH, pause=0.0, law="lqr"):
     procs, logs = {}, {}
     for name in order:
-        args = [str(LIB / name), "--ros-args", "-p", "controller:=lqr"] + (["-p", graph] if graph else [])
+        args = [str(LIB / name), "--ros-args"] + (["-p", f"controller:={law}"] if law else []) \
+            + (["-p", graph] if graph else [])
         if name in ("plant", "reference"):
             args += ["-p", f"duration:={duration}"]
         if name == "recorder":
@@ -110,14 +111,18 @@ def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
     assert "the plant (/status/plant: nothing heard)" in text
 
 
-@pytest.mark.parametrize("order", [NODES, ("position_controller", "attitude_controller", "recorder", "reference",
-                                           "plant")])
+@pytest.mark.parametrize("order", [
+    NODES,
+    ("position_controller", "attitude_controller", "recorder", "reference", "plant"),
+    # the plant before a controller and the reference last: this order stalled at t = 0 in
+    # one of three runs while the reference sent step 0 only once
+    ("position_controller", "recorder", "plant", "attitude_controller", "reference"),
+    ("plant", "reference", "recorder", "attitude_controller", "position_controller"),
+])
 def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_domain, order):
-    # No graph_nodes anywhere: the recorder is found on its status topic and waited for.
-    # (Orders that start the plant before a controller or the reference are left out: one
-    # of three runs of (position_controller, recorder, plant, attitude_controller, reference)
-    # stalled at t = 0, the race of the node-graph issue, not fixed yet.)
-    procs, logs = _start(tmp_path, order, duration=2.0, graph=None, pause=0.5)
+    # Every node with its defaults (the law too: our RBF-ADFOBC variant), no graph_nodes
+    # anywhere: the recorder is found on its status topic and waited for.
+    procs, logs = _start(tmp_path, order, duration=2.0, graph=None, pause=0.5, law=None)
     try:
         for p in procs.values():
             p.wait(timeout=120)

@@ -128,33 +128,45 @@ class ControllerNodeMixin(FoQuadNode):
     def pair_inputs(self, second_type, second_topic: str) -> None:
         """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
         both messages of a control step (same stamp) are in, in whichever order they came.
+
+        A message of a step already computed (a sample sent again while the graph starts)
+        is dropped, so every step runs exactly once.
         """
         waiting: Dict[str, Dict[int, Any]] = {"odom": {}, second_topic: {}}
         other = {"odom": second_topic, second_topic: "odom"}
+        self._waiting = waiting
+        self._last_ns = -1
 
         def make_cb(topic):
             def cb(msg):
                 ns = stamp_to_ns(msg.header.stamp)
+                if ns <= self._last_ns:
+                    return
                 mine, theirs = waiting[topic], waiting[other[topic]]
                 if ns in theirs:
                     pair = {topic: msg, other[topic]: theirs.pop(ns)}
+                    self._last_ns = ns
                     self.on_pair(ns, pair["odom"], pair[second_topic])
                 else:
                     mine[ns] = msg
             return cb
 
-        self.create_subscription(Odometry, "odom", make_cb("odom"), profile("control"))
-        self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))
-        self.watch_subscription("odom")
-        self.watch_subscription(second_topic)
+        subs = [self.create_subscription(Odometry, "odom", make_cb("odom"), profile("control")),
+                self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))]
+        self.watch_subscription("odom", subs[0])
+        self.watch_subscription(second_topic, subs[1])
         self.create_timer(0.02, self._ready_tick)
 
     def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
         """One control step with both inputs of stamp ``ns``; the node defines it."""
         raise NotImplementedError
 
+    def inputs_ready(self) -> bool:
+        """Whether the node holds what it needs before the first odometry (default: nothing)."""
+        return True
+
     def _ready_tick(self) -> None:
-        if not self._status.get("ready") and self.publishers_matched():
+        if not self._status.get("ready") and self.publishers_matched() and self.inputs_ready():
             self.publish_status(ready=True)
 
     def diagnostics(self, t: float) -> Dict[str, float]:

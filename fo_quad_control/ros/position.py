@@ -70,6 +70,13 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self._msgs[1].header.frame_id = "world"
         self.publish_status(**self.status_fields())
 
+    def inputs_ready(self) -> bool:
+        """Ready only once the reference of step 0 is in (it may have been sent before this
+        node's reader matched the reference's writer; the reference sends it again until
+        the run starts).
+        """
+        return self.steps > 0 or 0 in self._waiting["reference"]
+
     def _build_law(self, name, gains, extra=None):
         e = extra or self.extra
         beta = e["beta"]

@@ -136,6 +136,9 @@ STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph and the plant's sta
 
 #: States of ``status/plant`` after which the run is over for every node.
 FINAL_STATES = ("done", "error", "interrupted")
+#: Seconds a node waits at the end of a run for its subscribers to acknowledge the last
+#: messages (a recorder on a loaded machine can be seconds behind the plant).
+FLUSH_AT_END = 15.0
 
 
 def take_stop_signals() -> None:
@@ -218,7 +221,8 @@ class FoQuadNode:
     def on_plant_status(self, status: Dict[str, Any]) -> None:
         """Hook: the plant's status changed; by default a node leaves once the run is over."""
         if status.get("state") in FINAL_STATES:
-            self.finish(0, flush=True)
+            # the run is over: give a lagging recorder time to take the last steps
+            self.finish(0, flush=True, within=FLUSH_AT_END)
 
     def _check_stop(self) -> None:
         if self.finished:
@@ -249,13 +253,16 @@ class FoQuadNode:
         """Count ``publisher`` among those that must be matched before ready."""
         self._watch.append((topic, publisher))
 
-    def watch_subscription(self, topic: str) -> None:
+    def watch_subscription(self, topic: str, subscription=None) -> None:
         """Count a subscription among those that must see their publisher before ready.
 
         A writer can see a reader before the reader sees the writer; samples sent in
-        that window are lost to a volatile reader, so both sides are waited for.
+        that window are lost to a volatile reader, so both sides are waited for.  With the
+        ``subscription`` object the reader's own match count is used (the reader has
+        matched the writer: nothing the writer sends from then on is dropped); without it,
+        the ROS graph's publisher count (discovery only).
         """
-        self._watch_sub.append(topic)
+        self._watch_sub.append((topic, subscription))
 
     def publishers_matched(self) -> bool:
         """True when every watched publisher has its expected subscriptions and every
@@ -270,9 +277,13 @@ class FoQuadNode:
             n = expected_subscribers(t, self._graph_nodes)
             if p.get_subscription_count() < n:
                 out.append(f"{t} ({p.get_subscription_count()}/{n})")
-        out += [f"{t} (no publisher yet)" for t in self._watch_sub
-                if self._by_name[t].publisher in self._graph_nodes
-                and self.count_publishers(self.resolve_topic_name(t)) < 1]
+        for t, sub in self._watch_sub:
+            if self._by_name[t].publisher not in self._graph_nodes:
+                continue
+            if self.count_publishers(self.resolve_topic_name(t)) < 1:
+                out.append(f"{t} (no publisher yet)")
+            elif sub is not None and sub.get_publisher_count() < 1:
+                out.append(f"{t} (publisher not matched yet)")
         return out
 
     # ---- who is in the graph ------------------------------------------------------
@@ -320,15 +331,16 @@ class FoQuadNode:
         msg.data = json.dumps(self._status, default=str)
         self._status_pub.publish(msg)
 
-    def finish(self, code: int = 0, *, flush: bool = False) -> None:
+    def finish(self, code: int = 0, *, flush: bool = False, within: float = 2.0) -> None:
         """Mark the node done; ``run_node`` returns ``code``.
 
-        ``flush`` waits (up to 2 s in all) until every subscriber acknowledged what each
-        of the node's publishers sent last, so neither a final ``done``/``error`` nor the
-        last step's command or diagnostics is lost when the process exits.
+        ``flush`` waits (up to ``within`` seconds in all) until every subscriber
+        acknowledged what each of the node's publishers sent last, so neither a final
+        ``done``/``error`` nor the last steps' commands or diagnostics are lost when the
+        process exits (a recorder on a loaded machine can be seconds behind).
         """
         if flush:
-            end = time.monotonic() + 2.0
+            end = time.monotonic() + within
             pubs = list(getattr(self, "publishers", ()))
             if self._status_pub not in pubs:
                 pubs.append(self._status_pub)

@@ -37,7 +37,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_stamp, stamp_to_ns, state_to_odometry
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
-from fo_quad_msgs.ros.node import STARTUP_TIMEOUT, FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
@@ -88,10 +88,10 @@ class PlantNode(FoQuadNode, Node):
         self.watch_ready("scenario", self.pub_scn)
         self.thrust: Dict[int, float] = {}
         self.torque: Dict[int, tuple] = {}
-        self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"))
-        self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"))
-        self.watch_subscription("cmd/thrust")
-        self.watch_subscription("cmd/torque")
+        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control")),
+                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control")))
+        self.watch_subscription("cmd/thrust", subs[0])
+        self.watch_subscription("cmd/torque", subs[1])
         self.ready_nodes: Dict[str, bool] = {}
         self._clock_msg, self._odom_msg = Clock(), Odometry()  # reused: publish() serializes at once
         self.started = False
@@ -177,12 +177,18 @@ class PlantNode(FoQuadNode, Node):
         self.last_publish = time.monotonic()
 
     def _on_thrust(self, msg):
-        self.thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
+        ns = stamp_to_ns(msg.header.stamp)
+        if self.mode == "lockstep" and ns < self.plant.ns:
+            return   # a step already applied
+        self.thrust[ns] = msg.wrench.force.z
         self._try_advance()
 
     def _on_torque(self, msg):
+        ns = stamp_to_ns(msg.header.stamp)
+        if self.mode == "lockstep" and ns < self.plant.ns:
+            return
         t = msg.wrench.torque
-        self.torque[stamp_to_ns(msg.header.stamp)] = (t.x, t.y, t.z)
+        self.torque[ns] = (t.x, t.y, t.z)
         self._try_advance()
 
     def _try_advance(self):
@@ -221,7 +227,7 @@ class PlantNode(FoQuadNode, Node):
             self.publish_status(state="done", steps=self.control_steps, t=self.plant.t,
                                 wall_s=round(time.monotonic() - self.t_run0, 4))
             self.get_logger().info(f"done: {self.control_steps} control steps, t={self.plant.t:g} s")
-            self.finish(0, flush=True)
+            self.finish(0, flush=True, within=FLUSH_AT_END)
             return
         self._publish_step()
 

@@ -59,6 +59,7 @@ class RecorderNode(FoQuadNode, Node):
         self.last_ns = 0
         self.counts = {}
         self.stream = []
+        self._have_first_reference = False
         for spec in TOPICS:
             if spec.publisher == "recorder" or spec.publisher not in graph:
                 continue
@@ -70,9 +71,9 @@ class RecorderNode(FoQuadNode, Node):
             if spec.per_step:
                 self.stream.append(spec.name)
             diag = spec.type == "std_msgs/msg/Float64MultiArray"
-            self.create_subscription(msg_class(spec.type), spec.name,
-                                     self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
-            self.watch_subscription(spec.name)
+            sub = self.create_subscription(msg_class(spec.type), spec.name,
+                                           self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
+            self.watch_subscription(spec.name, sub)
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.expected = None
         self._stopping = None   # wall time of a stop signal
@@ -83,7 +84,16 @@ class RecorderNode(FoQuadNode, Node):
         self.create_timer(0.05, self._tick)
 
     def _make_cb(self, topic, conn, stamped, diag):
+        last = [None]
+
         def cb(data):
+            if stamped:
+                # A stamped message repeated byte for byte (the reference sends step 0 again
+                # until the run starts) is the same message: recorded once.
+                raw = bytes(data)
+                if raw == last[0]:
+                    return
+                last[0] = raw
             ns = cdr_stamp_ns(data) if stamped else (_diag_ns(data) if diag else None)
             if ns is None:
                 ns = self.last_ns
@@ -93,6 +103,8 @@ class RecorderNode(FoQuadNode, Node):
                 self.writer.write(conn, ns, bytes(data))
                 self.counts[topic] += 1
                 self.last_rx = time.monotonic()
+                if topic == "reference" and ns == 0:
+                    self._have_first_reference = True
         return cb
 
     def _on_scenario(self, msg):
@@ -106,7 +118,11 @@ class RecorderNode(FoQuadNode, Node):
             self.done_at = time.monotonic()
 
     def _tick(self):
-        if not self._status.get("ready") and self.publishers_matched():
+        if not self._status.get("ready") and self.publishers_matched() and (
+                self._have_first_reference or "reference" not in self.counts or self.run_started()):
+            # Ready once the reference of step 0 is in the bag: it is sent before the run
+            # starts (and again until it does), so a recorder that reported ready without it
+            # could let the run start having missed it.
             self.publish_status(ready=True)
         if self.expected is None or self.closed:
             return

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from typing import List, Optional
 
 from geometry_msgs.msg import Transform, Twist
@@ -55,8 +56,8 @@ class ReferenceNode(FoQuadNode, Node):
         self.setup_common("reference", graph)
         self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("control"))
         self.watch_ready("reference", self.pub)
-        self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
-        self.watch_subscription("/clock")
+        sub = self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
+        self.watch_subscription("/clock", sub)
         self._cls = (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint, Transform, Twist)
         self._msg = MultiDOFJointTrajectory()  # reused: publish() serializes at once
         self.sent_first = False
@@ -75,7 +76,16 @@ class ReferenceNode(FoQuadNode, Node):
         if not self.sent_first and self.publishers_matched():
             self._send(0)
             self.sent_first = True
+            self._resent = time.monotonic()
             self.publish_status(ready=True)
+        elif self.sent_first and self.last_sent == 0 and not self.run_started() \
+                and time.monotonic() - self._resent > 0.1:
+            # Until the run starts, send step 0 again every 0.1 s: a reader that matched our
+            # writer after the first send would otherwise never get it (volatile QoS), and
+            # the position loop cannot compute step 0 without it.  Readers drop repeats.
+            m, p, tf, tw = self._cls
+            self.pub.publish(fill_reference(self.traj(0.0), 0, self._msg, p, tf, tw))
+            self._resent = time.monotonic()
 
     def _on_clock(self, msg):
         self._send(stamp_to_ns(msg.clock) + self.step_ns)
