@@ -1,7 +1,9 @@
 """Topic names, message types, QoS classes and who publishes and subscribes, defined once.
 
 Every name is relative (a ``__ns`` remap runs a second vehicle), except ``/clock``,
-which ROS defines as global.  This module is plain data: it imports no ROS package,
+which ROS defines as global: only a plant in the root namespace publishes it by default,
+and no node of the graph steps on it (each vehicle's time is its own plant's ``odom``
+stamps).  This module is plain data: it imports no ROS package,
 so the offline tools use it too.
 
 QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.ros.qos`):
@@ -36,10 +38,10 @@ class TopicSpec:
 
 
 TOPICS: Tuple[TopicSpec, ...] = (
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", "plant", ("reference", "recorder"),
-              "simulated time, one tick per control step"),
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", "plant", ("recorder",),
+              "simulated time, one tick per control step (from a plant in the root namespace)"),
     TopicSpec("odom", "nav_msgs/msg/Odometry", "control", "plant",
-              ("position_controller", "attitude_controller", "recorder"),
+              ("position_controller", "attitude_controller", "reference", "recorder"),
               "vehicle state: pose in 'world' (ENU, z up), twist in 'base_link' (REP 103/105)"),
     TopicSpec("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "control", "reference",
               ("position_controller", "recorder"),

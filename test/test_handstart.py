@@ -155,3 +155,76 @@ def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
     assert f"the first {first} control steps were not recorded" in out["warning"]
     assert f"{first} of 6000 control steps are missing" in out["warning"]
     assert out["rmse"] is not None
+
+
+def test_use_sim_time_on_every_node(tmp_path, ros_domain):
+    # Nodes that follow /clock (the plant's sim time) still start, run and stop: their own
+    # timers are on the steady clock, the run's time comes from the message stamps.
+    procs, logs = {}, {}
+    for name in NODES:
+        args = [str(LIB / name), "--ros-args", "-p", "use_sim_time:=true"]
+        if name in ("plant", "reference"):
+            args += ["-p", "duration:=1.0"]
+        if name == "recorder":
+            args += ["-p", f"bag:={tmp_path / 'bag'}"]
+        logs[name] = tmp_path / f"{name}.log"
+        procs[name] = subprocess.Popen(args, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT,
+                                       start_new_session=True)
+    try:
+        for p in procs.values():
+            p.wait(timeout=120)
+    finally:
+        _stop_all(procs)
+    assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in NODES}
+    run = read_run(tmp_path / "bag")
+    assert run.plant_status["state"] == "done" and len(run.t) == 1000
+    assert run.counts["/clock"] == 1000 and run.counts["/cmd/torque"] == 1000
+
+
+def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ros_domain):
+    # Two graphs, namespaces /uav1 and /uav2, started by hand and interleaved in one domain.
+    # Each vehicle's time is its own plant's odometry; neither plant in a namespace publishes
+    # the global /clock.  Each bag must equal its own in-process run.
+    import numpy as np
+
+    from fo_quad_msgs.codec import encode_state
+    from fo_quad_sim.model.scenario import Scenario
+    from fo_quad_sim.run.runner import simulate
+
+    vehicles = {
+        "uav1": (Scenario(duration=1.0, payload=2.0, tau=0.05), []),
+        "uav2": (Scenario(controller="lqr", duration=1.0, payload=4.0, tau=0.10), ["-p", "controller:=lqr"]),
+    }
+    procs, logs = {}, {}
+    for name in NODES:
+        for ns, (sc, law) in vehicles.items():
+            args = [str(LIB / name), "--ros-args", "-r", f"__ns:=/{ns}"]
+            if name in ("position_controller", "attitude_controller"):
+                args += law
+            if name == "plant":
+                args += ["-p", f"payload:={sc.payload}", "-p", f"tau:={sc.tau}"]
+            if name in ("plant", "reference"):
+                args += ["-p", f"duration:={sc.duration}"]
+            if name == "recorder":
+                args += ["-p", f"bag:={tmp_path / ns}"]
+            key = f"{ns}/{name}"
+            logs[key] = tmp_path / f"{ns}_{name}.log"
+            procs[key] = subprocess.Popen(args, stdout=open(logs[key], "w"), stderr=subprocess.STDOUT,
+                                          start_new_session=True)
+    try:
+        for p in procs.values():
+            p.wait(timeout=150)
+    finally:
+        _stop_all(procs)
+    assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in procs}
+    results = {}
+    for ns, (sc, _) in vehicles.items():
+        run = read_run(tmp_path / ns)
+        log = simulate(sc)
+        assert run.plant_status["state"] == "done" and len(run.t) == len(log.t) == 1000
+        assert "/clock" not in run.counts and run.counts[f"/{ns}/odom"] == 1000
+        np.testing.assert_allclose(run.odom, np.array([encode_state(x) for x in log.x]), atol=1e-9, rtol=0)
+        np.testing.assert_allclose(run.u, log.u, atol=1e-9, rtol=0)
+        results[ns] = analyze(tmp_path / ns)["rmse"]
+        assert results[ns] == pytest.approx(log.summary()["rmse"], abs=1e-9)
+    assert results["uav1"] != results["uav2"]

@@ -153,3 +153,44 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain):
+    # set_parameters (non-atomic) calls the node's check once per parameter: each change must
+    # build on the accepted ones before it, or the law would run without the earlier ones.
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from fo_quad_control.ros.position import PositionControllerNode
+    from fo_quad_msgs.reference import RefSample
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    try:
+        node = PositionControllerNode(context=ctx, parameter_overrides=[Parameter("controller", value="lqr")])
+        ref = RefSample((0.0, 4.0, 0.0), (2.0, 0.0, 0.2), (0.0, -1.0, 0.0), (0.0, 0.0, 0.0), 3.14159)
+        x = [0.0] * 12
+        res = node.set_parameters([Parameter("lqr.r", value=5.0), Parameter("lqr.q", value=[500.0, 10.0, 50.0])])
+        assert all(r.successful for r in res)
+        node.apply_pending(0.0, x, ref)
+        assert node.law.cfg.r == 5.0 and tuple(node.law.cfg.q) == (500.0, 10.0, 50.0)
+        assert node.get_parameter("lqr.r").value == 5.0
+        res = node.set_parameters([Parameter("controller", value="fopid"), Parameter("fopid.kp", value=2.0)])
+        assert all(r.successful for r in res)
+        node.apply_pending(0.001, x, ref)
+        assert node.law_name == "fopid" and node.law.cfg.kp == 2.0
+        res = node.set_parameters_atomically([Parameter("controller", value="rbf_adfobc"),
+                                              Parameter("rbf_adfobc.k_pos", value=3.0)])
+        assert res.successful
+        node.apply_pending(0.002, x, ref)
+        assert node.law_name == "rbf_adfobc" and node.law.cfg.k_pos == 3.0 and node.law.cfg.variant == "predictor"
+        # a rejected change in the middle of a non-atomic set leaves the accepted ones in force
+        res = node.set_parameters([Parameter("rbf_adfobc.k_att", value=10.0),
+                                   Parameter("rbf_adfobc.k_pos", value=-1.0)])
+        assert res[0].successful and not res[1].successful and "k_pos" in res[1].reason
+        node.apply_pending(0.003, x, ref)
+        assert node.law.cfg.k_att == 10.0 and node.law.cfg.k_pos == 3.0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -69,9 +69,14 @@ class ControllerNodeMixin(FoQuadNode):
 
     # ---- parameter changes ---------------------------------------------------
     def _on_set(self, params):
-        name = self.law_name
-        gains = {k: dict(v) for k, v in self.gains.items()}
-        extra = dict(self.extra_values())
+        # Start from a change accepted but not yet applied: a non-atomic set_parameters calls
+        # this once per parameter, and each call must build on the ones before it.
+        if self.pending is not None:
+            name, base, base_extra, _ = self.pending
+        else:
+            name, base, base_extra = self.law_name, self.gains, self.extra_values()
+        gains = {k: dict(v) for k, v in base.items()}
+        extra = dict(base_extra)
         touched = set()
         for p in params:
             value = param_value(p.value)
@@ -155,7 +160,7 @@ class ControllerNodeMixin(FoQuadNode):
                 self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))]
         self.watch_subscription("odom", subs[0])
         self.watch_subscription(second_topic, subs[1])
-        self.create_timer(0.02, self._ready_tick)
+        self.wall_timer(0.02, self._ready_tick)
 
     def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
         """One control step with both inputs of stamp ``ns``; the node defines it."""

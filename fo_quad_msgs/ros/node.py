@@ -17,6 +17,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType as T
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
@@ -208,7 +210,15 @@ class FoQuadNode:
         for peer in NODES:
             if peer not in (node_name, "plant"):
                 self.create_subscription(String, f"status/{peer}", self._peer_cb(peer), profile("latched"))
-        self._stop_timer = self.create_timer(0.05, self._check_stop)
+        self._stop_timer = self.wall_timer(0.05, self._check_stop)
+
+    def wall_timer(self, period: float, callback):
+        """A timer on the steady clock: it runs with ``use_sim_time`` too, where a ROS-time
+        timer would wait for a ``/clock`` that only starts once every node is ready.
+        """
+        if not hasattr(self, "_steady_clock"):
+            self._steady_clock = RosClock(clock_type=ClockType.STEADY_TIME)
+        return self.create_timer(period, callback, clock=self._steady_clock)
 
     def _note_plant_state(self, msg) -> None:
         try:

@@ -67,6 +67,8 @@ class PlantNode(FoQuadNode, Node):
         mism = {k: declare(self, f"plant.{k}", getattr(NOMINAL, k), f"true plant {k} (model mismatch)")
                 for k in ("m", "Ix", "Iy", "Iz")}
         self.scenario_json = declare(self, "scenario_json", "", "full scenario (JSON) to record")
+        self.publish_clock = declare(self, "publish_clock", self.get_namespace() == "/",
+                                     "publish the global /clock (default: only a plant in the root namespace)")
         try:
             vals["disturbances"] = tuple(yaml.safe_load(dist) or [])
             vals["plant"] = {k: v for k, v in mism.items() if v != getattr(NOMINAL, k)}
@@ -80,10 +82,11 @@ class PlantNode(FoQuadNode, Node):
         self.every = int(round(self.sc.control_dt / self.sc.dt))
         self.n_steps = int(round(self.sc.duration / self.sc.dt))
         self.setup_common("plant", graph)
-        self.pub_clock = self.create_publisher(Clock, "/clock", profile("clock"))
+        self.pub_clock = self.create_publisher(Clock, "/clock", profile("clock")) if self.publish_clock else None
         self.pub_odom = self.create_publisher(Odometry, "odom", profile("control"))
         self.pub_scn = self.create_publisher(String, "scenario", profile("latched"))
-        self.watch_ready("/clock", self.pub_clock)
+        if self.pub_clock is not None:
+            self.watch_ready("/clock", self.pub_clock)
         self.watch_ready("odom", self.pub_odom)
         self.watch_ready("scenario", self.pub_scn)
         self.thrust: Dict[int, float] = {}
@@ -100,7 +103,7 @@ class PlantNode(FoQuadNode, Node):
         self.control_steps = 0
         self._next_progress = max(1, self.n_steps // 10)
         self.publish_status(state="waiting", steps=0)
-        self.create_timer(0.02, self._tick)
+        self.wall_timer(0.02, self._tick)
         self._realtime_timer = None
         self._held = [self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0]
 
@@ -166,13 +169,14 @@ class PlantNode(FoQuadNode, Node):
         self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
         self._publish_step()
         if self.mode == "realtime":
-            self._realtime_timer = self.create_timer(self.sc.control_dt, self._realtime_step)
+            self._realtime_timer = self.wall_timer(self.sc.control_dt, self._realtime_step)
 
     # ---- stepping -------------------------------------------------------
     def _publish_step(self):
         ns = self.plant.ns
-        ns_to_stamp(ns, self._clock_msg.clock)
-        self.pub_clock.publish(self._clock_msg)
+        if self.pub_clock is not None:
+            ns_to_stamp(ns, self._clock_msg.clock)
+            self.pub_clock.publish(self._clock_msg)
         self.pub_odom.publish(state_to_odometry(self.plant.x, ns, self._odom_msg))
         self.last_publish = time.monotonic()
 

@@ -60,8 +60,13 @@ class RecorderNode(FoQuadNode, Node):
         self.counts = {}
         self.stream = []
         self._have_first_reference = False
+        root = self.get_namespace() == "/"
+        record_clock = declare(self, "record_clock", root,
+                               "record the global /clock (default: only a recorder in the root namespace)")
         for spec in TOPICS:
             if spec.publisher == "recorder" or spec.publisher not in graph:
+                continue
+            if spec.name == "/clock" and not record_clock:
                 continue
             name = self.resolve_topic_name(spec.name)
             conn = self.writer.add_connection(name, spec.type, typestore=ts,
@@ -81,7 +86,7 @@ class RecorderNode(FoQuadNode, Node):
         self.done_at = None
         self.last_rx = time.monotonic()
         self.publish_status(ready=False, bag=os.path.abspath(self.bag))
-        self.create_timer(0.05, self._tick)
+        self.wall_timer(0.05, self._tick)
 
     def _make_cb(self, topic, conn, stamped, diag):
         last = [None]

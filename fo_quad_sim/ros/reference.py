@@ -1,7 +1,7 @@
 """``reference`` node: publishes the trajectory on ``reference`` (MultiDOFJointTrajectory).
 
-In lockstep the node publishes the sample for step ``k + 1`` when ``/clock`` reaches
-step ``k`` (and the sample for step 0 before it reports ready), so the position loop
+In lockstep the node publishes the sample for step ``k + 1`` when the plant's ``odom``
+of step ``k`` arrives (and the sample for step 0 before it reports ready), so the position loop
 already holds its reference when the odometry of a step arrives.  Each message is
 stamped with the time it describes; no sample beyond ``duration`` is sent.
 Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
@@ -17,7 +17,7 @@ from typing import List, Optional
 
 from geometry_msgs.msg import Transform, Twist
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
+from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from fo_quad_msgs.contract import NODES
@@ -56,14 +56,16 @@ class ReferenceNode(FoQuadNode, Node):
         self.setup_common("reference", graph)
         self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("control"))
         self.watch_ready("reference", self.pub)
-        sub = self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
-        self.watch_subscription("/clock", sub)
+        # Step on this vehicle's own plant (its odometry), not on the global /clock, so two
+        # namespaced graphs in one domain never drive each other.
+        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
+        self.watch_subscription("odom", sub)
         self._cls = (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint, Transform, Twist)
         self._msg = MultiDOFJointTrajectory()  # reused: publish() serializes at once
         self.sent_first = False
         self.last_sent = -1
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
-        self.create_timer(0.02, self._tick)
+        self.wall_timer(0.02, self._tick)
 
     def _send(self, ns: int):
         if ns >= self.end_ns or ns <= self.last_sent:
@@ -87,8 +89,8 @@ class ReferenceNode(FoQuadNode, Node):
             self.pub.publish(fill_reference(self.traj(0.0), 0, self._msg, p, tf, tw))
             self._resent = time.monotonic()
 
-    def _on_clock(self, msg):
-        self._send(stamp_to_ns(msg.clock) + self.step_ns)
+    def _on_odom(self, msg):
+        self._send(stamp_to_ns(msg.header.stamp) + self.step_ns)
 
     def on_graph_grew(self, name: str) -> None:
         """A node joined before the start: send the first sample again once it is matched."""
