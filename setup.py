@@ -19,8 +19,9 @@ setup(
         ("lib/" + package_name, sorted(glob("scripts/*"))),
     ],
     python_requires=">=3.10",
-    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "matplotlib",
-                      "dask[distributed]"],
+    # Every entry has its rosdep key in package.xml (test_layers checks the pairing).
+    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "zstandard", "lz4",
+                      "matplotlib", "dask[distributed]"],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",

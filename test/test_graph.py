@@ -75,6 +75,21 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
                                        "geometry_msgs/PoseWithCovariance pose\n")
     assert "MSG: geometry_msgs/Quaternion" in schemas["/odom"]
     assert "geometry_msgs/Wrench wrench" in schemas["/cmd/thrust"]
+    # Bags people can keep: zstd chunks, every CRC written (and right), read back with the mcap
+    # library on its own.
+    from mcap.reader import make_reader
+    from mcap.records import Chunk, DataEnd, Footer
+    from mcap.stream_reader import StreamReader
+
+    with open(bag / "bag.mcap", "rb") as fh:
+        assert sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages()) == meta["message_count"]
+    with open(bag / "bag.mcap", "rb") as fh:
+        recs = list(StreamReader(fh, emit_chunks=True).records)
+    chunks = [r for r in recs if isinstance(r, Chunk)]
+    assert chunks and all(c.compression == "zstd" and c.uncompressed_crc != 0 for c in chunks)
+    assert next(r for r in recs if isinstance(r, DataEnd)).data_section_crc != 0
+    assert next(r for r in recs if isinstance(r, Footer)).summary_crc != 0
+    assert sum(len(c.data) for c in chunks) < 0.5 * sum(c.uncompressed_size for c in chunks)
 
 
 def test_composed_graph_equals_in_process(tmp_path, ros_domain):

@@ -50,3 +50,29 @@ def test_an_import_back_up_breaks_a_contract(tmp_path, module, line, contract):
     broken = out.stdout.split("Broken contracts", 1)[1]
     assert contract in broken
     assert module.replace("/", ".")[:-3] in broken
+
+
+def test_package_xml_lists_every_run_time_dependency():
+    # colcon/rosdep users get their dependencies from package.xml, pip users from setup.py:
+    # the two must name the same things.  A new requirement must be mapped here, too.
+    import ast
+    import re
+    import xml.etree.ElementTree as ET
+
+    keys = {"setuptools": ("python3-setuptools",), "numpy": ("python3-numpy",), "numba": ("python3-numba",),
+            "scipy": ("python3-scipy",), "PyYAML": ("python3-yaml",), "rosbags": ("python3-rosbags-pip",),
+            "mcap": ("python3-mcap-ros2-support-pip",), "zstandard": ("python3-zstandard",),
+            "lz4": ("python3-lz4",), "matplotlib": ("python3-matplotlib",),
+            "dask": ("python3-dask", "python3-distributed")}
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
+    reqs = next(ast.literal_eval(k.value) for k in call.keywords if k.arg == "install_requires")
+    deps = {e.text for e in ET.parse(ROOT / "package.xml").getroot().iter("exec_depend")}
+    for req in reqs:
+        name = re.match(r"[A-Za-z0-9_.-]+", req).group(0)
+        assert name in keys, f"{name}: map it to its rosdep key"
+        for key in keys[name]:
+            assert key in deps, f"package.xml lacks {key} (for {req})"
+    for ros_pkg in ("rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "trajectory_msgs", "rosgraph_msgs",
+                    "rcl_interfaces"):
+        assert ros_pkg in deps

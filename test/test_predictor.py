@@ -239,3 +239,15 @@ def test_shipped_yaml_spells_out_every_parameter_at_its_default():
     shared = {"variant", "tau_hat", "tilt_limit", "estimate_bounds", "theta2_init_scale", "r", "fo_start",
               "fo_n", "fo_wb", "fo_wh", "rbf_nodes", "rbf_lo", "rbf_hi", "rbf_width"}
     assert len(own) >= 20 and own | shared <= set(gains)
+
+
+@pytest.mark.slow
+def test_torque_prediction_holds_a_delay_on_every_channel():
+    # tau = 0.04 s on u1..u4 (not the paper's setting): without predicting over its torque
+    # history the attitude loop diverges, and so does LQR; with tau_hat_torque = tau it flies.
+    base = dict(controller="rbf_adfobc", payload=2.0, tau=0.04, delay_channels=(1, 2, 3, 4))
+    logs = simulate_many([Scenario(**base), Scenario(**base, gains={"tau_hat_torque": 0.04}),
+                          Scenario(**dict(base, controller="lqr"))])
+    without, with_, lqr = (lg.summary() for lg in logs)
+    assert not without["stable"] and not lqr["stable"]
+    assert with_["stable"] and with_["rmse"] < 0.75

@@ -39,7 +39,9 @@ class ControllerNodeMixin(FoQuadNode):
 
     def setup_controller(self, graph, extra_params: Callable[[], None]) -> None:
         """Declare the law parameters, build the active law and install the set-parameters check."""
-        self.law_name = declare(self, "controller", defaults.CONTROLLER, f"law of both loops: {', '.join(available())}")
+        self.law_name = declare(self, "controller", defaults.CONTROLLER,
+                                f"law of this node's loop (set it on both controller nodes to change both): "
+                                f"{', '.join(available())}")
         self.control_dt = declare(self, "control_dt", defaults.CONTROL_DT, "control period [s]")
         self.gains: Dict[str, Dict[str, Any]] = {}
         for name in available():

@@ -31,7 +31,8 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, open_writer, rosbags_qos
+from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag, open_writer,
+                                       rosbags_qos)
 
 __all__ = ["RecorderNode", "main"]
 
@@ -50,6 +51,9 @@ class RecorderNode(FoQuadNode, Node):
         self.bag = declare(self, "bag", default_bag, "output rosbag2 directory (must not exist)")
         graph = declare(self, "graph_nodes", list(NODES), "nodes of the graph")
         self.grace = declare(self, "finish_grace", 5.0, "seconds to wait for in-flight messages at the end")
+        self.compression = declare(self, "compression", "zstd", "MCAP chunk compression: zstd | lz4 | none")
+        if self.compression not in ("zstd", "lz4", "none"):
+            raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
         self.setup_common("recorder", graph)
         if os.path.exists(self.bag):
             raise ConfigError(f"recorder: bag directory {self.bag!r} already exists")
@@ -157,11 +161,17 @@ class RecorderNode(FoQuadNode, Node):
             self.finish(self._stop_code, flush=True)
 
     def close(self):
-        """Finish the bag (metadata.yaml); safe to call twice."""
+        """Finish the bag (metadata.yaml), then compress it with chunk CRCs; safe to call twice."""
         if not self.closed:
             self.closed = True
             self.writer.close()
-            self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages)")
+            if self.compression != "none":
+                try:
+                    finalize_bag(self.bag, self.compression)
+                except Exception as exc:  # the uncompressed bag is complete and stays
+                    self.get_logger().warning(f"bag left uncompressed: {exc!r}")
+            self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages, "
+                                   f"{self.compression} chunks with CRCs)")
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad recorder``."""
     return run_node(RecorderNode, args, name="recorder")
