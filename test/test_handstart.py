@@ -28,11 +28,15 @@ def _start(tmp_path, order, duration=60.0, graph=GRAPH, pause=0.0, law="lqr"):
             args += ["-p", f"duration:={duration}"]
         if name == "recorder":
             args += ["-p", f"bag:={tmp_path / 'bag'}"]
-        logs[name] = tmp_path / f"{name}.log"
-        procs[name] = subprocess.Popen(args, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT,
-                                       start_new_session=True)
+        _launch(procs, logs, name, args, tmp_path / f"{name}.log")
         time.sleep(pause)
     return procs, logs
+
+
+def _launch(procs, logs, key, args, log):
+    """Start one executable with its output in ``log``, as its own session (Ctrl-C goes to it alone)."""
+    logs[key] = log
+    procs[key] = subprocess.Popen(args, stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
 def _wait_running(logs, timeout=60.0):
@@ -167,9 +171,7 @@ def test_use_sim_time_on_every_node(tmp_path, ros_domain):
             args += ["-p", "duration:=1.0"]
         if name == "recorder":
             args += ["-p", f"bag:={tmp_path / 'bag'}"]
-        logs[name] = tmp_path / f"{name}.log"
-        procs[name] = subprocess.Popen(args, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT,
-                                       start_new_session=True)
+        _launch(procs, logs, name, args, tmp_path / f"{name}.log")
     try:
         for p in procs.values():
             p.wait(timeout=120)
@@ -207,10 +209,7 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
                 args += ["-p", f"duration:={sc.duration}"]
             if name == "recorder":
                 args += ["-p", f"bag:={tmp_path / ns}"]
-            key = f"{ns}/{name}"
-            logs[key] = tmp_path / f"{ns}_{name}.log"
-            procs[key] = subprocess.Popen(args, stdout=open(logs[key], "w"), stderr=subprocess.STDOUT,
-                                          start_new_session=True)
+            _launch(procs, logs, f"{ns}/{name}", args, tmp_path / f"{ns}_{name}.log")
     try:
         for p in procs.values():
             p.wait(timeout=150)

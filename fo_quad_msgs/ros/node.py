@@ -141,6 +141,9 @@ FINAL_STATES = ("done", "error", "interrupted")
 #: Seconds a node waits at the end of a run for its subscribers to acknowledge the last
 #: messages (a recorder on a loaded machine can be seconds behind the plant).
 FLUSH_AT_END = 15.0
+#: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
+#: whole graph is to be gone within 2 s of a Ctrl-C.
+FLUSH_AT_STOP = 1.0
 
 
 def take_stop_signals() -> None:
@@ -257,7 +260,7 @@ class FoQuadNode:
         """Stop on a signal: say so on the status topic (the plant ends the run) and finish."""
         self.get_logger().info(f"{signame}: stopping")
         self.publish_status(state="stopped", reason=signame)
-        self.finish(128 + signal.Signals[signame].value, flush=True)
+        self.finish(128 + signal.Signals[signame].value, flush=True, within=FLUSH_AT_STOP)
 
     def watch_ready(self, topic: str, publisher) -> None:
         """Count ``publisher`` among those that must be matched before ready."""
@@ -351,9 +354,8 @@ class FoQuadNode:
         """
         if flush:
             end = time.monotonic() + within
-            pubs = list(getattr(self, "publishers", ()))
-            if self._status_pub not in pubs:
-                pubs.append(self._status_pub)
+            # the status first: it is what the others act on (a final state, "stopped")
+            pubs = [self._status_pub] + [p for p in getattr(self, "publishers", ()) if p is not self._status_pub]
             for pub in pubs:
                 left = end - time.monotonic()
                 if left <= 0:

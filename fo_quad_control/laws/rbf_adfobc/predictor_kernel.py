@@ -83,6 +83,24 @@ def _features(S, x, centers, w2, j, nodes):
 _features_c = jit(_features)
 
 
+def _learn(W, S, a, j, x, res, update, centers, w2, nodes, rate, radius):
+    """One step of network ``a`` of run ``j``: features of ``x``, the weights moved along
+    ``rate * S * res`` and projected onto the ball (when ``update``); returns ``W^T S``.
+    """
+    _features_c(S, x, centers, w2, j, nodes)
+    if update:
+        for q in range(nodes + 1):
+            W[a, q, j] = W[a, q, j] + rate * S[q] * res
+        _project_ball_c(W, a, j, nodes + 1, radius)
+    f = 0.0
+    for q in range(nodes + 1):
+        f += W[a, q, j] * S[q]
+    return f
+
+
+_learn_c = jit(_learn)
+
+
 def _window(P1, P2, k, n, L, j, c):
     """Sum over the commands ``k-n .. k-1`` of channel ``c``: ``(sum u, sum u (k - 1/2 - i))``."""
     if n <= 0:
@@ -165,19 +183,11 @@ def position_python(c, st, W, centers, w2, fo, cand, U, P1, P2, inp, out, S):  #
             else:
                 st[12 + a, j] = v
             res = v - st[12 + a, j]
-            _features_c(S, v, centers, w2, j, nodes)
-            if k > 0:
-                for q in range(nodes + 1):
-                    W[a, q, j] = W[a, q, j] + T * gw * S[q] * res
-                _project_ball_c(W, a, j, nodes + 1, rw)
-                if a < 2 and st[34, j] != 0.0:
-                    # horizontal only (there the thrust changes sign, a bias cannot stand in for
-                    # the mass), and only while the delay estimate agrees with the best delay model
-                    rho = rho + T * gm * st[24 + a, j] * u_app / m * res
-            f = 0.0
-            for q in range(nodes + 1):
-                f += W[a, q, j] * S[q]
-            st[30 + a, j] = f
+            st[30 + a, j] = _learn_c(W, S, a, j, v, res, k > 0, centers, w2, nodes, T * gw, rw)
+            if k > 0 and a < 2 and st[34, j] != 0.0:
+                # horizontal only (there the thrust changes sign, a bias cannot stand in for
+                # the mass), and only while the delay estimate agrees with the best delay model
+                rho = rho + T * gm * st[24 + a, j] * u_app / m * res
         if rho < rlo:
             rho = rlo
         if rho > rhi:
@@ -351,21 +361,15 @@ def attitude_python(c, st, W, centers, w2, U, P1, P2, inp, out, S):  # noqa: C90
             else:
                 st[15 + a, j] = rate
             res = rate - st[15 + a, j]
-            _features_c(S, rate, centers, w2, j, nodes)
+            f = _learn_c(W, S, a, j, rate, res, k > 0, centers, w2, nodes, T * gw, rw)
+            st[28 + a, j] = f
             if k > 0:
-                for q in range(nodes + 1):
-                    W[a, q, j] = W[a, q, j] + T * gw * S[q] * res
-                _project_ball_c(W, a, j, nodes + 1, rw)
                 rho = rho + T * gi * tq / inertia * res
                 if rho < rlo:
                     rho = rlo
                 if rho > rhi:
                     rho = rhi
                 st[18 + a, j] = rho
-            f = 0.0
-            for q in range(nodes + 1):
-                f += W[a, q, j] * S[q]
-            st[28 + a, j] = f
             # --- setpoint filter (starts at the measured attitude; the yaw has its own bandwidth)
             if k == 0:
                 st[0 + a, j] = ang
