@@ -200,20 +200,6 @@ class PredictorPositionBatch:
         """The last step's diagnostics of one run by name."""
         return {n: float(self.out[i, run]) for i, n in enumerate(K.PO_ROWS) if i >= 3}
 
-    @staticmethod
-    def smoke() -> None:
-        """One step of a default run (compiles the kernels)."""
-        from fo_quad_control.params import NOMINAL
-        from fo_quad_msgs.reference import RefSample
-
-        cfg = RBFADFOBCConfig()
-        b = PredictorPositionBatch([cfg], NOMINAL, 1e-3)
-        z = (0.0, 0.0, 0.0)
-        b.virtual(0.0, [0.0] * 12, RefSample(z, z, z, z, math.pi))
-        b.commit(NOMINAL.m * NOMINAL.g)
-        a = PredictorAttitudeBatch([cfg], NOMINAL, 1e-3)
-        a.step(0.0, [0.0] * 12, (0.0, 0.0, 0.0))
-
 
 class PredictorAttitudeBatch:
     """Attitude loop of many runs: ``step`` returns (u2, u3, u4) arrays."""
