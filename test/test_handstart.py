@@ -166,7 +166,8 @@ def test_use_sim_time_on_every_node(tmp_path, ros_domain):
     # timers are on the steady clock, the run's time comes from the message stamps.
     procs, logs = {}, {}
     for name in NODES:
-        args = [str(LIB / name), "--ros-args", "-p", "use_sim_time:=true"]
+        # every node names the five (started at once, a recorder not yet heard of would join late)
+        args = [str(LIB / name), "--ros-args", "-p", "use_sim_time:=true", "-p", GRAPH]
         if name in ("plant", "reference"):
             args += ["-p", "duration:=1.0"]
         if name == "recorder":
