@@ -10,7 +10,9 @@ Two loops form the cascade of the paper (Section 3 and Section 6):
 Both are stepped once per control period ``dt`` with the sampled state (a sequence
 of 12 floats in the paper's ordering, see :mod:`fo_quad_control.params`).  ``reset()``
 returns a controller to its initial condition.  ``internals()`` returns a flat
-``dict[str, float]`` of whatever the law wants to expose for plotting.
+``dict[str, float]`` of whatever the law wants to expose for plotting; every name a
+loop can ever return is listed in its spec's ``diagnostics`` so a node publishes one fixed
+layout (:func:`diagnostics_layout`) whatever law runs and whatever it is swapped to.
 
 Controllers are registered by name (``lqr``, ``fopid``, ``rbf_adfobc``) so a node
 or the CLI builds one from a string with :func:`make_controllers`.
@@ -23,8 +25,15 @@ from typing import Any, Callable, Dict, Mapping, NamedTuple, Protocol, Sequence,
 
 __all__ = [
     "PositionCommand", "AttitudeSetpoint", "PositionController", "AttitudeController",
-    "ControllerSpec", "register", "available", "make_controllers", "REGISTRY",
+    "ControllerSpec", "register", "available", "make_controllers", "REGISTRY", "diagnostics_layout",
+    "CASCADE_DIAGNOSTICS", "LOOPS",
 ]
+
+#: What :meth:`CascadePosition.internals <fo_quad_control.laws.cascade.CascadePosition.internals>`
+#: returns for every position loop.
+CASCADE_DIAGNOSTICS = ("ux", "uy", "uz", "clipped", "clip_count")
+#: The two loops, in the order of ``ControllerSpec.diagnostics``.
+LOOPS = ("position", "attitude")
 
 
 class AttitudeSetpoint(NamedTuple):
@@ -92,6 +101,9 @@ class ControllerSpec:
     position: Callable[..., PositionController]
     attitude: Callable[..., AttitudeController]
     description: str = ""
+    #: Every name ``internals()`` of the position and of the attitude loop can return,
+    #: over all of the law's configurations.
+    diagnostics: Tuple[Tuple[str, ...], Tuple[str, ...]] = ((), ())
 
     def takes_beta(self) -> bool:
         """Whether the law has a fractional order ``beta`` (the scenario's ``beta`` then reaches it)."""
@@ -128,6 +140,23 @@ def available() -> list:
     """Names of every registered controller."""
     _ensure_loaded()
     return sorted(REGISTRY)
+
+
+def diagnostics_layout(loop: str) -> Tuple[str, ...]:
+    """The fixed labels of a loop's diagnostics message, sorted.
+
+    ``t`` (the step's time [s]), ``law`` (index of the running law in :func:`available`,
+    sorted names), one ``active.<law>`` column per law (1 for the running one, else 0),
+    ``swap`` (how many run-time swaps of law or gains the loop has applied: each value is one
+    segment of the run) and every name any registered law's loop can return; a name the
+    running law does not return is NaN.  The same for the whole run, so a recorded stream
+    has one layout.
+    """
+    i = LOOPS.index(loop)
+    names = {"t", "law", "swap"} | {f"active.{n}" for n in available()}
+    for spec in REGISTRY.values():
+        names.update(spec.diagnostics[i])
+    return tuple(sorted(names))
 
 
 def get_spec(name: str) -> ControllerSpec:

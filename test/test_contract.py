@@ -77,3 +77,57 @@ def test_lqr_prime_is_bumpless():
     sp = AttitudeSetpoint(0.1, -0.1, math.pi)
     att.prime(1.0, x, sp, (0.2, -0.3, 0.4))
     assert att.step(1.0, x, sp) == pytest.approx((0.2, -0.3, 0.4), abs=1e-12)
+
+
+@pytest.mark.parametrize("name, overrides", [("lqr", {}), ("fopid", {}), ("rbf_adfobc", {"variant": "paper"}),
+                                             ("rbf_adfobc", {"variant": "stable"}),
+                                             ("rbf_adfobc", {"variant": "predictor"})])
+def test_every_internal_signal_is_in_the_fixed_diagnostics_layout(name, overrides):
+    # The nodes publish one layout per loop for a whole run, swaps included: every name a
+    # law's internals() returns after a step must be in it (and in the law's own spec).
+    from fo_quad_control.contract import REGISTRY, AttitudeSetpoint, diagnostics_layout, make_controllers
+    from fo_quad_control.ops.inversion import InversionConfig
+    from fo_quad_control.params import NOMINAL
+    from fo_quad_msgs.reference import RefSample
+
+    pos, att = make_controllers(name, params=NOMINAL, dt=0.001, inversion=InversionConfig(), overrides=overrides)
+    pos.reset()
+    att.reset()
+    x = [0.1, 0.0, -0.2, 0.0, 0.3, 0.0, 0.01, 0.0, -0.02, 0.0, 0.05, 0.0]
+    ref = RefSample(pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0),
+                    yaw=0.0, yaw_rate=0.0)
+    for k in range(3):
+        pos.step(k * 0.001, x, ref)
+        att.step(k * 0.001, x, AttitudeSetpoint(0.01, -0.01, 0.0))
+    spec = REGISTRY[name]
+    got_pos, got_att = set(pos.internals()), set(att.internals())
+    assert got_pos and got_att
+    assert got_pos <= set(spec.diagnostics[0]) and got_att <= set(spec.diagnostics[1])
+    assert got_pos <= set(diagnostics_layout("position")) and got_att <= set(diagnostics_layout("attitude"))
+    for loop in ("position", "attitude"):
+        lay = diagnostics_layout(loop)
+        assert list(lay) == sorted(lay) and {"t", "law", "swap", "active.lqr", "active.fopid"} <= set(lay)
+
+
+def test_each_law_spec_lists_only_signals_some_configuration_returns():
+    # The layout holds no dead column: the union over the variants equals the spec's list.
+    from fo_quad_control.contract import REGISTRY, AttitudeSetpoint, make_controllers
+    from fo_quad_control.ops.inversion import InversionConfig
+    from fo_quad_control.params import NOMINAL
+    from fo_quad_msgs.reference import RefSample
+
+    ref = RefSample(pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0),
+                    yaw=0.0, yaw_rate=0.0)
+    for name, variants in (("lqr", [{}]), ("fopid", [{}]),
+                           ("rbf_adfobc", [{"variant": v} for v in ("paper", "stable", "predictor")])):
+        seen = [set(), set()]
+        for ov in variants:
+            pos, att = make_controllers(name, params=NOMINAL, dt=0.001, inversion=InversionConfig(), overrides=ov)
+            pos.reset()
+            att.reset()
+            pos.step(0.0, [0.0] * 12, ref)
+            att.step(0.0, [0.0] * 12, AttitudeSetpoint(0.0, 0.0, 0.0))
+            seen[0] |= set(pos.internals())
+            seen[1] |= set(att.internals())
+        assert seen[0] == set(REGISTRY[name].diagnostics[0]), name
+        assert seen[1] == set(REGISTRY[name].diagnostics[1]), name

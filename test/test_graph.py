@@ -140,21 +140,52 @@ def _set(node, ex, target, name, value):
     return res
 
 
+def _run_in_thread(sc, bag, domain, logs):
+    """run_graph in a thread; the box gets its result, or the exception it raised."""
+    box = {}
+
+    def target():
+        try:
+            box["res"] = run_graph(sc, bag=str(bag), domain=domain, log_dir=str(logs))
+        except BaseException as exc:  # reported by the test, not lost in the thread
+            box["exc"] = exc
+
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    return th, box
+
+
+def _graph_result(th, box, logs, wait=300.0):
+    th.join(timeout=wait)
+    tails = "\n".join(f"--- {f.name}\n" + "\n".join(f.read_text(errors="replace").splitlines()[-8:])
+                      for f in sorted(Path(logs).glob("*.log")))
+    assert not th.is_alive(), f"the graph was still running after {wait:g} s; node logs:\n{tails}"
+    if "exc" in box:
+        raise box["exc"]
+    assert box["res"].ok, f"{box['res'].error}\n{tails}"
+    return box["res"]
+
+
 def test_controller_swap_on_running_graph(tmp_path, ros_domain):
+    """Swaps three ways (each node on its own, both at one swap_at with ros2-param-style sets,
+    ``fo-quad swap`` with a gain), every one in the bag as segments with one fixed layout.
+    """
+    from nav_msgs.msg import Odometry
     from std_msgs.msg import String
 
+    from fo_quad_control.contract import diagnostics_layout
     from fo_quad_msgs.ros.qos import profile
 
-    sc = Scenario(controller="lqr", duration=10.0, tau=0.0, payload=0.0)
-    bag = tmp_path / "bag"
-    box = {}
-    th = threading.Thread(target=lambda: box.setdefault("res", run_graph(sc, bag=str(bag), domain=ros_domain)))
-    th.start()
+    sc = Scenario(controller="lqr", duration=20.0, tau=0.0, payload=0.0)
+    bag, logs = tmp_path / "bag", tmp_path / "logs"
+    th, box = _run_in_thread(sc, bag, ros_domain, logs)
     rclpy, ctx, node, ex = _ros_client(ros_domain)
     try:
-        state = {}
+        state, clock = {}, {"t": 0.0}
         node.create_subscription(String, "status/plant", lambda m: state.update(json.loads(m.data)),
                                  profile("latched"))
+        node.create_subscription(Odometry, "odom", lambda m: clock.update(
+            t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), profile("control"))
         t_end = time.monotonic() + 60
         while state.get("state") != "running" and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.1)
@@ -168,22 +199,67 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         assert not bad.successful and "lqr.r must be > 0" in bad.reason      # the spec's own check
         bad = _set(node, ex, "attitude_controller", "lqr.q", [1000.0, -20.0, 100.0])
         assert not bad.successful and "lqr.q[1] must be > 0" in bad.reason   # law's own check
+        bad = _set(node, ex, "attitude_controller", "swap_at", float("nan"))
+        assert not bad.successful and "swap_at must be a finite time" in bad.reason
+        # 1. each node on its own: each loop swaps at the next step of its own
         for target in ("position_controller", "attitude_controller"):
             ok = _set(node, ex, target, "controller", "fopid")
             assert ok.successful, ok.reason
+        # 2. both loops at one step the ros2 param way: swap_at on both, then the law on both
+        for _ in range(5):
+            ex.spin_once(timeout_sec=0.05)
+        t_both = round(clock["t"] + 1.0, 3)
+        for name, value in (("swap_at", t_both), ("controller", "lqr")):
+            for target in ("position_controller", "attitude_controller"):
+                ok = _set(node, ex, target, name, value)
+                assert ok.successful, ok.reason
+        t_end = time.monotonic() + 30
+        while clock["t"] < t_both + 0.1 and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        th.join(timeout=120)
-    res = box["res"]
-    assert res.ok, res.error
+    # 3. fo-quad swap: both loops, a gain with it, one command
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    out = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5", "--json"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    swapped = json.loads(out.stdout)
+    assert swapped["applied"]["position_controller"] == swapped["applied"]["attitude_controller"]
+    assert swapped["applied"]["position_controller"] >= swapped["at"] - 1e-9
+    _graph_result(th, box, logs)
+
+    # Every diagnostics message of a loop has the loop's one fixed layout.
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        for loop in ("position", "attitude"):
+            conns = [c for c in reader.connections if c.topic == f"/diagnostics/{loop}"]
+            layouts = {tuple(d.label for d in reader.deserialize(raw, c.msgtype).layout.dim)
+                       for c, _, raw in reader.messages(connections=conns)}
+            assert layouts == {diagnostics_layout(loop)}, loop
     run = read_run(bag)
     for loop in ("position", "attitude"):
         law = run.diagnostics[loop]["law"]
-        # Registered names sorted: fopid = 0, lqr = 1.  LQR first, then FOPID, one switch.
-        assert law[0] == 1.0 and law[-1] == 0.0
-        assert np.count_nonzero(np.diff(law)) == 1
-    assert analyze(bag)["stable"]
+        # Registered names sorted: fopid = 0, lqr = 1.  LQR, FOPID, LQR (twice: new gains).
+        assert law[0] == 1.0 and law[-1] == 1.0
+        assert np.count_nonzero(np.diff(law)) == 2
+        assert np.isnan(run.diagnostics[loop]["x.z1" if loop == "position" else "roll.z1"]).all()
+    res = analyze(bag)
+    assert res["stable"]
+    assert res["controller"] == "lqr -> fopid -> lqr"
+    segs = {loop: [s for s in res["segments"] if s["loop"] == loop] for loop in ("position", "attitude")}
+    for loop, ss in segs.items():
+        assert [s["law"] for s in ss] == ["lqr", "fopid", "lqr", "lqr"], loop
+        assert ss[0]["t_start"] == 0.0 and ss[-1]["t_end"] == pytest.approx(sc.duration - 0.001)
+        assert sum(s["steps"] for s in ss) == len(run.t)
+        # gains of each segment: the defaults, then r = 5 from fo-quad swap
+        assert ss[2]["gains"]["r"] == 3.0 and ss[3]["gains"]["r"] == 5.0
+        assert all(s["rmse"] is not None and s["rmse"] > 0 for s in ss)
+    # swaps 2 and 3 happen at one step in both loops, at the first step at or after swap_at
+    for k in (2, 3):
+        assert segs["position"][k]["t_start"] == segs["attitude"][k]["t_start"]
+    assert segs["position"][2]["t_start"] == pytest.approx(t_both, abs=1e-9)
+    assert segs["position"][3]["t_start"] == pytest.approx(swapped["applied"]["position_controller"], abs=1e-9)
 
 
 def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):

@@ -228,3 +228,25 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
         results[ns] = analyze(tmp_path / ns)["rmse"]
         assert results[ns] == pytest.approx(log.summary()["rmse"], abs=1e-9)
     assert results["uav1"] != results["uav2"]
+
+
+def test_a_killed_plant_ends_the_hand_started_graph_and_the_bag_is_closed(tmp_path, ros_domain):
+    # SIGKILL: the plant says nothing.  The recorder sees it leave the graph, closes the bag
+    # after finish_grace (5 s) of silence and exits 1; the other nodes leave too.
+    procs, logs = _start(tmp_path, NODES)
+    try:
+        _wait_running(logs)
+        procs["plant"].kill()
+        t0 = time.monotonic()
+        for p in procs.values():
+            p.wait(timeout=max(0.1, t0 + 40.0 - time.monotonic()))
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes["plant"] == -signal.SIGKILL
+    assert codes["recorder"] == 1, codes
+    assert "the plant left the graph without a final status" in logs["recorder"].read_text()
+    assert (tmp_path / "bag" / "metadata.yaml").exists()
+    out = analyze(tmp_path / "bag")
+    assert out["steps"] > 100 and out["interrupted"] is True and out["rmse"] is not None
+    assert out["cause"].startswith("interrupted at t = ") and "without a final status" in out["cause"]

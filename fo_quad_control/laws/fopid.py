@@ -22,7 +22,7 @@ from typing import Dict, Sequence, Tuple
 import numpy as np
 
 from fo_quad_control.config import ConfigError, from_mapping
-from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
+from fo_quad_control.contract import CASCADE_DIAGNOSTICS, AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
 from fo_quad_control.ops.fractional import Oustaloup
 from fo_quad_msgs.params import check_fields, param
@@ -169,4 +169,5 @@ class FOPIDAttitude:
 
 
 register(ControllerSpec("fopid", FOPIDConfig, FOPIDPosition, FOPIDAttitude,
-                        "fractional-order PID per channel, PSO gains of Section 6"))
+                        "fractional-order PID per channel, PSO gains of Section 6",
+                        (CASCADE_DIAGNOSTICS, ("e_phi", "e_theta", "e_psi"))))

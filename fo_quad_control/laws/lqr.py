@@ -25,7 +25,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from fo_quad_control.config import ConfigError, check_positive, from_mapping
-from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
+from fo_quad_control.contract import CASCADE_DIAGNOSTICS, AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
 from fo_quad_msgs.params import check_fields, param
 
@@ -176,4 +176,5 @@ class LQRAttitude:
 
 
 register(ControllerSpec("lqr", LQRConfig, LQRPosition, LQRAttitude,
-                        "LQR with integral action per channel (Table 18)"))
+                        "LQR with integral action per channel (Table 18)",
+                        (CASCADE_DIAGNOSTICS, ("e_phi", "e_theta", "e_psi"))))

@@ -4,9 +4,13 @@ as parameters, validation, and run-time swaps.
 Every registered law's config fields are declared as ``<law>.<field>`` parameters
 (e.g. ``lqr.q``, ``fopid.kp``).  Setting ``controller`` or a gain builds the new law
 first; if that fails the set is rejected with the reason and the running law keeps
-going.  An accepted change takes effect at the next control step: the new law is
-reset and, where it supports it (``prime``), initialized so its first output equals
-the last output of the law it replaces (bumpless transfer).
+going.  An accepted change takes effect at the first control step with ``t >= swap_at``
+(the ``swap_at`` parameter, simulated seconds; 0 or a time already past: the next step).
+The same ``swap_at`` on both controller nodes swaps both loops at the same step
+(``fo-quad swap`` does that in one command).  The new law is reset and, where it supports
+it (``prime``), initialized so its first output equals the last output of the law it
+replaces (bumpless transfer).  A change that leaves law and gains as they are (``swap_at``
+alone, say) is no swap: nothing is reset.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 
 from fo_quad_control import defaults
-from fo_quad_control.contract import REGISTRY, available, get_spec
+from fo_quad_control.contract import REGISTRY, available, diagnostics_layout, get_spec
 from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
@@ -43,6 +47,10 @@ class ControllerNodeMixin(FoQuadNode):
                                 f"law of this node's loop (set it on both controller nodes to change both): "
                                 f"{', '.join(available())}")
         self.control_dt = declare(self, "control_dt", defaults.CONTROL_DT, "control period [s]")
+        self.swap_at = declare(self, "swap_at", 0.0,
+                               "simulated time [s] from which an accepted change of law or gains applies "
+                               "(0 or past: the next step); the same value on both controller nodes swaps "
+                               "both loops at one step")
         self.gains: Dict[str, Dict[str, Any]] = {}
         for name in available():
             # beta is one parameter of the node ("beta"), not a gain of each law that has one.
@@ -58,6 +66,10 @@ class ControllerNodeMixin(FoQuadNode):
         self.last_output: Optional[tuple] = None
         self.steps = 0
         self.swaps = 0
+        self.since = 0.0          # when the running law (and its gains) took over [s]
+        self._laws = available()
+        self._layout = diagnostics_layout(self.loop.split("_", 1)[0])
+        self._unknown_diag: set = set()
         self.add_on_set_parameters_callback(self._on_set)
 
     def law_overrides(self, name: str, gains: Dict[str, Any], beta: Any) -> Dict[str, Any]:
@@ -67,16 +79,18 @@ class ControllerNodeMixin(FoQuadNode):
 
     def status_fields(self) -> Dict[str, Any]:
         """What the node's status topic says about its law."""
-        return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps}
+        return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps,
+                "since": self.since, "laws": self._laws,
+                "pending": None if self.pending is None else {"controller": self.pending[0], "at": self.pending[4]}}
 
     # ---- parameter changes ---------------------------------------------------
     def _on_set(self, params):
         # Start from a change accepted but not yet applied: a non-atomic set_parameters calls
         # this once per parameter, and each call must build on the ones before it.
         if self.pending is not None:
-            name, base, base_extra, _ = self.pending
+            name, base, base_extra, _, at = self.pending
         else:
-            name, base, base_extra = self.law_name, self.gains, self.extra_values()
+            name, base, base_extra, at = self.law_name, self.gains, self.extra_values(), self.swap_at
         gains = {k: dict(v) for k, v in base.items()}
         extra = dict(base_extra)
         touched = set()
@@ -90,6 +104,11 @@ class ControllerNodeMixin(FoQuadNode):
                 touched.add(law)
             elif p.name in extra:
                 extra[p.name] = value
+            elif p.name == "swap_at":
+                if not (isinstance(value, float) and math.isfinite(value)):
+                    return SetParametersResult(successful=False, reason=f"swap_at must be a finite time [s], "
+                                                                        f"got {value!r}")
+                at = value
             elif p.name in ("control_dt", "graph_nodes", "use_sim_time"):
                 if p.name == "use_sim_time":
                     continue
@@ -103,15 +122,22 @@ class ControllerNodeMixin(FoQuadNode):
         except ValueError as exc:
             self.get_logger().warning(f"rejected parameter change: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        self.pending = (name, gains, extra, new)
+        self.pending = (name, gains, extra, new, at)
+        self.swap_at = at
+        self.publish_status(**self.status_fields())
         return SetParametersResult(successful=True)
 
     def apply_pending(self, t: float, x, target) -> None:
-        """Swap in an accepted law before computing step ``t``."""
+        """Swap in an accepted law before computing step ``t`` (once ``t`` reaches ``swap_at``)."""
         if self.pending is None:
             return
-        name, gains, extra, new = self.pending
+        name, gains, extra, new, at = self.pending
+        if t < at - 1e-9:
+            return
         self.pending = None
+        if name == self.law_name and gains == self.gains and extra == self.extra_values():
+            self.publish_status(**self.status_fields())
+            return   # nothing changed (swap_at alone): the running law goes on untouched
         new.reset()
         if self.last_output is not None and hasattr(new, "prime"):
             new.prime(t, x, target, self.last_output)
@@ -119,6 +145,7 @@ class ControllerNodeMixin(FoQuadNode):
         self.law, self.law_name, self.gains = new, name, gains
         self.set_extra_values(extra)
         self.swaps += 1
+        self.since = t
         self.get_logger().info(f"controller {old} -> {name} at t={t:.6g} s")
         self.publish_status(**self.status_fields())
 
@@ -177,10 +204,23 @@ class ControllerNodeMixin(FoQuadNode):
             self.publish_status(ready=True)
 
     def diagnostics(self, t: float) -> Dict[str, float]:
-        """The law's internals plus the step time and the active law's index."""
-        diag = dict(self.law.internals())
+        """The loop's diagnostics in its fixed layout (:func:`diagnostics_layout`): the law's
+        internals (NaN where the running law has no such signal), the step time, the running
+        law (``law`` index, ``active.<law>`` flags) and ``swap``, the number of swaps so far
+        (a new value starts a new segment: new law or new gains).
+        """
+        diag = dict.fromkeys(self._layout, math.nan)
+        for k, v in self.law.internals().items():
+            if k in diag:
+                diag[k] = v
+            elif k not in self._unknown_diag:   # a law whose spec does not list a signal
+                self._unknown_diag.add(k)
+                self.get_logger().warning(f"diagnostic {k!r} of {self.law_name} is not in the layout: dropped")
         diag["t"] = t
-        diag["law"] = float(sorted(self.gains).index(self.law_name))
+        diag["law"] = float(self._laws.index(self.law_name))
+        for n in self._laws:
+            diag[f"active.{n}"] = 1.0 if n == self.law_name else 0.0
+        diag["swap"] = float(self.swaps)
         return diag
 
 

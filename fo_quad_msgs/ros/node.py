@@ -141,6 +141,9 @@ FINAL_STATES = ("done", "error", "interrupted")
 #: Seconds a node waits at the end of a run for its subscribers to acknowledge the last
 #: messages (a recorder on a loaded machine can be seconds behind the plant).
 FLUSH_AT_END = 15.0
+#: Seconds without a plant on the graph, mid-run and with no final status heard, after which
+#: a node gives up (the plant was killed, or its last word was lost).
+PLANT_LOST_S = 5.0
 #: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
 #: whole graph is to be gone within 2 s of a Ctrl-C.
 FLUSH_AT_STOP = 1.0
@@ -207,6 +210,8 @@ class FoQuadNode:
         self._by_name = BY_NAME
         self._t_setup = time.monotonic()
         self._plant_state: Optional[str] = None
+        self._plant_seen_at = time.monotonic()
+        self._plant_check_at = 0.0
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
             self._startup_timeout = declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
             self.create_subscription(String, "status/plant", self._note_plant_state, profile("latched"))
@@ -244,6 +249,10 @@ class FoQuadNode:
         if sig is not None:
             self.on_stop(signal.Signals(sig).name)
             return
+        if self.run_started() and self._plant_state not in FINAL_STATES and hasattr(self, "_startup_timeout"):
+            self._watch_plant()
+            if self.finished:
+                return
         if (self._plant_state is None or self._plant_state == "waiting") and hasattr(self, "_startup_timeout") \
                 and time.monotonic() - self._t_setup > self._startup_timeout:
             waiting = self.unmatched()
@@ -255,6 +264,27 @@ class FoQuadNode:
             self.get_logger().error(reason)
             self.publish_status(state="error", error=reason)
             self.finish(1, flush=True)
+
+    def _watch_plant(self) -> None:
+        now = time.monotonic()
+        if now - self._plant_check_at < 0.25:
+            return
+        self._plant_check_at = now
+        if self.count_publishers(self.resolve_topic_name("status/plant")) > 0:
+            self._plant_seen_at = now
+        elif now - self._plant_seen_at > self.plant_lost_after():
+            self.on_plant_lost()
+
+    def plant_lost_after(self) -> float:
+        """Seconds without a plant mid-run before :meth:`on_plant_lost` (default :data:`PLANT_LOST_S`)."""
+        return PLANT_LOST_S
+
+    def on_plant_lost(self) -> None:
+        """Hook: the plant left mid-run without a final status; by default the node leaves (exit 1)."""
+        reason = "the plant left the graph without a final status (killed?)"
+        self.get_logger().error(reason)
+        self.publish_status(state="error", error=reason)
+        self.finish(1, flush=True, within=FLUSH_AT_STOP)
 
     def on_stop(self, signame: str) -> None:
         """Stop on a signal: say so on the status topic (the plant ends the run) and finish."""

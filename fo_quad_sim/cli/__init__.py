@@ -15,7 +15,7 @@ from fo_quad_msgs.errors import FoQuadError
 from fo_quad_sim.cli.bench import cmd_bench
 from fo_quad_sim.cli.common import sigterm_as_interrupt
 from fo_quad_sim.cli.graph import cmd_bench_graph, cmd_run, cmd_soak
-from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay
+from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay, cmd_swap
 from fo_quad_sim.cli.sim import cmd_controllers, cmd_sim
 from fo_quad_sim.cli.study import cmd_margin, cmd_paper
 
@@ -70,6 +70,15 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--loop", action="store_true", help="start over at the end")
     rp.add_argument("--wait-for-subscribers", type=int, default=0, dest="wait_subscribers",
                     help="wait until every topic has this many subscribers before starting")
+    sw = sub.add_parser("swap", help="swap the law (and gains) of both loops of a running graph at one step")
+    sw.add_argument("law", metavar="LAW", help="lqr | fopid | rbf_adfobc")
+    sw.add_argument("--set", nargs="+", default=[], metavar="LAW.FIELD=VALUE", dest="sets",
+                    help="gains to set with it, e.g. lqr.r=5 'lqr.q=[1000, 20, 100]'")
+    sw.add_argument("--at", type=float, default=None, help="simulated time [s] of the swap (default: now + lead)")
+    sw.add_argument("--lead", type=float, default=0.5, help="seconds of simulated time ahead of the graph")
+    sw.add_argument("--namespace", default="", help="the graph's namespace (e.g. /uav1)")
+    sw.add_argument("--timeout", type=float, default=20.0, help="seconds to find the nodes and see the swap")
+    sw.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="per-step cost of each controller and in-process speed (benchmark)")
     b.add_argument("--steps", type=int, default=2000, help="control steps timed per controller")
     b.add_argument("--no-graph", action="store_true", help="skip (d), the node graph's real-time factor")
@@ -114,11 +123,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``fo-quad``."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command in ("run", "soak", "replay", "paper", "bench-graph"):
+    if args.command in ("run", "soak", "replay", "paper", "bench-graph", "swap"):
         sigterm_as_interrupt()
     commands = {"sim": cmd_sim, "run": cmd_run, "bench-graph": cmd_bench_graph, "bench": cmd_bench,
                 "soak": cmd_soak, "paper": cmd_paper, "margin": cmd_margin, "analyze": cmd_analyze,
-                "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers}
+                "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers, "swap": cmd_swap}
     try:
         if args.command in commands:
             return commands[args.command](args)

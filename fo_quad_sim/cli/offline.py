@@ -1,4 +1,4 @@
-"""``fo-quad analyze``, ``export`` and ``replay``: recorded bags."""
+"""``fo-quad analyze``, ``export`` and ``replay``: recorded bags; ``swap``: a running graph."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """``fo-quad analyze``: table of metrics, optional CSV and figures."""
     import csv
 
-    from fo_quad_sim.offline.analysis import analyze, format_table, read_run
+    from fo_quad_sim.offline.analysis import analyze, format_segments, format_table, read_run
 
     window = parse_window(args.window)
     rows = [analyze(b, window) for b in args.bags]
@@ -44,6 +44,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(json.dumps(rows[0] if len(rows) == 1 else rows))
     else:
         print(format_table(rows))
+        segs = format_segments(rows)
+        if segs:
+            print("\nrun-time swaps (segments):\n" + segs)
     return 0
 
 
@@ -63,4 +66,49 @@ def cmd_replay(args: argparse.Namespace) -> int:
     n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
                wait_subscribers=args.wait_subscribers, log=lambda m: print(m, file=sys.stderr))
     print(f"replayed {n} messages from {args.bag}", file=sys.stderr)
+    return 0
+
+
+def _as_declared(key: str, value):
+    """A gain's value in the type the nodes declare it with (``5`` for a double is 5.0)."""
+    from dataclasses import MISSING, fields
+
+    from fo_quad_control.contract import get_spec
+
+    law, name = key.split(".", 1)
+    f = next((f for f in fields(get_spec(law).config_type) if f.name == name), None)
+    if f is None:
+        return value   # the node rejects it, naming it
+    default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, (list, tuple)) and default and isinstance(default[0], float) and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
+def cmd_swap(args: argparse.Namespace) -> int:
+    """``fo-quad swap``: both loops of a running graph to another law at one step."""
+    import yaml
+
+    from fo_quad_control.contract import available
+    from fo_quad_msgs.errors import ConfigError
+
+    if args.law not in available():
+        raise ConfigError(f"LAW must be one of {available()}, got {args.law!r}")
+    gains = {}
+    for item in args.sets:
+        key, sep, text = item.partition("=")
+        if not sep or "." not in key or key.split(".", 1)[0] not in available():
+            raise ConfigError(f"--set takes LAW.FIELD=VALUE with LAW one of {available()}, got {item!r}")
+        gains[key] = _as_declared(key, yaml.safe_load(text))
+    from fo_quad_sim.ros.swap import swap_both
+
+    res = swap_both(args.law, gains, at=args.at, lead=args.lead, namespace=args.namespace,
+                    timeout=args.timeout, log=lambda m: print(m, file=sys.stderr))
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for n, t in res["applied"].items():
+            print(f"{n}: {'already ' + args.law if t is None else f'{args.law} from t = {t:.3f} s'}")
     return 0

@@ -22,9 +22,10 @@ import numpy as np
 from fo_quad_msgs.convert import diagnostics_from_msg, odometry_to_state, stamp_to_ns
 from fo_quad_msgs.errors import BagError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
-from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse
+from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
 
-__all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table"]
+__all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table", "format_segments",
+           "controller_label"]
 
 
 @dataclass
@@ -42,6 +43,75 @@ class RunData:
     counts: Dict[str, int] = field(default_factory=dict)
     diagnostics: Dict[str, Dict[str, np.ndarray]] = field(default_factory=dict)
     warning: Optional[str] = None    # set when the bag was salvaged (not closed / truncated)
+    #: the controller nodes' statuses by loop, then by swap count (the gains of each segment)
+    loop_status: Dict[str, Dict[int, Dict[str, Any]]] = field(default_factory=dict)
+
+    def segments(self) -> list:
+        """What ran, loop by loop: one segment per law and gains, from the diagnostics.
+
+        Each is ``{"loop", "law", "t_start", "t_end", "steps", "gains"}``: ``t_end`` is the
+        last step of the segment, ``gains`` the law's parameters the controller node
+        reported for it (None when the bag holds no status of that loop).
+        """
+        out = []
+        for loop in ("position", "attitude"):
+            d = self.diagnostics.get(loop) or {}
+            if "t" not in d or not len(d["t"]):
+                continue
+            t = d["t"]
+            names = _law_names(d, self.loop_status.get(loop, {}))
+            swap = d["swap"] if "swap" in d else np.concatenate(([0], np.cumsum(names[1:] != names[:-1])))
+            cuts = np.flatnonzero((np.diff(swap) != 0) | (names[1:] != names[:-1])) + 1
+            starts = np.concatenate(([0], cuts))
+            ends = np.concatenate((cuts, [len(t)])) - 1
+            for i0, i1 in zip(starts, ends):
+                st = self.loop_status.get(loop, {}).get(int(swap[i0])) or {}
+                out.append({"loop": loop, "law": str(names[i0]), "t_start": float(t[i0]), "t_end": float(t[i1]),
+                            "steps": int(i1 - i0 + 1),
+                            "gains": st.get("gains") if st.get("controller") == names[i0] else None})
+        return out
+
+
+def _law_names(d: Dict[str, np.ndarray], statuses: Dict[int, Dict[str, Any]]) -> np.ndarray:
+    """The running law's name at each step of a loop's diagnostics.
+
+    From the ``active.<law>`` flags; a bag without them (older recordings) decodes ``law``,
+    the index into the sorted law names (the node's status lists them as ``laws``).
+    """
+    active = sorted(k for k in d if k.startswith("active."))
+    n = len(d["t"])
+    if active:
+        flags = np.column_stack([d[k] for k in active])
+        names = np.array([k.split(".", 1)[1] for k in active] + ["?"])
+        idx = np.where(np.isfinite(flags).all(axis=1) & (flags.max(axis=1) == 1.0), flags.argmax(axis=1), -1)
+        return names[idx]
+    if "law" not in d:
+        return np.array(["?"] * n)
+    laws = next((s["laws"] for s in statuses.values() if s.get("laws")), None)
+    if laws is None:
+        from fo_quad_control.contract import available
+
+        laws = available()
+    idx = d["law"]
+    ok = np.isfinite(idx) & (idx >= 0) & (idx < len(laws))
+    return np.where(ok, np.array(list(laws) + ["?"])[np.where(ok, idx, len(laws)).astype(int)], "?")
+
+
+def controller_label(segments: list) -> Optional[str]:
+    """One name for what ran: ``lqr``; ``lqr -> fopid`` (both loops swapped alike); or the
+    loops apart, ``position lqr -> fopid, attitude lqr``.
+    """
+    seq: Dict[str, list] = {}
+    for s in segments:
+        laws = seq.setdefault(s["loop"], [])
+        if not laws or laws[-1] != s["law"]:
+            laws.append(s["law"])
+    if not seq:
+        return None
+    chains = {loop: " -> ".join(laws) for loop, laws in seq.items()}
+    if len(set(chains.values())) == 1:
+        return next(iter(chains.values()))
+    return ", ".join(f"{loop} {c}" for loop, c in chains.items())
 
 
 def _open_reader(path: Path):
@@ -138,6 +208,7 @@ def read_run(path: str | Path) -> RunData:
     diags: Dict[str, Dict[int, Dict[str, float]]] = {}
     scenario: Dict[str, Any] = json.loads(custom) if custom else {}
     status: Dict[str, Any] = {}
+    loop_status: Dict[str, Dict[int, Dict[str, Any]]] = {}
     counts: Dict[str, int] = {}
     try:
         for topic, mt, raw in msgs:
@@ -168,6 +239,12 @@ def read_run(path: str | Path) -> RunData:
                     scenario = json.loads(deserialize(raw, mt).data)
             elif mt == "std_msgs/msg/String" and topic.endswith("status/plant"):
                 status = json.loads(deserialize(raw, mt).data)
+            elif mt == "std_msgs/msg/String" and topic.endswith(("status/position_controller",
+                                                                  "status/attitude_controller")):
+                st = json.loads(deserialize(raw, mt).data)
+                if "controller" in st:
+                    loop = topic.rsplit("/", 1)[1].split("_", 1)[0]
+                    loop_status.setdefault(loop, {})[int(st.get("swaps", 0))] = st
     except Exception as exc:
         raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
     if not odom:
@@ -191,7 +268,7 @@ def read_run(path: str | Path) -> RunData:
         diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
     return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
                    np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
-                   counts, diag_arrays, warning)
+                   counts, diag_arrays, warning, loop_status)
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
@@ -201,12 +278,20 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     w = tuple(window or sc.get("window") or DEFAULT_WINDOW)
     state = run.plant_status.get("state")
     # An interrupted run did not diverge: its metrics are those of the steps it completed.
-    stable = state in ("done", "interrupted") if state else True
+    # So is one whose plant vanished mid-run (killed: its last status still says running).
+    lost = state in ("running", "waiting") and not run.warning
+    stable = state in ("done", "interrupted") or lost if state else True
     cause = None
     if state in ("error", "interrupted"):
         cause = run.plant_status.get("error")
+    elif lost:
+        t_last = float(run.t[-1]) if len(run.t) else 0.0
+        cause = (f"interrupted at t = {t_last:.3f} s: the plant stopped without a final status "
+                 f"(killed?); metrics of the steps recorded")
+        state = "interrupted"
+    segments = run.segments()
     out = {
-        "bag": str(path), "controller": sc.get("controller"), "beta": sc.get("beta"),
+        "bag": str(path), "controller": controller_label(segments) or sc.get("controller"), "beta": sc.get("beta"),
         "payload": sc.get("payload"), "tau": sc.get("tau"), "duration": sc.get("duration"),
         "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
     }
@@ -235,7 +320,32 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
         out["u_rms"] = control_rms(run.t, run.u, w)
     else:
         out["rmse"], out["u_rms"] = None, [None] * 4
+    for seg in segments:
+        # each segment's own metrics, over the steps it ran
+        sw = (seg["t_start"], seg["t_end"] + 0.5 * cdt)
+        ok = stable and bool(window_mask(run.t, sw).any())
+        seg["rmse"] = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], sw) if ok else None
+        seg["u_rms"] = control_rms(run.t, run.u, sw) if ok else [None] * 4
+    out["segments"] = segments
     return out
+
+
+def format_segments(rows: list) -> str:
+    """Markdown table of the segments of runs with a run-time swap (empty if none has one)."""
+    lines = []
+    for r in rows:
+        segs = r.get("segments") or []
+        if len(segs) <= len({s["loop"] for s in segs}):
+            continue
+        if not lines:
+            lines = ["| bag | loop | law | from t [s] | to t [s] | steps | RMSE | gains |",
+                     "|---|---|---|---|---|---|---|---|"]
+        for s in segs:
+            g = "–" if s.get("gains") is None else ", ".join(f"{k}={v}" for k, v in sorted(s["gains"].items()))
+            rm = "–" if s.get("rmse") is None else f"{s['rmse']:.4f}"
+            lines.append(f"| {Path(str(r['bag'])).name} | {s['loop']} | {s['law']} | {s['t_start']:.3f} | "
+                         f"{s['t_end']:.3f} | {s['steps']} | {rm} | {g} |")
+    return "\n".join(lines)
 
 
 def export_csv(path: str | Path, out_dir: str | Path) -> list:

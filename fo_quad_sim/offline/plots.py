@@ -26,13 +26,32 @@ def _plt():
 
 
 def run_label(run) -> str:
-    """Label of a run from the scenario it recorded: controller, beta, payload, tau."""
+    """Label of a run: the laws that ran (see :func:`controller_label`), then the scenario's
+    beta, payload and tau.
+    """
+    from fo_quad_sim.offline.analysis import controller_label
+
     sc = run.scenario or {}
-    ctrl = sc.get("controller", "?")
-    beta = f" β={sc.get('beta'):g}" if ctrl == "rbf_adfobc" and sc.get("beta") is not None else ""
+    ctrl = controller_label(run.segments()) or sc.get("controller", "?")
+    beta = f" β={sc.get('beta'):g}" if "rbf_adfobc" in ctrl and sc.get("beta") is not None else ""
     pl, tau = sc.get("payload"), sc.get("tau")
     extra = f" d3={pl:g} τ={tau:g}" if pl is not None and tau is not None else ""
     return f"{ctrl}{beta}{extra}"
+
+
+def _mark_swaps(axes, runs) -> None:
+    """A dotted line at each run-time swap, labelled with the law (and loop) taking over."""
+    for _, run in runs:
+        t0 = run.t[0] if len(run.t) else 0.0
+        for s in run.segments():
+            if s["t_start"] <= t0 + 1e-9:   # the law the run started with
+                continue
+            for i, ax in enumerate(axes):
+                ax.axvline(s["t_start"], color="0.4", ls=":", lw=0.9)
+                if i == 0:
+                    ax.annotate(f"{s['loop'][:3]} → {s['law']}", (s["t_start"], 1.0),
+                                xycoords=("data", "axes fraction"), fontsize=7, rotation=90, va="top",
+                                ha="right", color="0.3")
 
 
 def plot_track(runs: Sequence[Tuple[str, object]]):
@@ -68,6 +87,7 @@ def plot_error(runs):
     axes[3].set_xlabel("t [s]")
     axes[0].set_title("position error")
     axes[0].legend(fontsize=8)
+    _mark_swaps(axes, runs)
     for a in axes:
         a.grid(alpha=0.3)
     return fig
@@ -87,6 +107,7 @@ def plot_controls(runs):
     axes[3].set_xlabel("t [s]")
     axes[0].set_title("control inputs")
     axes[0].legend(fontsize=8)
+    _mark_swaps(axes, runs)
     return fig
 
 
@@ -101,7 +122,7 @@ def plot_internals(runs):
             continue
         for ch in ("x", "y", "z"):
             for ax, key in zip(axes, ("theta2", "E", "z1")):
-                if f"{ch}.{key}" in d:
+                if f"{ch}.{key}" in d and np.isfinite(d[f"{ch}.{key}"]).any():
                     ax.plot(d["t"], d[f"{ch}.{key}"], lw=0.8, label=f"{label} {ch}")
                     drawn += 1
     axes[0].set_ylabel("mass estimate θ̂2 [kg]")

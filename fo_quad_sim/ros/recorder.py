@@ -145,6 +145,20 @@ class RecorderNode(FoQuadNode, Node):
             self.close()
             self.finish(self._stop_code)
 
+    def plant_lost_after(self) -> float:
+        """The recorder waits ``finish_grace`` s for a vanished plant (messages may still arrive)."""
+        return self.grace
+
+    def on_plant_lost(self) -> None:
+        """The plant left mid-run without a final status: close the bag with what came, exit 1."""
+        if time.monotonic() - self.last_rx < self.grace:
+            return   # messages still arrive: wait for them
+        self.get_logger().error("the plant left the graph without a final status: closing the bag "
+                                f"({sum(self.counts.values())} messages)")
+        self.publish_status(state="error", error="the plant left without a final status")
+        self.close()
+        self.finish(1, flush=True, within=1.0)
+
     def on_stop(self, signame: str) -> None:
         """Stop on a signal: say so, record the plant's last status (how the run ended), close.
 

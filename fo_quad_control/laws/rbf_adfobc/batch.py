@@ -157,6 +157,12 @@ class Channel:
         return float(out[0, 0, 0])
 
 
+#: Signals of one channel in ``internals()`` (``<channel>.<signal>``); attitude channels add
+#: :data:`ATT_CHANNEL_SIGNALS`.
+CHANNEL_SIGNALS = ("z1", "z2", "alpha", "E", "Q", "y1", "y2", "theta1", "theta2", "theta3")
+ATT_CHANNEL_SIGNALS = ("theta2y", "theta2z")
+
+
 def _last(o, dz, pre, att: bool) -> Dict[str, float]:
     d = {"z1": o[1], "z2": o[2], "alpha": o[3], "E": dz, "Q": o[4], "y1": pre[0], "y2": pre[1],
          "theta1": pre[2], "theta2": pre[3], "theta3": pre[4]}

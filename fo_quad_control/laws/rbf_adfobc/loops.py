@@ -46,11 +46,13 @@ from __future__ import annotations
 
 from typing import Dict, Sequence, Tuple
 
-from fo_quad_control.contract import AttitudeSetpoint, ControllerSpec, register
+from fo_quad_control.contract import CASCADE_DIAGNOSTICS, AttitudeSetpoint, ControllerSpec, register
 from fo_quad_control.laws.cascade import CascadePosition
-from fo_quad_control.laws.rbf_adfobc.batch import RBFAttitudeBatch, RBFPositionBatch
+from fo_quad_control.laws.rbf_adfobc.batch import (ATT_CHANNEL_SIGNALS, CHANNEL_SIGNALS, RBFAttitudeBatch,
+                                                    RBFPositionBatch)
 from fo_quad_control.laws.rbf_adfobc.config import RBFADFOBCConfig
 from fo_quad_control.laws.rbf_adfobc.predictor import PredictorAttitude, PredictorPosition
+from fo_quad_control.laws.rbf_adfobc.predictor_kernel import AO_ROWS, PO_ROWS
 
 __all__ = ["RBFPosition", "RBFAttitude", "position_loop", "attitude_loop"]
 
@@ -115,5 +117,11 @@ def attitude_loop(cfg: RBFADFOBCConfig, params, dt: float):
     return RBFAttitude(cfg, params, dt)
 
 
+def _diagnostics():
+    pos = {f"{c}.{s}" for c in ("x", "y", "z") for s in CHANNEL_SIGNALS} | set(PO_ROWS[3:])
+    att = {f"{c}.{s}" for c in ("roll", "pitch", "yaw") for s in CHANNEL_SIGNALS + ATT_CHANNEL_SIGNALS}
+    return (tuple(CASCADE_DIAGNOSTICS) + tuple(sorted(pos)), tuple(sorted(att | set(AO_ROWS[3:]))))
+
+
 register(ControllerSpec("rbf_adfobc", RBFADFOBCConfig, position_loop, attitude_loop,
-                        "RBF-ADFOBC, adaptive fractional-order backstepping (Sections 3-4)"))
+                        "RBF-ADFOBC, adaptive fractional-order backstepping (Sections 3-4)", _diagnostics()))
