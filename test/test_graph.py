@@ -305,3 +305,40 @@ def test_ros2_run_resolves_every_executable():
                          timeout=60)
     assert out.returncode == 1
     assert "startup timeout" in out.stdout + out.stderr and "reference" in out.stdout + out.stderr
+
+
+def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path, ros_domain):
+    # Realtime: simulated time follows the wall clock and the plant records, per step, the
+    # commands it applied, their age and its lateness; analyze turns them into the effective
+    # delay.  (Whether the run holds depends on the machine: not asserted here.)
+    sc = Scenario(controller="lqr", duration=1.0, tau=0.05, payload=0.0, initial_yaw=np.pi)
+    bag, logs = tmp_path / "bag", tmp_path / "logs"
+    run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
+    run = read_run(bag)
+    status = run.plant_status
+    assert status["state"] in ("done", "error") and status["realtime"]["deadline_misses"] >= 0
+    d = run.diagnostics["plant"]
+    n = len(d["t"])
+    assert n == status["steps"] > 100          # one record per step the plant applied
+    np.testing.assert_allclose(d["t"], np.arange(n) * sc.control_dt, atol=1e-12)
+    for path in ("thrust", "torque"):
+        age = d[f"cmd_age_{path}"]
+        seen = age[np.isfinite(age)]
+        # hover thrust and zero torques until the first command; then whole steps, >= 0
+        assert seen.size and np.isnan(age[0]) and seen.min() >= 0
+        np.testing.assert_allclose(seen / sc.control_dt, np.round(seen / sc.control_dt), atol=1e-6)
+    from fo_quad_sim.model.plant import Plant
+    p = Plant(sc).params
+    assert d["u1"][0] == pytest.approx(p.m * p.g) and d["u2"][0] == 0.0   # held until the first command
+    out = analyze(bag)
+    rt = out["realtime"]
+    age = d["cmd_age_thrust"]
+    assert rt["steps"] == n
+    assert rt["command_age_s"]["thrust"]["p50"] == pytest.approx(float(np.percentile(age[np.isfinite(age)], 50)))
+    assert rt["effective_delay_s"]["thrust"]["max"] == pytest.approx(sc.tau + np.nanmax(age))
+    assert rt["effective_delay_s"]["torque"]["max"] == pytest.approx(np.nanmax(d["cmd_age_torque"]))
+    assert rt["deadline_misses"] == int(np.count_nonzero(d["lateness"] > sc.control_dt))
+    # The analysis runs on the commands the plant applied, step by step.
+    m = len(run.t)
+    np.testing.assert_array_equal(run.u[:, 0], d["u1"][:m])
+    np.testing.assert_array_equal(run.u[:, 3], d["u4"][:m])

@@ -56,6 +56,10 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self._msgs[0].header.frame_id = "base_link"
         self.publish_status(**self.status_fields())
 
+    def warm_target(self):
+        """Level attitude, yaw 0."""
+        return AttitudeSetpoint(0.0, 0.0, 0.0)
+
     def _build_law(self, name, gains, extra=None):
         e = extra or self.extra
         g = self.law_overrides(name, gains, e["beta"])

@@ -62,6 +62,7 @@ class ControllerNodeMixin(FoQuadNode):
         except ValueError as exc:
             raise ConfigError(f"{self.loop}: bad parameters: {exc}") from None
         self.law.reset()
+        self._warm(self.law_name, self.gains[self.law_name])
         self.pending = None
         self.last_output: Optional[tuple] = None
         self.steps = 0
@@ -71,6 +72,19 @@ class ControllerNodeMixin(FoQuadNode):
         self._layout = diagnostics_layout(self.loop.split("_", 1)[0])
         self._unknown_diag: set = set()
         self.add_on_set_parameters_callback(self._on_set)
+
+    def warm_target(self):  # pragma: no cover - overridden
+        """A harmless target of the loop (hover) for :meth:`_warm`; the node defines it."""
+        raise NotImplementedError
+
+    def _warm(self, name: str, gains: Dict[str, Any], extra: Optional[Dict[str, Any]] = None) -> None:
+        """Step a throwaway instance of the law once, so compiled kernels are loaded (or
+        compiled) now, not at the law's first real step: in realtime mode that first step
+        would otherwise hold the loop for as long as loading takes.
+        """
+        law = self._build_law(name, gains, extra)
+        law.reset()
+        law.step(0.0, [0.0] * 12, self.warm_target())
 
     def law_overrides(self, name: str, gains: Dict[str, Any], beta: Any) -> Dict[str, Any]:
         """The law's overrides with the node's ``beta`` (checked against the law's own range)."""
@@ -119,6 +133,8 @@ class ControllerNodeMixin(FoQuadNode):
             for law in touched - {name}:   # gains of an inactive law are checked too
                 REGISTRY[law].config_type.from_dict(gains[law])
             new = self._build_law(name, gains[name], extra)
+            if name != self.law_name:
+                self._warm(name, gains[name], extra)
         except ValueError as exc:
             self.get_logger().warning(f"rejected parameter change: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
@@ -164,7 +180,8 @@ class ControllerNodeMixin(FoQuadNode):
         both messages of a control step (same stamp) are in, in whichever order they came.
 
         A message of a step already computed (a sample sent again while the graph starts)
-        is dropped, so every step runs exactly once.
+        is dropped, so every step runs exactly once.  With a realtime plant the inputs keep
+        only the newest sample (QoS ``latest``): a loop that falls behind skips steps.
         """
         waiting: Dict[str, Dict[int, Any]] = {"odom": {}, second_topic: {}}
         other = {"odom": second_topic, second_topic: "odom"}
@@ -180,16 +197,43 @@ class ControllerNodeMixin(FoQuadNode):
                 if ns in theirs:
                     pair = {topic: msg, other[topic]: theirs.pop(ns)}
                     self._last_ns = ns
+                    for d in (mine, theirs):   # halves of skipped steps (realtime) never pair now
+                        for k in [k for k in d if k < ns]:
+                            del d[k]
                     self.on_pair(ns, pair["odom"], pair[second_topic])
                 else:
                     mine[ns] = msg
             return cb
 
-        subs = [self.create_subscription(Odometry, "odom", make_cb("odom"), profile("control")),
-                self.create_subscription(second_type, second_topic, make_cb(second_topic), profile("control"))]
-        self.watch_subscription("odom", subs[0])
-        self.watch_subscription(second_topic, subs[1])
+        self._make_cb = make_cb
+        self._second = (second_type, second_topic)
+        self._input_subs = []
+        self._subscribe_inputs("control")
+        self._realtime = False
         self.wall_timer(0.02, self._ready_tick)
+
+    def _subscribe_inputs(self, qos: str) -> None:
+        """(Re)create the two input subscriptions with QoS class ``qos``."""
+        for sub in self._input_subs:
+            self.destroy_subscription(sub)
+        second_type, second_topic = self._second
+        self._input_subs = [
+            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos)),
+            self.create_subscription(second_type, second_topic, self._make_cb(second_topic), profile(qos))]
+        self._watch_sub = [(t, s) for t, s in self._watch_sub if t not in ("odom", second_topic)]
+        self.watch_subscription("odom", self._input_subs[0])
+        self.watch_subscription(second_topic, self._input_subs[1])
+
+    def on_plant_status(self, status: Dict[str, Any]) -> None:
+        """A realtime plant: inputs switch to newest-only before the start (no backlog ever
+        builds up behind a slow step); then the default (leave once the run is over).
+        """
+        if status.get("mode") == "realtime" and not self._realtime and not self.run_started():
+            self._realtime = True
+            self.get_logger().info("realtime plant: inputs keep only the newest sample")
+            self.publish_status(ready=False)
+            self._subscribe_inputs("latest")
+        super().on_plant_status(status)
 
     def on_pair(self, ns: int, odom, other) -> None:  # pragma: no cover - overridden
         """One control step with both inputs of stamp ``ns``; the node defines it."""
@@ -200,7 +244,9 @@ class ControllerNodeMixin(FoQuadNode):
         return True
 
     def _ready_tick(self) -> None:
-        if not self._status.get("ready") and self.publishers_matched() and self.inputs_ready():
+        # The plant's status comes first: it says the mode, and the mode sets the inputs' QoS.
+        if not self._status.get("ready") and self._plant_state is not None and self.publishers_matched() \
+                and self.inputs_ready():
             self.publish_status(ready=True)
 
     def diagnostics(self, t: float) -> Dict[str, float]:

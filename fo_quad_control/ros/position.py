@@ -27,6 +27,7 @@ from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state, reference_from_msg
 from fo_quad_msgs.params import spec_of
+from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.node import declare, run_node
 from fo_quad_msgs.ros.qos import profile
 
@@ -76,6 +77,11 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         the run starts).
         """
         return self.steps > 0 or 0 in self._waiting["reference"]
+
+    def warm_target(self):
+        """Hover at the origin, yaw 0."""
+        zero = (0.0, 0.0, 0.0)
+        return RefSample(pos=zero, vel=zero, acc=zero, jerk=zero, yaw=0.0, yaw_rate=0.0)
 
     def _build_law(self, name, gains, extra=None):
         e = extra or self.extra

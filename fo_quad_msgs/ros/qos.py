@@ -16,11 +16,19 @@ _PROFILES = {
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
     "clock": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
+    # A controller's inputs in realtime mode (ROS's sensor-data choice): only the newest sample
+    # waits, so a reader that falls behind skips to the present instead of working through a
+    # growing backlog, and best effort, so a sample lost in transport is skipped too rather
+    # than holding every later one back until it is repaired (a reliable reader delivers in order).
+    "latest": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE),
     "latched": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
 }
 
 
 def profile(kind: str) -> QoSProfile:
-    """The QoS profile of a contract QoS class (``control``, ``clock``, ``latched``)."""
+    """The QoS profile of a contract QoS class (``control``, ``clock``, ``latched``), or
+    ``latest`` (the controllers' inputs in realtime mode).
+    """
     return _PROFILES[kind]

@@ -48,6 +48,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             if s.get(k) is None:
                 s[k] = getattr(sc, k)
         print(format_summary(s, show_clips=False))
+        from fo_quad_sim.offline.analysis import format_realtime
+
+        if format_realtime(s):
+            print(format_realtime(s))
         print(f"bag         {bag}")
         print(f"wall time   {res.wall_time:.2f} s (real-time factor {summary['real_time_factor']})")
         if res.error:

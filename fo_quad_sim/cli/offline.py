@@ -14,7 +14,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """``fo-quad analyze``: table of metrics, optional CSV and figures."""
     import csv
 
-    from fo_quad_sim.offline.analysis import analyze, format_segments, format_table, read_run
+    from fo_quad_sim.offline.analysis import analyze, format_realtime, format_segments, format_table, read_run
 
     window = parse_window(args.window)
     rows = [analyze(b, window) for b in args.bags]
@@ -44,6 +44,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(json.dumps(rows[0] if len(rows) == 1 else rows))
     else:
         print(format_table(rows))
+        for r in rows:
+            if format_realtime(r):
+                print(f"{Path(str(r['bag'])).name}: {format_realtime(r)}")
         segs = format_segments(rows)
         if segs:
             print("\nrun-time swaps (segments):\n" + segs)

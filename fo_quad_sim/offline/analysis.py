@@ -25,6 +25,7 @@ from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
 
 __all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table", "format_segments",
+           "format_realtime", "realtime_stats",
            "controller_label"]
 
 
@@ -249,7 +250,15 @@ def read_run(path: str | Path) -> RunData:
         raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
     if not odom:
         raise BagError(f"{path}: the bag holds no odometry (topic 'odom'); is it a fo_quad run?")
-    stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
+    applied = diags.get("plant") or {}
+    if applied and all(f"u{i}" in next(iter(applied.values())) for i in range(1, 5)):
+        # Realtime: the plant recorded the commands it applied at every step (the loops may
+        # have skipped some); those are the run's inputs.
+        stamps = sorted(ns for ns in odom if ns in refs and ns in applied)
+        thrust = {ns: applied[ns]["u1"] for ns in stamps}
+        torque = {ns: (applied[ns]["u2"], applied[ns]["u3"], applied[ns]["u4"]) for ns in stamps}
+    else:
+        stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
     xs, raw_rows, prev = [], [], None
     for ns in stamps:
         m = odom[ns]
@@ -327,7 +336,57 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
         seg["rmse"] = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], sw) if ok else None
         seg["u_rms"] = control_rms(run.t, run.u, sw) if ok else [None] * 4
     out["segments"] = segments
+    rt = realtime_stats(run)
+    if rt:
+        out["realtime"] = rt
     return out
+
+
+def format_realtime(r: Dict[str, Any]) -> Optional[str]:
+    """One line on a realtime run's timing (None for lockstep)."""
+    rt = r.get("realtime")
+    if not rt:
+        return None
+
+    def ms(q):
+        return "/".join("–" if q[k] is None else f"{1e3 * q[k]:.2f}" for k in ("p50", "p99", "max"))
+
+    return (f"realtime    command age p50/p99/max thrust {ms(rt['command_age_s']['thrust'])} ms, torque "
+            f"{ms(rt['command_age_s']['torque'])} ms; effective delay thrust {ms(rt['effective_delay_s']['thrust'])}"
+            f" ms; lateness {ms(rt['lateness_s'])} ms; {rt['deadline_misses']} of {rt['steps']} steps more than "
+            f"a period late")
+
+
+def _spread(a: np.ndarray) -> Dict[str, Optional[float]]:
+    a = a[np.isfinite(a)]
+    if not a.size:
+        return {"p50": None, "p99": None, "max": None}
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def realtime_stats(run: RunData) -> Optional[Dict[str, Any]]:
+    """A realtime run's timing from the plant's ``diagnostics/plant`` (None for lockstep).
+
+    ``command_age_s``: simulated time between the odometry a command was computed from and the
+    step it acted on (the graph's latency; 0 in lockstep), per path, p50/p99/max;
+    ``effective_delay_s``: that plus the scenario's transport delay on the path (``tau`` on
+    ``delay_channels``: the thrust path is u1, the torque path u2..u4, the larger where they
+    differ); ``lateness_s``: how late on the wall clock each step was applied;
+    ``deadline_misses``: steps applied more than one control period late.
+    """
+    d = run.diagnostics.get("plant") or {}
+    if "cmd_age_thrust" not in d:
+        return None
+    sc = run.scenario or {}
+    tau = float(sc.get("tau") or 0.0)
+    chans = set(sc.get("delay_channels") or (1,))
+    cdt = float(sc.get("control_dt") or 0.001)
+    delay = {"thrust": tau if 1 in chans else 0.0, "torque": tau if chans & {2, 3, 4} else 0.0}
+    age = {"thrust": _spread(np.asarray(d["cmd_age_thrust"])), "torque": _spread(np.asarray(d["cmd_age_torque"]))}
+    eff = {p: {k: (None if v is None else v + delay[p]) for k, v in q.items()} for p, q in age.items()}
+    late = np.asarray(d["lateness"])
+    return {"steps": int(len(late)), "command_age_s": age, "effective_delay_s": eff,
+            "lateness_s": _spread(late), "deadline_misses": int(np.count_nonzero(late > cdt))}
 
 
 def format_segments(rows: list) -> str:

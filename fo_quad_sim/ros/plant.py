@@ -8,8 +8,15 @@ period.  A run is deterministic and as fast as the graph allows.  If a command d
 not arrive within ``timeout`` seconds of wall time, the run ends with an error naming
 the silent topic.
 
-``realtime``: a wall-clock timer advances one control period per tick with the latest
-commands held (hover thrust and zero torques until the first arrive).
+``realtime``: simulated time follows the wall clock: step ``k`` is due ``(k + 1)`` control
+periods after the start, and each tick of a wall timer applies every step that is due (a
+late tick catches up), with the latest commands held (hover thrust and zero torques until
+the first arrive).  Each step goes out on ``diagnostics/plant``: the commands applied
+(``u1``..``u4``, which a loop that skipped steps did not send for that step), the age of the thrust and
+torque commands applied (the simulated time between the odometry they were computed from
+and the step they act on: the graph's own latency, on top of ``tau``) and how late the
+step was applied on the wall clock.  The final status sums them up; ``fo-quad analyze``
+turns them into the effective delay.
 
 The plant starts once every node of ``graph_nodes`` reports ready on its status topic
 and its own publishers have matched their subscribers (never a fixed sleep).
@@ -30,11 +37,11 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import ns_to_stamp, stamp_to_ns, state_to_odometry
+from fo_quad_msgs.convert import fill_diagnostics, ns_to_stamp, stamp_to_ns, state_to_odometry
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
@@ -79,6 +86,8 @@ class PlantNode(FoQuadNode, Node):
             raise ConfigError(f"plant: bad parameters: {exc}") from None
         self.add_on_set_parameters_callback(self._on_set)
         self.plant = Plant(self.sc)
+        # A throwaway step loads the compiled integrator now, not at the run's first step.
+        Plant(self.sc).step([self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0])
         self.every = int(round(self.sc.control_dt / self.sc.dt))
         self.n_steps = int(round(self.sc.duration / self.sc.dt))
         self.setup_common("plant", graph)
@@ -89,6 +98,9 @@ class PlantNode(FoQuadNode, Node):
             self.watch_ready("/clock", self.pub_clock)
         self.watch_ready("odom", self.pub_odom)
         self.watch_ready("scenario", self.pub_scn)
+        self.pub_rt = self.create_publisher(Float64MultiArray, "diagnostics/plant", profile("control"))
+        if self.mode == "realtime":
+            self.watch_ready("diagnostics/plant", self.pub_rt)
         self.thrust: Dict[int, float] = {}
         self.torque: Dict[int, tuple] = {}
         subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control")),
@@ -102,10 +114,14 @@ class PlantNode(FoQuadNode, Node):
         self.last_publish = time.monotonic()
         self.control_steps = 0
         self._next_progress = max(1, self.n_steps // 10)
-        self.publish_status(state="waiting", steps=0)
+        self.publish_status(state="waiting", steps=0, mode=self.mode)
         self.wall_timer(0.02, self._tick)
         self._realtime_timer = None
         self._held = [self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0]
+        self._held_ns = [None, None]          # stamps of the held thrust and torque commands
+        self._rt_log: Dict[str, list] = {"age_thrust": [], "age_torque": [], "lateness": []}
+        self._rt_msg = (Float64MultiArray(), MultiArrayDimension)
+        self._rt_warned = False
 
     # ---- parameters -------------------------------------------------
     def _on_set(self, params):
@@ -169,6 +185,7 @@ class PlantNode(FoQuadNode, Node):
         self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
         self._publish_step()
         if self.mode == "realtime":
+            # Ticks at a fraction of the period: each applies the steps due by then.
             self._realtime_timer = self.wall_timer(self.sc.control_dt, self._realtime_step)
 
     # ---- stepping -------------------------------------------------------
@@ -204,16 +221,64 @@ class PlantNode(FoQuadNode, Node):
             u = [self.thrust.pop(k), tq[0], tq[1], tq[2]]
             self._advance(u)
 
+    #: Steps a late realtime tick applies at most (the rest waits for the next tick).
+    MAX_CATCH_UP = 50
+
     def _realtime_step(self):
         if self.finished:
             return
-        if self.thrust:
-            self._held[0] = self.thrust[max(self.thrust)]
-            self.thrust.clear()
-        if self.torque:
-            self._held[1:] = list(self.torque[max(self.torque)])
-            self.torque.clear()
-        self._advance(list(self._held))
+        now = time.monotonic()
+        cdt = self.sc.control_dt
+        due = min(int((now - self.t_run0) / cdt), self.control_steps + self.MAX_CATCH_UP)
+        while self.control_steps < due and not self.finished:
+            if self.thrust:
+                k = max(self.thrust)
+                self._held[0], self._held_ns[0] = self.thrust[k], k
+                self.thrust.clear()
+            if self.torque:
+                k = max(self.torque)
+                self._held[1:], self._held_ns[1] = list(self.torque[k]), k
+                self.torque.clear()
+            ns = self.plant.ns
+            age = [(ns - h) * 1e-9 if h is not None else float("nan") for h in self._held_ns]
+            late = now - (self.t_run0 + (self.control_steps + 1) * cdt)
+            log = self._rt_log
+            log["age_thrust"].append(age[0])
+            log["age_torque"].append(age[1])
+            log["lateness"].append(late)
+            m, dim = self._rt_msg
+            u = self._held
+            self.pub_rt.publish(fill_diagnostics({"t": ns * 1e-9, "cmd_age_thrust": age[0], "cmd_age_torque": age[1],
+                                                  "lateness": late, "u1": u[0], "u2": u[1], "u3": u[2], "u4": u[3]},
+                                                 m, dim))
+            self._advance(list(self._held))
+            if not self._rt_warned and self.control_steps == int(round(1.0 / cdt)):
+                self._check_keeping_up()
+
+    def _check_keeping_up(self) -> None:
+        """After 1 s: say so if the graph does not keep up with the wall clock at this rate."""
+        self._rt_warned = True
+        st = self.realtime_summary()
+        if st["lateness_p99_ms"] > 1e3 * self.sc.control_dt or st["age_thrust_p50_ms"] > 5e3 * self.sc.control_dt:
+            self.get_logger().warning(
+                f"realtime: the graph does not keep up at {1 / self.sc.control_dt:g} Hz: steps late by "
+                f"{st['lateness_p99_ms']:.2f} ms (p99), commands {st['age_thrust_p50_ms']:.1f} ms old (p50); "
+                f"lockstep (the default) runs at the graph's own pace")
+
+    def realtime_summary(self) -> Dict[str, float]:
+        """Command age and tick lateness so far (ms): p50, p99, max; and steps late by more than a period."""
+        import numpy as np
+
+        out: Dict[str, float] = {}
+        for key, vals in self._rt_log.items():
+            a = np.asarray(vals, dtype=float) * 1e3
+            a = a[np.isfinite(a)]
+            for q, name in ((50, "p50"), (99, "p99")):
+                out[f"{key}_{name}_ms"] = round(float(np.percentile(a, q)), 4) if a.size else float("nan")
+            out[f"{key}_max_ms"] = round(float(a.max()), 4) if a.size else float("nan")
+        lat = np.asarray(self._rt_log["lateness"])
+        out["deadline_misses"] = int(np.count_nonzero(lat > self.sc.control_dt))
+        return out
 
     def _advance(self, u: List[float]):
         for _ in range(self.every):
@@ -228,8 +293,11 @@ class PlantNode(FoQuadNode, Node):
             self._next_progress += max(1, self.n_steps // 10)
             self.get_logger().info(f"progress t={self.plant.t:.3f} s")
         if self.plant.k >= self.n_steps:
+            extra = {"realtime": self.realtime_summary()} if self.mode == "realtime" else {}
             self.publish_status(state="done", steps=self.control_steps, t=self.plant.t,
-                                wall_s=round(time.monotonic() - self.t_run0, 4))
+                                wall_s=round(time.monotonic() - self.t_run0, 4), **extra)
+            if extra:
+                self.get_logger().info(f"realtime: {extra['realtime']}")
             self.get_logger().info(f"done: {self.control_steps} control steps, t={self.plant.t:g} s")
             self.finish(0, flush=True, within=FLUSH_AT_END)
             return
@@ -244,7 +312,10 @@ class PlantNode(FoQuadNode, Node):
             self.get_logger().error(reason)
         else:
             self.get_logger().warning(reason)
-        self.publish_status(state=state, error=reason, steps=self.control_steps, t=self.plant.t)
+        extra = {"realtime": self.realtime_summary()} if self.mode == "realtime" and self.started else {}
+        if extra:
+            self.get_logger().info(f"realtime: {extra['realtime']}")
+        self.publish_status(state=state, error=reason, steps=self.control_steps, t=self.plant.t, **extra)
         self.finish(code, flush=True)
 
     def on_stop(self, signame: str) -> None:

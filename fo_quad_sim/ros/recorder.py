@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, String
 
-from fo_quad_msgs.contract import NODES, TOPICS
+from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS
 from fo_quad_msgs.convert import diagnostics_from_msg
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
@@ -122,6 +122,11 @@ class RecorderNode(FoQuadNode, Node):
 
     def on_plant_status(self, st):
         """The run is over: note how many steps the plant ran; the bag closes once they are in."""
+        rt = "diagnostics/plant"
+        if st.get("mode") == "realtime" and rt in self.counts and rt not in self.stream:
+            # Realtime: the plant's streams (and the reference's) have one message per step;
+            # the controllers skip steps when they fall behind, so they are not counted.
+            self.stream = [t for t in self.stream if BY_NAME[t].publisher in ("plant", "reference")] + [rt]
         if st.get("state") in FINAL_STATES and self.expected is None:
             self.expected = int(st.get("steps", 0))
             self.done_at = time.monotonic()
