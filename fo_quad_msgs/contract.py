@@ -18,6 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, Tuple
 
+from fo_quad_msgs.params import ParamSpec
+
 __all__ = ["TopicSpec", "TOPICS", "NODES", "BY_NAME", "STREAM_TOPICS", "expected_subscribers",
            "topics_published_by"]
 
@@ -86,3 +88,8 @@ def expected_subscribers(topic: str, graph_nodes: Iterable[str]) -> int:
 def topics_published_by(node: str) -> Tuple[TopicSpec, ...]:
     """The topics that ``node`` publishes."""
     return tuple(t for t in TOPICS if t.publisher == node)
+
+
+#: The plant's lockstep ``timeout``: wall time to wait for a step's commands (CLI, bringup
+#: and the node's parameter descriptor share it).
+LOCKSTEP_TIMEOUT = ParamSpec("lockstep: wall time to wait for a command", "s", lo=0.0, hi=3600.0, lo_open=True)

@@ -67,7 +67,9 @@ class ParamSpec:
         return f"{self.doc}{unit}; {self.range_text()}"
 
     def contains(self, v: float) -> bool:
-        """Whether the number ``v`` lies in the range."""
+        """Whether the number ``v`` lies in the range (NaN never does)."""
+        if v != v:
+            return False
         if self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo)):
             return False
         if self.hi is not None and (v > self.hi or (self.hi_open and v == self.hi)):

@@ -16,8 +16,10 @@ N = 1000
 DT = 0.001
 
 
-def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N):
-    """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin."""
+def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=()):
+    """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
+    (the topics in ``skip`` left out, as a bag from another tool might).
+    """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -41,8 +43,13 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
             ("/odom", "nav_msgs/msg/Odometry"), ("/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
             ("/cmd/thrust", "geometry_msgs/msg/WrenchStamped"), ("/cmd/torque", "geometry_msgs/msg/WrenchStamped"),
             ("/scenario", "std_msgs/msg/String"), ("/status/plant", "std_msgs/msg/String"))}
+        real_write = w.write
+
+        def write(conn, ns, data):
+            if conn.topic not in skip:
+                real_write(conn, ns, data)
         sc = {"controller": controller, "beta": 0.5, "payload": 2.0, "tau": 0.05, "duration": n * DT}
-        w.write(c["/scenario"], 0, ts.serialize_cdr(Str(json.dumps(sc)), "std_msgs/msg/String"))
+        write(c["/scenario"], 0, ts.serialize_cdr(Str(json.dumps(sc)), "std_msgs/msg/String"))
         for k in range(n):
             ns = k * 1_000_000
             hd = Header(Time(ns // 10**9, ns % 10**9), "world")
@@ -51,19 +58,19 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
             pos = P(ref[0] + offset[0], ref[1] + offset[1], ref[2] + offset[2])
             odom = Odom(hd, "base_link", PWC(Pose(pos, Q(0.0, 0.0, 0.0, 1.0)), cov),
                         TWC(TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0)), cov))
-            w.write(c["/odom"], ns, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
+            write(c["/odom"], ns, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
             tf = Tf(V3(*ref), Q(0.0, 0.0, 1.0, 0.0))
             pt = Pt([tf], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))],
                     Dur(0, 0))
-            w.write(c["/reference"], ns, ts.serialize_cdr(Traj(hd, ["base_link"], [pt]),
+            write(c["/reference"], ns, ts.serialize_cdr(Traj(hd, ["base_link"], [pt]),
                                                           "trajectory_msgs/msg/MultiDOFJointTrajectory"))
-            w.write(c["/cmd/thrust"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, u1), V3(0.0, 0.0, 0.0))),
+            write(c["/cmd/thrust"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, u1), V3(0.0, 0.0, 0.0))),
                                                            "geometry_msgs/msg/WrenchStamped"))
             tq = V3(amp * math.sin(2 * math.pi * t), 0.0, 0.0)
-            w.write(c["/cmd/torque"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, 0.0), tq)),
+            write(c["/cmd/torque"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, 0.0), tq)),
                                                            "geometry_msgs/msg/WrenchStamped"))
         st = {"state": "done", "steps": n}
-        w.write(c["/status/plant"], (n - 1) * 1_000_000, ts.serialize_cdr(Str(json.dumps(st)), "std_msgs/msg/String"))
+        write(c["/status/plant"], (n - 1) * 1_000_000, ts.serialize_cdr(Str(json.dumps(st)), "std_msgs/msg/String"))
     return path
 
 
@@ -201,3 +208,27 @@ def test_replay_round_trip(tmp_path, ros_domain):
         assert [ts for ts, _ in a[topic]] == [ts for ts, _ in b[topic]], topic
         assert [d for _, d in a[topic]] == [d for _, d in b[topic]], topic
     assert analyze(again)["rmse"] == pytest.approx(analyze(src)["rmse"], abs=1e-12)
+
+
+@pytest.mark.parametrize("skip, needle", [
+    (("/reference",), "it has no reference"),
+    (("/reference", "/cmd/thrust", "/cmd/torque"), "it has no reference, cmd/thrust, cmd/torque"),
+    (("/cmd/torque",), "it has no cmd/torque"),
+])
+def test_a_bag_missing_streams_says_which_and_exits_2(tmp_path, capsys, skip, needle):
+    bag = _write_known_bag(tmp_path / "partial", n=50, skip=skip)
+    with pytest.raises(BagError, match=needle):
+        analyze(bag)
+    for argv in (["analyze", str(bag)], ["export", str(bag), "--csv", str(tmp_path / "csv")]):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "csv" / "run.csv").exists()   # no header-only CSV
+
+
+def test_a_window_outside_the_bag_is_an_error(tmp_path, capsys):
+    bag = _write_known_bag(tmp_path / "known", n=200)
+    assert cli.main(["analyze", str(bag), "--window", "10:20"]) == 2
+    assert "--window 10:20 holds no step of" in capsys.readouterr().err
+    assert cli.main(["analyze", str(bag), "--window", "0:inf"]) == 2
+    assert "both finite" in capsys.readouterr().err

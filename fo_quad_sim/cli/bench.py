@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
 import json
 import os
 import time
 from typing import Any, Dict
 
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.cli.common import strict_json
 from fo_quad_sim.cli.graph import cmd_bench_graph
 
 
@@ -27,6 +30,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     out: Dict[str, Any] = {"controllers": {}, "machine": {"cpus": os.cpu_count()}}
     traj = Helix()
     secs = float(args.batch_seconds)
+    if not (math.isfinite(secs) and 0 < secs <= 600):
+        raise ConfigError(f"--batch-seconds must be in (0, 600] s, got {args.batch_seconds!r}")
+    if not 1 <= args.steps <= 10_000_000:
+        raise ConfigError(f"--steps must be in 1..1e7, got {args.steps!r}")
     n_steps = int(round(secs / 1e-3))
     grid = grid_runs("ABCD")
     unique = {(g.controller, g.beta, g.payload, g.tau): g for g in grid}
@@ -76,7 +83,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True))
         out["graph"] = json.loads(buf.getvalue())
     if args.json:
-        print(json.dumps(out))
+        print(strict_json(out))
         return 0
     print(f"(a) per control step (both loops), scalar path:  [{out['machine']['cpus']} CPUs]")
     for name, r in out["controllers"].items():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any, Dict, Optional
 
 from fo_quad_msgs.errors import ConfigError
@@ -24,6 +25,33 @@ def scenario_from_args(args: argparse.Namespace):
     return sc
 
 
+def strict_json(obj: Any, **kwargs: Any) -> str:
+    """JSON that a strict parser reads: a non-finite number becomes null, and the object's
+    ``non_finite`` key lists where (``rmse: inf``, say) so the reason is not lost.
+    """
+    import json
+    import math
+
+    found = []
+
+    def clean(v, path):
+        if isinstance(v, float) and not math.isfinite(v):
+            found.append(f"{path or 'value'}: {v}")
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x, f"{path}.{k}" if path else str(k)) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x, f"{path}[{i}]") for i, x in enumerate(v)]
+        if hasattr(v, "item") and hasattr(v, "dtype"):   # numpy scalars
+            return clean(v.item(), path)
+        return v
+
+    out = clean(obj, "")
+    if found and isinstance(out, dict):
+        out["non_finite"] = found
+    return json.dumps(out, allow_nan=False, **kwargs)
+
+
 def _fmt(v: Optional[float]) -> str:
     return "unstable" if v is None else f"{v:.4f}"
 
@@ -33,13 +61,39 @@ def format_summary(s: Dict[str, Any], show_clips: bool = True) -> str:
     lines = [
         f"controller {s['controller']}  beta {s['beta']:g}  payload {s['payload']:g} m/s^2  "
         f"tau {s['tau']:g} s  duration {s['duration']:g} s",
-        f"stable      {'yes' if s['stable'] else 'NO: ' + str(s['cause'])}",
+        f"stable      {'yes' if s['stable'] else 'NO: ' + str(s.get('cause') or s.get('analysis_error'))}",
         f"RMSE        {_fmt(s['rmse'])} m  (3-D, window {s.get('window', [0, 30])})",
         "control RMS " + "  ".join(f"u{i + 1} {_fmt(v)}" for i, v in enumerate(s["u_rms"])),
     ]
     if show_clips:
         lines.append(f"clipped     {s['clip_steps']} of {s['steps']} steps (Eq. 15 tilt/thrust limits)")
     return "\n".join(lines)
+
+
+def check_output(path: Optional[str], flag: str, *, folder: bool) -> None:
+    """Refuse an output path that cannot be written, before any work is done.
+
+    ``folder``: the path is a folder (made later if missing) rather than a file.  The folder
+    that will hold it is made now and a probe file written and removed there (permission
+    bits do not tell root, nor a read-only or pseudo file system).
+    """
+    import os
+    import tempfile
+
+    if not path:
+        return
+    if os.path.exists(path):
+        if folder and not os.path.isdir(path):
+            raise ConfigError(f"{flag} {path!r} exists and is not a folder")
+        if not folder and os.path.isdir(path):
+            raise ConfigError(f"{flag} {path!r} is a folder; give a file name")
+    parent = path if (folder and os.path.isdir(path)) else os.path.dirname(os.path.abspath(path))
+    try:
+        os.makedirs(parent, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".fo_quad_probe"):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"{flag} {path!r}: cannot write in {parent!r} ({exc.strerror or exc})") from None
 
 
 def parse_window(text: Optional[str]):
@@ -50,8 +104,8 @@ def parse_window(text: Optional[str]):
         a, b = (float(v) for v in text.split(":"))
     except ValueError:
         raise ConfigError(f"--window must be T0:T1 in seconds, got {text!r}") from None
-    if not (0 <= a < b):
-        raise ConfigError(f"--window must satisfy 0 <= T0 < T1, got {text!r}")
+    if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
+        raise ConfigError(f"--window must satisfy 0 <= T0 < T1, both finite, got {text!r}")
     return (a, b)
 
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from typing import Any, Dict, Optional
 
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_sim.cli.common import format_summary, scenario_from_args
+from fo_quad_sim.cli.common import check_output, format_summary, scenario_from_args, strict_json
 
 
 def _default_bag(sc) -> str:
@@ -24,9 +23,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     from fo_quad_sim.offline.analysis import BagError, analyze
 
     sc = scenario_from_args(args)
+    from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT as TIMEOUT
+
+    if not (isinstance(args.timeout, float) and TIMEOUT.contains(args.timeout)):
+        raise ConfigError(f"--timeout must be {TIMEOUT.range_text()} s (lockstep: wall time to wait for a command), "
+                          f"got {args.timeout!r}")
     bag = args.bag or _default_bag(sc)
     if os.path.exists(bag):
         raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
+    check_output(bag, "--bag", folder=True)
+    check_output(args.logs, "--logs", folder=True)
     if not args.json:
         print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
               f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
@@ -41,7 +47,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary["real_time_factor"] = round(sc.duration / res.wall_time, 3) if res.wall_time and summary.get(
         "stable") else None
     if args.json:
-        print(json.dumps(summary))
+        print(strict_json(summary))
     else:
         s = dict(summary)
         for k in ("controller", "beta", "payload", "tau", "duration"):
@@ -112,7 +118,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
            "rss_kib": {n: {"start": v[0], "end": v[-1], "max": max(v)} for n, v in samples.items() if v},
            "wall_s": round(res.wall_time, 1), "error": res.error or None, "bag": f"{tmp}/bag"}
     if args.json:
-        print(json.dumps(out))
+        print(strict_json(out))
     else:
         print(f"soak: {sc.duration:g} s simulated in {res.wall_time:.0f} s wall; steps in bag "
               f"{out['steps_in_bag']}/{steps}; dropped per topic: {out['dropped']}")
@@ -153,7 +159,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
             shutil.rmtree(tmp, ignore_errors=True)
     out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
     if args.json:
-        print(json.dumps(out))
+        print(strict_json(out))
     else:
         print(f"lockstep at {out['control_rate_hz']} Hz, {args.duration:g} s simulated, recorder on "
               "(wall time from the plant's first to last step; start-up excluded)")

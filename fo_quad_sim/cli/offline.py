@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from fo_quad_sim.cli.common import parse_window
+from fo_quad_sim.cli.common import check_output, parse_window, strict_json
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -17,6 +16,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from fo_quad_sim.offline.analysis import analyze, format_realtime, format_segments, format_table, read_run
 
     window = parse_window(args.window)
+    check_output(args.csv, "--csv", folder=False)
+    check_output(args.plot, "--plot", folder=True)
     rows = [analyze(b, window) for b in args.bags]
     for r in rows:
         if r.get("warning"):
@@ -41,7 +42,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if not args.json:
             print("figures: " + ", ".join(str(f) for f in files), file=sys.stderr)
     if args.json:
-        print(json.dumps(rows[0] if len(rows) == 1 else rows))
+        print(strict_json(rows[0] if len(rows) == 1 else rows))
     else:
         print(format_table(rows))
         for r in rows:
@@ -57,6 +58,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     """``fo-quad export``: a bag to CSV files."""
     from fo_quad_sim.offline.analysis import export_csv
 
+    check_output(args.csv, "--csv", folder=True)
     for f in export_csv(args.bag, args.csv):
         print(f)
     return 0
@@ -110,7 +112,7 @@ def cmd_swap(args: argparse.Namespace) -> int:
     res = swap_both(args.law, gains, at=args.at, lead=args.lead, namespace=args.namespace,
                     timeout=args.timeout, log=lambda m: print(m, file=sys.stderr))
     if args.json:
-        print(json.dumps(res))
+        print(strict_json(res))
     else:
         for n, t in res["applied"].items():
             print(f"{n}: {'already ' + args.law if t is None else f'{args.law} from t = {t:.3f} s'}")

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
-from fo_quad_sim.cli.common import format_summary, scenario_from_args
+from fo_quad_sim.cli.common import format_summary, scenario_from_args, strict_json
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -20,7 +19,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     s["window"] = list(sc.window)
     s["wall_time"] = round(time.perf_counter() - t0, 3)
     if args.json:
-        print(json.dumps(s))
+        print(strict_json(s))
     else:
         print(format_summary(s))
         print(f"wall time   {s['wall_time']:.2f} s")

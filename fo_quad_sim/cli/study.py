@@ -3,12 +3,37 @@
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import sys
 import time
 from pathlib import Path
 
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.cli.common import strict_json
+
+
+#: What a report folder holds that ``fo-quad paper`` wrote (cleared before a new report).
+REPORT_FILES = ("report.md", "results.json", "table*.csv", "roundoff.csv", "fig*.png", "fig*.svg")
+
+
+def report_dir(out: str) -> Path:
+    """Check ``--out`` before any run: a folder we can write (made if missing); the files an
+    earlier report left there are removed, so the new one never sits beside stale tables.
+    """
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {out!r} exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".fo_quad_write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out {out!r} is not writable: {exc.strerror}") from None
+    for pattern in REPORT_FILES:
+        for f in path.glob(pattern):
+            f.unlink()
+    return path
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
@@ -18,8 +43,9 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
     grids = [g.strip().upper() for g in args.grids.split(",") if g.strip()]
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
-    if bad:
-        raise ConfigError(f"--grids must list A, B, C, D; got {bad}")
+    if bad or not grids:
+        raise ConfigError(f"--grids must list some of A, B, C, D (comma-separated); got {args.grids!r}")
+    report_dir(args.out)   # before the sweep: a bad --out must not cost the runs
     if args.jobs < 1:
         raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
     specs = grid_runs(grids)
@@ -47,7 +73,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
                        duration=30.0 if args.duration is None else args.duration, ensemble=ensemble,
                        extra={"sweep_wall_time": round(grid_wall, 2)})
     if args.json:
-        print(json.dumps(obj, default=str))
+        print(strict_json(obj, default=str))
     else:
         print(f"report: {Path(args.out) / 'report.md'} ({len(res)} runs"
               + (f", {len(extra)} round-off runs" if extra else "") + (f", {len(found)} delay margins" if found else "")
@@ -57,13 +83,22 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Delays a margin search runs together per round at most (each is one batched run).
+MAX_PROBES = 256
+
+
 def cmd_margin(args: argparse.Namespace) -> int:
     """``fo-quad margin``."""
     from fo_quad_sim.study.sweep import controller_margin
 
     log = (lambda m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
-    if args.probes < 1:
-        raise ConfigError(f"--probes must be >= 1, got {args.probes}")
+    if not 1 <= args.probes <= MAX_PROBES:
+        raise ConfigError(f"--probes must be in 1..{MAX_PROBES}, got {args.probes}")
+    if not (math.isfinite(args.factor) and args.factor > 1):
+        raise ConfigError(f"--factor must be a finite number > 1 (the allowed RMSE growth), got {args.factor!r}")
+    for name in ("beta", "payload"):
+        if not math.isfinite(getattr(args, name)):
+            raise ConfigError(f"--{name} must be finite, got {getattr(args, name)!r}")
     if args.known_delay and args.controller != "rbf_adfobc":
         raise ConfigError("--known-delay applies to rbf_adfobc (our variant) only")
     m, base, evals = controller_margin(args.controller, beta=args.beta, payload=args.payload,
@@ -72,7 +107,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
            "payload": args.payload, "factor": args.factor,
            "margin": m, "rmse_tau0": base, "evaluations": len(evals)}
     if args.json:
-        print(json.dumps(out))
+        print(strict_json(out))
     else:
         print(f"delay margin of {args.controller}: " + (f"{m:.3f} s" if m is not None else "none") +
               f" (RMSE at tau = 0: {base:.4f} m, limit {args.factor:g}x; {len(evals)} runs)")

@@ -18,7 +18,7 @@ __all__ = ["Constant", "Step", "Sinusoid", "Gust", "DisturbanceSet", "make_distu
 
 
 def _check_channel(channel: int) -> None:
-    if channel not in (1, 2, 3, 4, 5, 6):
+    if isinstance(channel, bool) or not isinstance(channel, int) or channel not in (1, 2, 3, 4, 5, 6):
         raise ValueError(f"disturbance channel must be 1..6 (d1..d6), got {channel!r}")
 
 

@@ -12,8 +12,6 @@ import os
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, Dict, Mapping, Optional, Tuple
 
-import yaml
-
 from fo_quad_control import defaults
 from fo_quad_control.config import ConfigError
 from fo_quad_control.contract import available, get_spec
@@ -21,6 +19,7 @@ from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import QuadParams
 from fo_quad_msgs.params import check_number, param, param_like, spec_of
+from fo_quad_msgs.yamlio import load_yaml
 from fo_quad_sim.model.delay import delay_steps
 from fo_quad_sim.model.disturbances import make_disturbance
 from fo_quad_sim.model.trajectories import TRAJECTORIES
@@ -161,6 +160,20 @@ class Scenario:
             raise ConfigError(f"scenario.delay_channels must list inputs among 1..4, got {self.delay_channels!r}")
         object.__setattr__(self, "delay_channels", chans)
         self._spec(at, "duration")
+        if self.duration < cdt - 1e-12:
+            raise ConfigError(f"scenario.duration must be at least one control period ({cdt:g} s), "
+                              f"got {self.duration!r}")
+        steps = self.duration / cdt
+        if steps > MAX_CONTROL_STEPS:
+            need = steps * BYTES_PER_STEP / 2 ** 30
+            if not math.isfinite(need):
+                raise ConfigError(f"scenario.duration {self.duration:g} s is more control steps than fit in "
+                                  f"any memory; at most {MAX_CONTROL_STEPS:.3g} "
+                                  f"({MAX_CONTROL_STEPS * cdt / 3600:g} h at this control_dt)")
+            raise ConfigError(f"scenario.duration {self.duration:g} s is {steps:.3g} control steps; at most "
+                              f"{MAX_CONTROL_STEPS:.3g} ({MAX_CONTROL_STEPS * cdt / 3600:g} h at this control_dt) "
+                              f"fit: a run keeps about {BYTES_PER_STEP} B per step, so this one would need "
+                              f"{need:.3g} GiB")
 
     def _check_path(self, at: list) -> None:
         at[0] = "trajectory"
@@ -253,6 +266,13 @@ class Scenario:
         return d
 
 
+#: Control steps a run may have: a run keeps its log in memory, about :data:`BYTES_PER_STEP`
+#: a step (time, state, reference, inputs; measured: `fo-quad sim --duration 70` peaks 14.4 MB
+#: above `--duration 10`), so 2e7 steps (5.6 h at 1 kHz) need about 4.5 GiB.
+MAX_CONTROL_STEPS = 20_000_000
+BYTES_PER_STEP = 240
+
+
 def scenario_from_mapping(data: Mapping[str, Any], base: Scenario | None = None) -> Scenario:
     """Build a scenario from a mapping, rejecting unknown keys by name."""
     if not isinstance(data, Mapping):
@@ -272,13 +292,23 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Scenario | None = None)
 def load_scenario(path: str | os.PathLike, **overrides: Any) -> Scenario:
     """Load a scenario YAML file, then apply ``overrides`` (e.g. from CLI flags)."""
     path = os.fspath(path)
-    if not os.path.isfile(path):
+    if not os.path.exists(path):
         raise ConfigError(f"scenario file {path!r} does not exist")
+    if os.path.isdir(path):
+        raise ConfigError(f"scenario file {path!r} is a directory; give a YAML file")
+    if not os.path.isfile(path):
+        raise ConfigError(f"scenario file {path!r} is not a regular file (a FIFO or device?); give a YAML file")
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"scenario file {path!r} is not valid YAML: {exc}") from None
+            text = fh.read()
+    except UnicodeDecodeError:
+        raise ConfigError(f"scenario file {path!r} is not UTF-8 text (binary, or UTF-16?); "
+                          f"save it as UTF-8 YAML") from None
+    except OSError as exc:
+        raise ConfigError(f"scenario file {path!r} cannot be read: {exc.strerror}") from None
+    if "\x00" in text:
+        raise ConfigError(f"scenario file {path!r} holds NUL bytes: not a text file")
+    data = load_yaml(text, f"scenario file {path!r}")
     if data is None:
         data = {}
     sc = scenario_from_mapping(data)

@@ -20,7 +20,7 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 
 from fo_quad_msgs.convert import diagnostics_from_msg, odometry_to_state, stamp_to_ns
-from fo_quad_msgs.errors import BagError
+from fo_quad_msgs.errors import BagError, ConfigError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
 
@@ -259,6 +259,12 @@ def read_run(path: str | Path) -> RunData:
         torque = {ns: (applied[ns]["u2"], applied[ns]["u3"], applied[ns]["u4"]) for ns in stamps}
     else:
         stamps = sorted(ns for ns in odom if ns in thrust and ns in torque and ns in refs)
+    if not stamps:
+        have = {"odom": odom, "reference": refs, "cmd/thrust": thrust, "cmd/torque": torque}
+        missing = [t for t, d in have.items() if not d]
+        why = (f"it has no {', '.join(missing)}" if missing
+               else "the stamps of odom, reference, cmd/thrust and cmd/torque never coincide")
+        raise BagError(f"{path}: no control step to analyse: {why} (a fo_quad run records all four)")
     xs, raw_rows, prev = [], [], None
     for ns in stamps:
         m = odom[ns]
@@ -285,6 +291,9 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     run = read_run(path)
     sc = run.scenario
     w = tuple(window or sc.get("window") or DEFAULT_WINDOW)
+    if window is not None and len(run.t) and not window_mask(run.t, w).any():
+        raise ConfigError(f"--window {w[0]:g}:{w[1]:g} holds no step of {path} (it has t = {run.t[0]:g} to "
+                          f"{run.t[-1]:g} s)")
     state = run.plant_status.get("state")
     # An interrupted run did not diverge: its metrics are those of the steps it completed.
     # So is one whose plant vanished mid-run (killed: its last status still says running).

@@ -40,10 +40,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from fo_quad_control.params import NOMINAL
-from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
 from fo_quad_msgs.convert import fill_diagnostics, ns_to_stamp, stamp_to_ns, state_to_odometry
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.params import ParamSpec, spec_of
+from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_sim.model.plant import Plant
@@ -51,7 +51,7 @@ from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
-TIMEOUT = ParamSpec("lockstep: wall time to wait for a command", "s", lo=0.0, hi=3600.0, lo_open=True)
+TIMEOUT = LOCKSTEP_TIMEOUT
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
 PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",

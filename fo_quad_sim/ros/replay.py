@@ -16,6 +16,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
+from fo_quad_msgs.errors import GraphError
 from fo_quad_msgs.ros.node import prepare_environment
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
@@ -33,8 +34,10 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     graph, until it reports ready (it does so once its readers have seen these writers:
     a reader that has not yet seen a writer loses that writer's first samples).
     """
-    if not (rate > 0):
-        raise BagError(f"--rate must be > 0, got {rate!r}")
+    if not (1e-3 <= rate <= 1e3):
+        raise BagError(f"--rate must be in [0.001, 1000] (a speed factor), got {rate!r}")
+    if wait_subscribers < 0:
+        raise BagError(f"--wait-for-subscribers must be >= 0, got {wait_subscribers!r}")
     path = Path(bag)
     reader = _open_reader(path)
     prepare_environment()
@@ -73,6 +76,12 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
                 recorder_ok = rec.get("ready", True) if node.count_publishers("status/recorder") else True
                 if matched and recorder_ok and (rec or not node.count_publishers("status/recorder")):
                     break
+            else:
+                short = sorted(c.topic for c in conns if pubs[c.id].get_subscription_count() < wait_subscribers)
+                what = (f"{len(short)} topic(s) still have fewer subscribers ({', '.join(short[:5])}"
+                        f"{' ...' if len(short) > 5 else ''})" if short else "the recorder never reported ready")
+                raise GraphError(f"--wait-for-subscribers {wait_subscribers}: after {wait_timeout:g} s {what}; "
+                                 f"nothing replayed")
         while True:
             t_wall0, t_bag0 = None, None
             for conn, ts, raw in reader.messages(connections=conns):
