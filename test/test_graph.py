@@ -324,12 +324,24 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     for path in ("thrust", "torque"):
         age = d[f"cmd_age_{path}"]
         seen = age[np.isfinite(age)]
-        # hover thrust and zero torques until the first command; then whole steps, >= 0
-        assert seen.size and np.isnan(age[0]) and seen.min() >= 0
+        assert seen.size and seen.min() >= 0     # whole steps, never from the future
         np.testing.assert_allclose(seen / sc.control_dt, np.round(seen / sc.control_dt), atol=1e-6)
+    # Each step applied the thrust command computed from the odometry ``age`` before it (hover
+    # thrust while none had arrived): checked against the commands in the bag.
+    from rosbags.highlevel import AnyReader
+
     from fo_quad_sim.model.plant import Plant
+    sent = {}
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/cmd/thrust"]
+        for c, _, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, c.msgtype)
+            sent[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = m.wrench.force.z
     p = Plant(sc).params
-    assert d["u1"][0] == pytest.approx(p.m * p.g) and d["u2"][0] == 0.0   # held until the first command
+    for k in range(n):
+        a = d["cmd_age_thrust"][k]
+        want = p.m * p.g if np.isnan(a) else sent[int(round((d["t"][k] - a) * 1e9))]
+        assert d["u1"][k] == want, k
     out = analyze(bag)
     rt = out["realtime"]
     age = d["cmd_age_thrust"]

@@ -68,10 +68,22 @@ def test_margin_bisection_synthetic(true_margin):
 
 
 @pytest.mark.slow
-def test_lqr_margin_is_the_cliff(capsys):
+def test_lqr_margin_is_its_first_failure_not_its_cliff(capsys):
+    # LQR (payload 2) fails at 0.074 s (RMSE 3.80, over 2x the 0.50 at tau = 0), holds at
+    # 0.075, is unstable at 0.079 and fails for good from 0.117: the margin is 0.073 s and
+    # every failing delay is listed (checked here against single runs of sim).
     assert cli.main(["margin", "--controller", "lqr", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert 0.10 < out["margin"] < 0.12
+    assert out["margin"] == pytest.approx(0.073, abs=1e-12)
+    assert out["failing"][:2] == [[0.074, 0.074], [0.079, 0.079]] and out["failing"][-1][1] == 0.5
+    assert out["evaluations"] == 501
+    from fo_quad_sim.study.sweep import RunSpec
+    from fo_quad_sim.run.runner import simulate
+
+    base = out["rmse_tau0"]
+    for tau, fails in ((0.073, False), (0.074, True), (0.075, False), (0.079, True)):
+        r = simulate(RunSpec("margin", "lqr", 0.5, 2.0, tau).scenario()).summary()
+        assert (not r["stable"] or r["rmse"] > 2 * base) is fails, tau
 
 
 def test_dask_matches_local():
@@ -115,3 +127,23 @@ def test_control_figures_of_grids_a_b_c(tmp_path):
     assert {f"table{n}.csv" for n in range(3, 18)} <= files
     text = (out / "report.md").read_text()
     assert all(f"## Table {n}:" in text for n in range(3, 18))
+
+
+def test_scan_margin_finds_the_first_failure_where_bisection_skips_it():
+    # Fails on [0.074, 0.080], recovers, fails again from 0.2: the batched bisection's probes
+    # (about 22 ms apart) step over the first window and report 0.199; the scan stops at the
+    # first and lists both.
+    from fo_quad_sim.study.sweep import scan_margin
+
+    def ok(t):
+        return not (0.074 - 1e-12 <= t <= 0.080 + 1e-12 or t >= 0.2 - 1e-12)
+
+    def ok_many(taus):
+        return [ok(t) for t in taus]
+
+    assert delay_margin(ok_many, resolution=1e-3, hi=0.5, probes=22) == pytest.approx(0.199, abs=1e-12)
+    m, failing = scan_margin(ok_many, resolution=1e-3, hi=0.5, scan=5e-3, probes=22)
+    assert m == pytest.approx(0.073, abs=1e-12)
+    assert failing == [(0.075, 0.08), (0.2, 0.5)]
+    assert scan_margin(lambda taus: [True] * len(taus), hi=0.3) == (0.3, [])
+    assert scan_margin(lambda taus: [False] * len(taus))[0] is None

@@ -108,6 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     mg.add_argument("--beta", type=float, default=0.5)
     mg.add_argument("--payload", type=float, default=2.0)
     mg.add_argument("--factor", type=float, default=2.0, help="allowed RMSE growth over tau = 0")
+    mg.add_argument("--scan", type=float, default=1e-3,
+                    help="delay step of the scan [s] (default 0.001: every delay; coarser is faster, may miss "
+                         "narrow failures)")
     mg.add_argument("--probes", type=int, default=22,
                     help="delays run together per round (1: plain bisection, one run at a time)")
     mg.add_argument("--json", action="store_true")

@@ -99,16 +99,24 @@ def cmd_margin(args: argparse.Namespace) -> int:
     for name in ("beta", "payload"):
         if not math.isfinite(getattr(args, name)):
             raise ConfigError(f"--{name} must be finite, got {getattr(args, name)!r}")
+    if not (math.isfinite(args.scan) and 1e-3 <= args.scan <= 0.5
+            and abs(args.scan * 1e3 - round(args.scan * 1e3)) < 1e-6):
+        raise ConfigError(f"--scan must be a whole number of milliseconds in [0.001, 0.5] s, got {args.scan!r}")
     if args.known_delay and args.controller != "rbf_adfobc":
         raise ConfigError("--known-delay applies to rbf_adfobc (our variant) only")
-    m, base, evals = controller_margin(args.controller, beta=args.beta, payload=args.payload,
-                                       factor=args.factor, probes=args.probes, log=log, known_delay=args.known_delay)
+    m, base, evals, failing = controller_margin(args.controller, beta=args.beta, payload=args.payload,
+                                                factor=args.factor, probes=args.probes, scan=args.scan,
+                                                log=log, known_delay=args.known_delay)
     out = {"controller": args.controller, "known_delay": args.known_delay, "beta": args.beta,
            "payload": args.payload, "factor": args.factor,
-           "margin": m, "rmse_tau0": base, "evaluations": len(evals)}
+           "margin": m, "rmse_tau0": base, "evaluations": len(evals), "failing": [list(f) for f in failing]}
     if args.json:
         print(strict_json(out))
     else:
         print(f"delay margin of {args.controller}: " + (f"{m:.3f} s" if m is not None else "none") +
               f" (RMSE at tau = 0: {base:.4f} m, limit {args.factor:g}x; {len(evals)} runs)")
+        if failing:
+            spans = ", ".join(f"{a:.3f}" if a == b else f"{a:.3f}-{b:.3f}" for a, b in failing)
+            print(f"failing delays on the {1e3 * args.scan:g} ms scan: {spans} s"
+                  + (" (not monotone: it recovers between them)" if len(failing) > 1 else ""))
     return 0

@@ -132,6 +132,10 @@ class RecorderNode(FoQuadNode, Node):
             self.done_at = time.monotonic()
 
     def _tick(self):
+        if not self._status.get("matched") and self.publishers_matched():
+            # Its readers have matched their writers (a replay waits for this: nothing sent
+            # from now on is lost), before "ready", which also wants the reference of step 0.
+            self.publish_status(matched=True)
         if not self._status.get("ready") and self.publishers_matched() and (
                 self._have_first_reference or "reference" not in self.counts or self.run_started()):
             # Ready once the reference of step 0 is in the bag: it is sent before the run

@@ -31,8 +31,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
 
     ``wait_subscribers``: before starting, wait (up to ``wait_timeout`` s) until every
     publisher has matched that many subscriptions and, when a fo_quad recorder is on the
-    graph, until it reports ready (it does so once its readers have seen these writers:
-    a reader that has not yet seen a writer loses that writer's first samples).
+    graph, until it reports its readers matched (``matched`` in its status: a reader that has
+    not yet seen a writer loses that writer's first samples).
     """
     if not (1e-3 <= rate <= 1e3):
         raise BagError(f"--rate must be in [0.001, 1000] (a speed factor), got {rate!r}")
@@ -73,7 +73,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.02)
                 matched = all(p.get_subscription_count() >= wait_subscribers for p in pubs.values())
-                recorder_ok = rec.get("ready", True) if node.count_publishers("status/recorder") else True
+                recorder_ok = (rec.get("matched") or rec.get("ready", True)) if node.count_publishers(
+                    "status/recorder") else True
                 if matched and recorder_ok and (rec or not node.count_publishers("status/recorder")):
                     break
             else:

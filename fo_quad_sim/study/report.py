@@ -128,8 +128,13 @@ def claims(res: Dict[str, Any], margins: Dict[str, Any]) -> List[str]:
                    "RMSE increase from τ = 0.05 to 0.10 s, worst payload: "
                    + ", ".join(f"{NAMES[c]} {100 * v:+.1f} %" for c, v in rel.items()) + ".")
     for c, m in margins.items():
-        out.append(f"Delay margin of {NAMES.get(c, c)} (payload 2, RMSE within 2× of τ = 0): "
-                   + (f"{m['margin']:.3f} s." if m["margin"] is not None else "none (unstable at τ = 0)."))
+        fails = m.get("failing") or []
+        spans = ", ".join(f"{a:.3f}" if a == b else f"{a:.3f}–{b:.3f}" for a, b in fails)
+        out.append(f"Delay margin of {NAMES.get(c, c)} (payload 2, RMSE within 2× of τ = 0, first failure on a "
+                   f"scan of every 1 ms delay to 0.5 s): "
+                   + (f"{m['margin']:.3f} s" if m["margin"] is not None else "none (unstable at τ = 0)")
+                   + (f"; failing scan delays {spans} s" if fails else "; no scan delay failed")
+                   + (" (not monotone)" if len(fails) > 1 else "") + ".")
     return out
 
 

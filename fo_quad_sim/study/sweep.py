@@ -16,7 +16,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 
 from fo_quad_sim.model.scenario import Scenario
 
-__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "controller_margin", "START_YAW",
+__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "scan_margin", "controller_margin", "START_YAW",
            "BETAS", "ensemble_specs", "ensemble_summary", "LAWS", "RBF_LAWS"]
 
 BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
@@ -281,13 +281,64 @@ def delay_margin(ok: Callable, *, resolution: float = 1e-3, hi: float = 0.5, pro
     return round(lo * resolution, 9)
 
 
+def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5, scan: float = 1e-3,
+                probes: int = 22) -> Tuple[Optional[float], List[Tuple[float, float]]]:
+    """Delay margin that does not assume stability is monotone in the delay.
+
+    Every multiple of ``scan`` on [0, ``hi``] is tried (``probes`` at a time: ``ok_many``
+    takes a list of delays); the margin is the largest delay, on the ``resolution`` grid,
+    below the *first* failing scan point, found by bisection between it and the scan point
+    before it (none needed when ``scan`` is the resolution, the default: every delay tried).
+    Returns ``(margin, failing)``: ``failing`` lists every run of failing scan points as
+    ``(first, last)`` delays, so a controller that fails, recovers and fails again
+    shows it.  A failure narrower than ``scan`` between two passing scan points can be
+    missed; ``margin`` is None when tau = 0 already fails, ``hi`` when nothing failed.
+    """
+    per = int(round(scan / resolution))
+    n_hi = int(round(hi / resolution))
+    grid = list(range(0, n_hi + 1, per))
+    if grid[-1] != n_hi:
+        grid.append(n_hi)
+    good: Dict[int, bool] = {}
+    for i in range(0, len(grid), max(1, probes)):
+        chunk = grid[i:i + max(1, probes)]
+        for k, g in zip(chunk, ok_many([k * resolution for k in chunk])):
+            good[k] = bool(g)
+    runs: List[List[int]] = []
+    for i, k in enumerate(grid):
+        if not good[k]:
+            if runs and runs[-1][1] == i - 1:
+                runs[-1][1] = i
+            else:
+                runs.append([i, i])
+    failing = [(round(grid[a] * resolution, 9), round(grid[b] * resolution, 9)) for a, b in runs]
+    first = next((k for k in grid if not good[k]), None)
+    if first is None:
+        return round(n_hi * resolution, 9), failing
+    if first == 0:
+        return None, failing
+    lo, up = grid[grid.index(first) - 1], first
+    while up - lo > 1:
+        pts = sorted({lo + max(1, (up - lo) * (j + 1) // (probes + 1)) for j in range(max(1, probes))} - {up})
+        for p_, g in zip(pts, ok_many([p_ * resolution for p_ in pts])):
+            if g:
+                lo = max(lo, p_)
+            else:
+                up = min(up, p_)
+                break
+    return round(lo * resolution, 9), failing
+
+
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
-                      resolution: float = 1e-3, hi: float = 0.5, probes: int = 22,
+                      resolution: float = 1e-3, hi: float = 0.5, probes: int = 22, scan: float = 1e-3,
                       log: Callable[[str], None] = lambda m: None, known_delay: bool = False):
-    """Delay margin of a controller: the largest thrust-path delay with a stable run and an RMSE
-    within ``factor`` of the run at tau = 0.  ``probes`` delays are run per round as one batch.
-    ``known_delay`` (our RBF-ADFOBC variant only): each run's ``tau_hat`` is its true delay and
-    the online estimate is off.  Returns ``(margin, rmse_at_zero, evaluations)``.
+    """Delay margin of a controller: the largest thrust-path delay below which every run is
+    stable with an RMSE within ``factor`` of the run at tau = 0, found by :func:`scan_margin`
+    (every ``scan`` seconds, default every 1 ms delay, then refined: stability is not monotone
+    in the delay; LQR fails at 0.074 s and 0.079 s and holds at 0.075 s).  ``probes``
+    delays are run per round as one batch.  ``known_delay`` (our RBF-ADFOBC variant only):
+    each run's ``tau_hat`` is its true delay and the online estimate is off.  Returns
+    ``(margin, rmse_at_zero, evaluations, failing)``, ``failing`` the intervals of failing scan points.
     """
     from fo_quad_sim.run.batch import simulate_many
 
@@ -311,11 +362,8 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         run(list(taus))
         return [math.isfinite(evals[t]) and evals[t] <= factor * base for t in taus]
 
-    if probes > 1:
-        m = delay_margin(ok_many, resolution=resolution, hi=hi, probes=probes)
-    else:
-        m = delay_margin(lambda t: ok_many([t])[0], resolution=resolution, hi=hi)
-    return m, base, evals
+    m, failing = scan_margin(ok_many, resolution=resolution, hi=hi, scan=scan, probes=probes)
+    return m, base, evals, failing
 
 
 def ensemble_specs(n: int = 8, *, eps: float = 1e-9) -> List[RunSpec]:
@@ -346,8 +394,8 @@ def ensemble_summary(res: Dict[str, Any], n: int = 8, *, eps: float = 1e-9) -> D
 def margin_summary(controller: str) -> Dict[str, Any]:
     """``controller_margin`` at the defaults, as the report stores it (picklable task)."""
     t0 = time.perf_counter()
-    m, base, evals = controller_margin(controller)
-    return {"margin": m, "rmse_tau0": base, "evaluations": len(evals),
+    m, base, evals, failing = controller_margin(controller)
+    return {"margin": m, "rmse_tau0": base, "evaluations": len(evals), "failing": [list(f) for f in failing],
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
