@@ -308,18 +308,21 @@ def test_ros2_run_resolves_every_executable():
 
 
 def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path, ros_domain):
-    # Realtime: simulated time follows the wall clock and the plant records, per step, the
-    # commands it applied, their age and its lateness; analyze turns them into the effective
-    # delay.  (Whether the run holds depends on the machine: not asserted here.)
-    sc = Scenario(controller="lqr", duration=1.0, tau=0.05, payload=0.0, initial_yaw=np.pi)
+    # Realtime at 250 Hz, which these 2-core machines hold (1 kHz they do not: docs/node_graph.md):
+    # simulated time follows the wall clock and the plant records, per step, the commands it
+    # applied, their age and its lateness; analyze turns them into the effective delay, and a
+    # lockstep run at that delay flies the same (RMSE within 5 %).
+    sc = Scenario(controller="lqr", duration=5.0, tau=0.05, payload=2.0, initial_yaw=np.pi, control_dt=0.004)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
-    run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
+    res = run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
+    assert res.ok, res.error
     run = read_run(bag)
     status = run.plant_status
-    assert status["state"] in ("done", "error") and status["realtime"]["deadline_misses"] >= 0
+    steps = int(round(sc.duration / sc.control_dt))
+    assert status["state"] == "done" and status["steps"] == steps
     d = run.diagnostics["plant"]
     n = len(d["t"])
-    assert n == status["steps"] > 100          # one record per step the plant applied
+    assert n == steps                      # one record per step the plant applied
     np.testing.assert_allclose(d["t"], np.arange(n) * sc.control_dt, atol=1e-12)
     for path in ("thrust", "torque"):
         age = d[f"cmd_age_{path}"]
@@ -345,12 +348,16 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     out = analyze(bag)
     rt = out["realtime"]
     age = d["cmd_age_thrust"]
-    assert rt["steps"] == n
+    assert out["stable"] and out["steps"] == steps and rt["steps"] == n
     assert rt["command_age_s"]["thrust"]["p50"] == pytest.approx(float(np.percentile(age[np.isfinite(age)], 50)))
     assert rt["effective_delay_s"]["thrust"]["max"] == pytest.approx(sc.tau + np.nanmax(age))
     assert rt["effective_delay_s"]["torque"]["max"] == pytest.approx(np.nanmax(d["cmd_age_torque"]))
     assert rt["deadline_misses"] == int(np.count_nonzero(d["lateness"] > sc.control_dt))
+    assert rt["loop_rate_hz"]["thrust"] == pytest.approx(run.counts["/cmd/thrust"] / sc.duration)
     # The analysis runs on the commands the plant applied, step by step.
-    m = len(run.t)
-    np.testing.assert_array_equal(run.u[:, 0], d["u1"][:m])
-    np.testing.assert_array_equal(run.u[:, 3], d["u4"][:m])
+    np.testing.assert_array_equal(run.u[:, 0], d["u1"][:len(run.t)])
+    np.testing.assert_array_equal(run.u[:, 3], d["u4"][:len(run.t)])
+    # Lockstep with the thrust path delayed by the effective delay (p50, whole plant steps).
+    eff = round(rt["effective_delay_s"]["thrust"]["p50"] / sc.dt) * sc.dt
+    lock = simulate(sc.with_(tau=eff)).summary()
+    assert out["rmse"] == pytest.approx(lock["rmse"], rel=0.05)

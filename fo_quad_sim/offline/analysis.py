@@ -363,7 +363,7 @@ def format_realtime(r: Dict[str, Any]) -> Optional[str]:
     return (f"realtime    command age p50/p99/max thrust {ms(rt['command_age_s']['thrust'])} ms, torque "
             f"{ms(rt['command_age_s']['torque'])} ms; effective delay thrust {ms(rt['effective_delay_s']['thrust'])}"
             f" ms; lateness {ms(rt['lateness_s'])} ms; {rt['deadline_misses']} of {rt['steps']} steps more than "
-            f"a period late")
+            f"a period late; loops at {rt['loop_rate_hz']['thrust']:g} / {rt['loop_rate_hz']['torque']:g} Hz")
 
 
 def _spread(a: np.ndarray) -> Dict[str, Optional[float]]:
@@ -381,7 +381,8 @@ def realtime_stats(run: RunData) -> Optional[Dict[str, Any]]:
     ``effective_delay_s``: that plus the scenario's transport delay on the path (``tau`` on
     ``delay_channels``: the thrust path is u1, the torque path u2..u4, the larger where they
     differ); ``lateness_s``: how late on the wall clock each step was applied;
-    ``deadline_misses``: steps applied more than one control period late.
+    ``deadline_misses``: steps applied more than one control period late; ``loop_rate_hz``:
+    commands each loop computed per second (the control rate when it kept up).
     """
     d = run.diagnostics.get("plant") or {}
     if "cmd_age_thrust" not in d:
@@ -394,8 +395,12 @@ def realtime_stats(run: RunData) -> Optional[Dict[str, Any]]:
     age = {"thrust": _spread(np.asarray(d["cmd_age_thrust"])), "torque": _spread(np.asarray(d["cmd_age_torque"]))}
     eff = {p: {k: (None if v is None else v + delay[p]) for k, v in q.items()} for p, q in age.items()}
     late = np.asarray(d["lateness"])
+    span = max(len(late), 1) * cdt
+    rates = {p: round(sum(n for t, n in run.counts.items() if t.endswith(f"cmd/{p}")) / span, 1)
+             for p in ("thrust", "torque")}
     return {"steps": int(len(late)), "command_age_s": age, "effective_delay_s": eff,
-            "lateness_s": _spread(late), "deadline_misses": int(np.count_nonzero(late > cdt))}
+            "lateness_s": _spread(late), "deadline_misses": int(np.count_nonzero(late > cdt)),
+            "loop_rate_hz": rates}
 
 
 def format_segments(rows: list) -> str:

@@ -8,8 +8,9 @@ period.  A run is deterministic and as fast as the graph allows.  If a command d
 not arrive within ``timeout`` seconds of wall time, the run ends with an error naming
 the silent topic.
 
-``realtime``: simulated time follows the wall clock: step ``k`` is due ``(k + 1)`` control
-periods after the start, and each tick of a wall timer applies every step that is due (a
+``realtime``: simulated time follows the wall clock: the clock starts when the commands of
+step 0 are in (the graph's first messages carry one-time costs), then step ``k`` is due
+``k`` control periods later, and each tick of a wall timer applies every step that is due (a
 late tick catches up), with the latest commands held (hover thrust and zero torques until
 the first arrive).  Each step goes out on ``diagnostics/plant``: the commands applied
 (``u1``..``u4``, which a loop that skipped steps did not send for that step), the age of the thrust and
@@ -122,6 +123,7 @@ class PlantNode(FoQuadNode, Node):
         self._rt_log: Dict[str, list] = {"age_thrust": [], "age_torque": [], "lateness": []}
         self._rt_msg = (Float64MultiArray(), MultiArrayDimension)
         self._rt_warned = False
+        self._rx = [0, 0]          # thrust and torque commands received (one per step a loop computed)
 
     # ---- parameters -------------------------------------------------
     def _on_set(self, params):
@@ -184,9 +186,9 @@ class PlantNode(FoQuadNode, Node):
         self.publish_status(state="running", ready=True, steps=0, mode=self.mode)
         self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
         self._publish_step()
-        if self.mode == "realtime":
-            # Ticks at a fraction of the period: each applies the steps due by then.
-            self._realtime_timer = self.wall_timer(self.sc.control_dt, self._realtime_step)
+        # Realtime: the wall clock starts once step 0's commands are in (below), so the
+        # one-time costs of a graph's first messages (type support, transport buffers, each
+        # law's first call) are not charged to the first steps as latency.
 
     # ---- stepping -------------------------------------------------------
     def _publish_step(self):
@@ -201,6 +203,8 @@ class PlantNode(FoQuadNode, Node):
         ns = stamp_to_ns(msg.header.stamp)
         if self.mode == "lockstep" and ns < self.plant.ns:
             return   # a step already applied
+        if ns not in self.thrust:
+            self._rx[0] += 1
         self.thrust[ns] = msg.wrench.force.z
         self._try_advance()
 
@@ -209,10 +213,18 @@ class PlantNode(FoQuadNode, Node):
         if self.mode == "lockstep" and ns < self.plant.ns:
             return
         t = msg.wrench.torque
+        if ns not in self.torque:
+            self._rx[1] += 1
         self.torque[ns] = (t.x, t.y, t.z)
         self._try_advance()
 
     def _try_advance(self):
+        if self.mode == "realtime" and self.started and self._realtime_timer is None \
+                and 0 in self.thrust and 0 in self.torque:
+            self.t_run0 = time.monotonic() - self.sc.control_dt   # step 0 is due now
+            self._realtime_timer = self.wall_timer(self.sc.control_dt / 4, self._realtime_step)
+            self._realtime_step()
+            return
         if self.mode != "lockstep" or not self.started or self.finished:
             return
         k = self.plant.ns
@@ -259,11 +271,15 @@ class PlantNode(FoQuadNode, Node):
         """After 1 s: say so if the graph does not keep up with the wall clock at this rate."""
         self._rt_warned = True
         st = self.realtime_summary()
-        if st["lateness_p99_ms"] > 1e3 * self.sc.control_dt or st["age_thrust_p50_ms"] > 5e3 * self.sc.control_dt:
+        cdt = self.sc.control_dt
+        slow = min(st["loop_rate_hz"].values())
+        if st["lateness_p99_ms"] > 1e3 * cdt or st["age_torque_p99_ms"] > 2e3 * cdt or slow < 0.9 / cdt:
             self.get_logger().warning(
-                f"realtime: the graph does not keep up at {1 / self.sc.control_dt:g} Hz: steps late by "
-                f"{st['lateness_p99_ms']:.2f} ms (p99), commands {st['age_thrust_p50_ms']:.1f} ms old (p50); "
-                f"lockstep (the default) runs at the graph's own pace")
+                f"realtime: the graph does not keep up at {1 / cdt:g} Hz: steps late by "
+                f"{st['lateness_p99_ms']:.2f} ms (p99), commands up to {st['age_torque_p99_ms']:.1f} ms old (p99); "
+                f"the loops computed thrust at {st['loop_rate_hz']['thrust']:.0f} Hz and torques at "
+                f"{st['loop_rate_hz']['torque']:.0f} Hz, so about {slow:.0f} Hz is what this machine holds "
+                f"(control_dt >= {1 / max(slow, 1.0):.3g} s); lockstep (the default) runs at the graph's own pace")
 
     def realtime_summary(self) -> Dict[str, float]:
         """Command age and tick lateness so far (ms): p50, p99, max; and steps late by more than a period."""
@@ -278,6 +294,8 @@ class PlantNode(FoQuadNode, Node):
             out[f"{key}_max_ms"] = round(float(a.max()), 4) if a.size else float("nan")
         lat = np.asarray(self._rt_log["lateness"])
         out["deadline_misses"] = int(np.count_nonzero(lat > self.sc.control_dt))
+        span = max(len(lat), 1) * self.sc.control_dt
+        out["loop_rate_hz"] = {"thrust": round(self._rx[0] / span, 1), "torque": round(self._rx[1] / span, 1)}
         return out
 
     def _advance(self, u: List[float]):

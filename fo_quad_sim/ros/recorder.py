@@ -88,6 +88,7 @@ class RecorderNode(FoQuadNode, Node):
         self._stopping = None   # wall time of a stop signal
         self._stop_code = 0
         self.done_at = None
+        self._niced = False
         self.last_rx = time.monotonic()
         self.publish_status(ready=False, bag=os.path.abspath(self.bag))
         self.wall_timer(0.05, self._tick)
@@ -123,6 +124,15 @@ class RecorderNode(FoQuadNode, Node):
     def on_plant_status(self, st):
         """The run is over: note how many steps the plant ran; the bag closes once they are in."""
         rt = "diagnostics/plant"
+        if st.get("mode") == "realtime" and not self._niced:
+            # The control loops come first on a busy machine: the recorder has deep queues and
+            # catches up afterwards, a late loop cannot.
+            self._niced = True
+            try:
+                os.nice(10)
+                self.get_logger().info("realtime plant: recorder runs at lower priority (nice +10)")
+            except OSError:
+                pass
         if st.get("mode") == "realtime" and rt in self.counts and rt not in self.stream:
             # Realtime: the plant's streams (and the reference's) have one message per step;
             # the controllers skip steps when they fall behind, so they are not counted.
