@@ -41,11 +41,39 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+#: Values a document may hold once its aliases are expanded (an "alias bomb" of a few lines
+#: expands to billions; every check and message would walk them).
+MAX_EXPANDED = 1_000_000
+
+
+def _expanded_size(obj: Any, memo: dict) -> int:
+    """How many values ``obj`` holds with shared (aliased) parts counted each time they appear."""
+    key = id(obj)
+    if key in memo:
+        return memo[key]
+    memo[key] = 1   # a cycle (recursive alias) counts once
+    if isinstance(obj, dict):
+        n = 1 + sum(_expanded_size(k, memo) + _expanded_size(v, memo) for k, v in obj.items())
+    elif isinstance(obj, (list, tuple)):
+        n = 1 + sum(_expanded_size(v, memo) for v in obj)
+    else:
+        n = 1
+    memo[key] = min(n, MAX_EXPANDED + 1)
+    return memo[key]
+
+
 def load_yaml(text: Any, what: str = "YAML") -> Any:
-    """Parse ``text`` (a string or a text stream); a malformed document raises ConfigError."""
+    """Parse ``text`` (a string or a text stream); a malformed document raises ConfigError,
+    and so does one that expands (through aliases) to more than :data:`MAX_EXPANDED` values.
+    """
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except ConfigError as exc:
         raise ConfigError(f"{what}: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{what} is not valid YAML: {exc}") from None
+        raise ConfigError(f"{what} is not valid YAML: {str(exc)[:500]}") from None
+    except RecursionError:
+        raise ConfigError(f"{what} nests too deep") from None
+    if _expanded_size(data, {}) > MAX_EXPANDED:
+        raise ConfigError(f"{what} expands to more than {MAX_EXPANDED:,} values (YAML aliases?); refused")
+    return data

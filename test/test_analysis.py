@@ -232,3 +232,56 @@ def test_a_window_outside_the_bag_is_an_error(tmp_path, capsys):
     assert "--window 10:20 holds no step of" in capsys.readouterr().err
     assert cli.main(["analyze", str(bag), "--window", "0:inf"]) == 2
     assert "both finite" in capsys.readouterr().err
+
+
+def _chunks(mcap_path):
+    from mcap.reader import SeekingReader
+    with open(mcap_path, "rb") as fh:
+        return SeekingReader(fh).get_summary().chunk_indexes
+
+
+def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
+    # 4 KB of random bytes inside one chunk: every other chunk, before and after, is read.
+    good = _write_known_bag(tmp_path / "good", n=20000)
+    mcap = next(good.glob("*.mcap"))
+    idx = _chunks(mcap)
+    assert len(idx) >= 3
+    hit = idx[len(idx) // 2]
+    data = bytearray(mcap.read_bytes())
+    start = hit.chunk_start_offset + hit.chunk_length // 2 - 2048
+    data[start:start + 4096] = np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8).tobytes()
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / mcap.name).write_bytes(bytes(data))
+    (bad / "metadata.yaml").write_bytes((good / "metadata.yaml").read_bytes())
+    run, full = read_run(bad), read_run(good)
+    assert "1 damaged chunk(s) skipped" in run.warning
+    t_full = set(np.round(full.t * 1e9).astype(int))
+    t_got = set(np.round(run.t * 1e9).astype(int))
+    lost = t_full - t_got
+    # what is lost is one chunk's time span, strictly inside the run: steps after it are read
+    assert lost and min(lost) > 0 and max(lost) < max(t_full)
+    assert len(lost) < len(t_full) / len(idx) * 1.5
+    assert max(t_got) == max(t_full)
+    rows = {int(round(t * 1e9)): i for i, t in enumerate(full.t)}
+    for i, t in enumerate(run.t):
+        np.testing.assert_array_equal(run.x[i], full.x[rows[int(round(t * 1e9))]])
+    out = analyze(bad)
+    assert out["truncated"] and out["rmse"] == pytest.approx(0.5, abs=1e-12)   # the offset is 0.5 m everywhere
+    assert cli.main(["export", str(bad), "--csv", str(tmp_path / "csv")]) == 0
+    assert "damaged chunk(s) skipped" in capsys.readouterr().err
+
+
+def test_a_bag_cut_short_gives_the_metrics_of_what_it_holds(tmp_path):
+    good = _write_known_bag(tmp_path / "good", n=20000)
+    trunc = tmp_path / "trunc"
+    trunc.mkdir()
+    mcap = next(good.glob("*.mcap"))
+    data = mcap.read_bytes()
+    (trunc / mcap.name).write_bytes(data[: int(len(data) * 0.99)])
+    out = analyze(trunc)
+    assert out["truncated"] and out["stable"] is True
+    assert out["rmse"] == pytest.approx(0.5, abs=1e-12)
+    assert out["cause"].startswith("the bag ends at t = ") and "truncated" in out["cause"]
+    inside = analyze(trunc, window=(1.0, 5.0))
+    assert inside["rmse"] == pytest.approx(0.5, abs=1e-12)

@@ -138,3 +138,71 @@ def test_sim_json_of_a_diverging_run_parses_strictly(capsys):
     code, out, _ = _run(capsys, "sim", "--controller", "lqr", "--payload", "1e308", "--duration", "0.05", "--json")
     res = _strict(out)
     assert res["stable"] is False and code == 0   # a diverging run is a result, not an error
+
+
+def test_messages_name_what_is_wrong(tmp_path, capsys):
+    code, _, err = _run(capsys, "sim", "--dt", "0.002", "--control-dt", "0.001")
+    assert code == 2 and "control_dt/dt = 0.5); choose control_dt = k*dt" in err and "tau" not in err
+    meta_only = tmp_path / "meta_only"
+    meta_only.mkdir()
+    (meta_only / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 9\n")
+    code, _, err = _run(capsys, "analyze", str(meta_only))
+    assert code == 2 and "has metadata.yaml but no .mcap file" in err
+    garbage = tmp_path / "garbage"
+    garbage.mkdir()
+    (garbage / "metadata.yaml").write_text("rosbag2: [unclosed\n")
+    code, _, err = _run(capsys, "analyze", str(garbage))
+    assert code == 2 and "metadata.yaml is not rosbag2 metadata" in err and "recorder killed" not in err
+
+
+def test_the_text_summary_shows_values_as_given_and_the_window_that_applies(capsys):
+    code, out, _ = _run(capsys, "sim", "--controller", "lqr", "--beta", "0.9999999", "--duration", "0.5")
+    assert code == 0
+    assert "beta 0.9999999 " in out
+    assert "window 0-0.5 s (of 0-30 s; the run ends at 0.5 s)" in out
+
+
+@pytest.mark.ros
+def test_replay_of_an_absent_topic_lists_the_bag_topics(tmp_path, capsys):
+    from test_analysis import _write_known_bag
+    bag = _write_known_bag(tmp_path / "known", n=10)
+    code, _, err = _run(capsys, "replay", str(bag), "--topics", "/nope")
+    assert code == 2 and "no topic(s) ['/nope']" in err and "'/odom'" in err and "it has []" not in err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--executor", "dask"], "--executor dask needs --scheduler ADDRESS"),
+    (["--executor", "dask", "--scheduler", "nonsense::x"], "no dask scheduler reached within 5 s"),
+    (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:1"], "no dask scheduler reached within 5 s"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler applies to --executor dask"),
+])
+def test_paper_checks_its_dask_scheduler_before_any_run(tmp_path, capsys, argv, needle):
+    out = tmp_path / "rep"
+    code, _, err = _run(capsys, "paper", "--grids", "A", "--out", str(out), *argv)
+    assert code == 2 and needle in err and "Traceback" not in err
+    assert not out.exists()        # nothing was started, not even the report folder
+
+
+def test_a_yaml_alias_bomb_is_refused_quickly(tmp_path, capsys):
+    lines, prev = ["a: &a [x, x, x, x, x, x, x, x, x, x]"], "a"
+    for name in "bcdefghi":            # 10^9 values once expanded, in ten lines
+        lines.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 10) + "]")
+        prev = name
+    lines.append("disturbances: *i")
+    f = tmp_path / "bomb.yaml"
+    f.write_text("\n".join(lines) + "\n")
+    code, _, err = _run(capsys, "sim", "--config", str(f))
+    assert code == 2 and "expands to more than 1,000,000 values" in err and len(err) < 500
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("disturbances:\n" + "".join("  - {kind: constant, channel: 3, value: 0.001}\n" for _ in range(1001)),
+     "scenario.disturbances has 1001 entries; at most 1000"),
+    ("disturbances:\n  - {kind: gust, channel: 3, rms: 1.0, n: 100000000}\n",
+     "gust n (sinusoids) must be a whole number in 1..1000"),
+])
+def test_disturbance_counts_are_bounded(tmp_path, capsys, text, needle):
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    code, _, err = _run(capsys, "sim", "--config", str(f))
+    assert code == 2 and needle in err

@@ -43,10 +43,13 @@ def _assert_matches_in_process(bag, sc):
 
 
 def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
+    import tempfile
     sc = Scenario(controller="lqr", duration=2.0, payload=2.0, tau=0.05)
     bag = tmp_path / "bag"
+    before = set(Path(tempfile.gettempdir()).glob("fo_quad_*"))
     res = run_graph(sc, bag=str(bag), domain=ros_domain)
     assert res.ok, res.error
+    assert set(Path(tempfile.gettempdir()).glob("fo_quad_*")) - before == set()   # nothing left behind
     assert res.codes == {n: 0 for n in ("recorder", "reference", "position_controller",
                                         "attitude_controller", "plant")}
     run = _assert_matches_in_process(bag, sc)
@@ -361,3 +364,16 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     eff = round(rt["effective_delay_s"]["thrust"]["p50"] / sc.dt) * sc.dt
     lock = simulate(sc.with_(tau=eff)).summary()
     assert out["rmse"] == pytest.approx(lock["rmse"], rel=0.05)
+
+
+def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
+    # bench-graph's reference: a real two-process ping-pong (Odometry out, WrenchStamped back)
+    # and a one-process one; both must move messages and give consistent step floors.
+    from fo_quad_sim.ros.pingpong import floor
+
+    fl = floor(seconds=0.5, control_dt=0.001)
+    assert fl["round_trips_per_s"] > 20 and fl["message_cost_us"] > 0
+    assert fl["processes_floor_steps_per_s"] == pytest.approx(fl["round_trips_per_s"] * 2 / 3, rel=1e-3)
+    assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
+    assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,
+                                                                    abs=1e-3)

@@ -194,3 +194,84 @@ def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain)
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _tagged_pids(tag):
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if f"FO_QUAD_TEST_TAG={tag}".encode() in (d / "environ").read_bytes():
+                    pids.append(int(d.name))
+            except OSError:
+                pass
+    return pids
+
+
+def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
+    # The domain lease is an exclusive lock the node processes share: SIGKILL on `fo-quad run`
+    # does not hand the domain to another graph while its nodes still use it.
+    from fo_quad_sim.launch.bringup import DomainLease
+
+    with DomainLease() as probe:
+        dom = probe.domain
+    tag = f"{os.getpid()}-{time.monotonic_ns()}"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(dom), FO_QUAD_TEST_TAG=tag,
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    logs = tmp_path / "logs"
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    parent = subprocess.Popen([str(exe), "run", "--controller", "lqr", "--duration", "120", "--bag",
+                               str(tmp_path / "bag"), "--logs", str(logs)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t_end = time.monotonic() + 90
+        while time.monotonic() < t_end and not ((logs / "plant.log").exists()
+                                                and "progress" in (logs / "plant.log").read_text()):
+            time.sleep(0.1)
+        assert "progress" in (logs / "plant.log").read_text()
+        parent.kill()
+        parent.wait()
+        children = [p for p in _tagged_pids(tag) if p != parent.pid]
+        assert len(children) == 5, children
+        with DomainLease(preferred=dom) as other:
+            assert other.domain != dom          # still held by the nodes
+    finally:
+        for pid in _tagged_pids(tag):
+            try:
+                os.kill(pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        t_end = time.monotonic() + 30
+        while _tagged_pids(tag) and time.monotonic() < t_end:
+            time.sleep(0.1)
+        for pid in _tagged_pids(tag):
+            os.kill(pid, signal.SIGKILL)
+    assert not _tagged_pids(tag)
+    with DomainLease(preferred=dom) as again:
+        assert again.domain == dom              # free once they are gone
+
+
+def test_a_paused_plant_resumes_without_blaming_the_others(tmp_path, ros_domain):
+    # SIGSTOP on the plant for longer than its lockstep timeout, then SIGCONT: the plant sees
+    # that it was the one paused, waits for the step's commands again, and the run completes.
+    logs = tmp_path / "logs"
+
+    def hook(procs):
+        def later():
+            log = logs / "plant.log"
+            t_end = time.monotonic() + 60
+            while time.monotonic() < t_end and not (log.exists() and "progress" in log.read_text()):
+                time.sleep(0.05)
+            procs["plant"].send_signal(signal.SIGSTOP)
+            time.sleep(7.0)
+            procs["plant"].send_signal(signal.SIGCONT)
+        threading.Thread(target=later, daemon=True).start()
+
+    sc = Scenario(controller="lqr", duration=6.0)
+    res = run_graph(sc, bag=str(tmp_path / "bag"), domain=ros_domain, timeout=5.0, log_dir=str(logs),
+                    on_start=hook)
+    assert res.ok, res.error
+    text = (logs / "plant.log").read_text()
+    assert "the plant was paused for" in text and "lockstep timeout" not in text
+    out = analyze(tmp_path / "bag")
+    assert out["stable"] and out["steps"] == 6000 and "warning" not in out

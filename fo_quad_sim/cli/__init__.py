@@ -88,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench-graph", help="measure the node graph's lockstep real-time factor")
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
+    bench.add_argument("--no-floor", action="store_true", help="skip the bare rclpy floor (ping-pong) and its ratios")
     bench.add_argument("--json", action="store_true")
     pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
     pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")
@@ -140,6 +141,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     except KeyboardInterrupt:
         print("fo-quad: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:   # output piped to a reader that left (| head): not an error of ours
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     parser.error(f"unknown command {args.command!r}")
     return 2
 

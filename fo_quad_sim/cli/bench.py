@@ -80,7 +80,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from contextlib import redirect_stdout
         buf = io.StringIO()
         with redirect_stdout(buf):
-            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True))
+            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True, no_floor=False))
         out["graph"] = json.loads(buf.getvalue())
     if args.json:
         print(strict_json(out))

@@ -52,6 +52,15 @@ def strict_json(obj: Any, **kwargs: Any) -> str:
     return json.dumps(out, allow_nan=False, **kwargs)
 
 
+def _window_text(s: Dict[str, Any]) -> str:
+    """The metrics window as it applies: cut at the run's end (a 3 s run has no 3-30 s)."""
+    w0, w1 = (s.get("window") or [0.0, 30.0])[:2]
+    dur = s.get("duration")
+    if dur is not None and w1 > dur:
+        return f"{w0:g}-{dur:g} s (of {w0:g}-{w1:g} s; the run ends at {dur:g} s)"
+    return f"{w0:g}-{w1:g} s"
+
+
 def _fmt(v: Optional[float]) -> str:
     return "unstable" if v is None else f"{v:.4f}"
 
@@ -59,10 +68,10 @@ def _fmt(v: Optional[float]) -> str:
 def format_summary(s: Dict[str, Any], show_clips: bool = True) -> str:
     """Human-readable form of a run summary."""
     lines = [
-        f"controller {s['controller']}  beta {s['beta']:g}  payload {s['payload']:g} m/s^2  "
-        f"tau {s['tau']:g} s  duration {s['duration']:g} s",
+        f"controller {s['controller']}  beta {s['beta']:.10g}  payload {s['payload']:.10g} m/s^2  "
+        f"tau {s['tau']:.10g} s  duration {s['duration']:.10g} s",
         f"stable      {'yes' if s['stable'] else 'NO: ' + str(s.get('cause') or s.get('analysis_error'))}",
-        f"RMSE        {_fmt(s['rmse'])} m  (3-D, window {s.get('window', [0, 30])})",
+        f"RMSE        {_fmt(s['rmse'])} m  (3-D, window {_window_text(s)})",
         "control RMS " + "  ".join(f"u{i + 1} {_fmt(v)}" for i, v in enumerate(s["u_rms"])),
     ]
     if show_clips:

@@ -158,6 +158,15 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
+    if not args.no_floor:
+        # The bare rclpy floor on this machine, now, with the graph's message types, QoS and
+        # executor: what the graph's plumbing could reach, and how close it comes.
+        from fo_quad_sim.ros.pingpong import floor
+
+        fl = floor(seconds=3.0, control_dt=sc.control_dt)
+        out["floor"] = fl
+        out["processes_of_floor"] = round(out["processes_real_time_factor"] / fl["processes_floor_real_time_factor"], 3)
+        out["composed_of_floor"] = round(out["composed_real_time_factor"] / fl["composed_floor_real_time_factor"], 3)
     if args.json:
         print(strict_json(out))
     else:
@@ -168,4 +177,13 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
               f"{out['composed_real_time_factor']:.2f}x")
         print(f"composed / processes: {out['composed_over_processes']:.2f}")
+        if "floor" in out:
+            fl = out["floor"]
+            print(f"floor (bare rclpy, same types, QoS and executor): {fl['round_trips_per_s']:.0f} round trips/s "
+                  f"between two processes -> {fl['processes_floor_steps_per_s']:.0f} steps/s for three hops "
+                  f"(RTF {fl['processes_floor_real_time_factor']:.2f}x); {fl['message_cost_us']:.1f} us a message "
+                  f"in one process -> {fl['composed_floor_steps_per_s']:.0f} steps/s for eight "
+                  f"(RTF {fl['composed_floor_real_time_factor']:.2f}x)")
+            print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f} "
+                  "(target >= 0.7 each; targets RTF >= 1.5x processes, >= 2.5x composed)")
     return 0

@@ -59,7 +59,10 @@ def cmd_export(args: argparse.Namespace) -> int:
     from fo_quad_sim.offline.analysis import export_csv
 
     check_output(args.csv, "--csv", folder=True)
-    for f in export_csv(args.bag, args.csv):
+    files, warning = export_csv(args.bag, args.csv, with_warning=True)
+    if warning:
+        print(f"fo-quad: warning: {warning}; the CSV holds the steps that could be read", file=sys.stderr)
+    for f in files:
         print(f)
     return 0
 

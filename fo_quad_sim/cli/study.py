@@ -36,6 +36,22 @@ def report_dir(out: str) -> Path:
     return path
 
 
+def _check_scheduler(address) -> None:
+    """A dask scheduler we can reach, before any run (5 s to connect)."""
+    if not address:
+        raise ConfigError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--executor dask needs the dask.distributed package (pip install distributed)") from None
+    try:
+        with Client(address, timeout=5):
+            pass
+    except Exception as exc:  # bad address, refused, unreachable, timed out
+        raise ConfigError(f"--scheduler {address!r}: no dask scheduler reached within 5 s "
+                          f"({type(exc).__name__}: {str(exc)[:200]})") from None
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """``fo-quad paper``: the grids, the margins and the report."""
     from fo_quad_sim.study.report import write_report
@@ -45,6 +61,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
     if bad or not grids:
         raise ConfigError(f"--grids must list some of A, B, C, D (comma-separated); got {args.grids!r}")
+    if args.executor == "dask":
+        _check_scheduler(args.scheduler)
+    elif args.scheduler:
+        raise ConfigError("--scheduler applies to --executor dask")
     report_dir(args.out)   # before the sweep: a bad --out must not cost the runs
     if args.jobs < 1:
         raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")

@@ -16,6 +16,7 @@ import fcntl
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -119,6 +120,10 @@ class DomainLease:
             self.domain, self._fh = dom, fh
             return
         raise GraphError("no free ROS_DOMAIN_ID in 1..101")
+
+    def fileno(self) -> int:
+        """The lock file's descriptor (a child that inherits it holds the lock as well)."""
+        return self._fh.fileno()
 
     def release(self) -> None:
         """Give the domain back."""
@@ -239,7 +244,10 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
         params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout)
         if compose:
             return _run_composed(params, env, bag)
-        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration)
+        # The children hold the domain's lock too (the same open lock file): if this process is
+        # killed, the domain stays taken until the last of them has left.
+        fds = (lease.fileno(),) if lease else ()
+        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds)
     finally:
         if lease:
             lease.release()
@@ -264,7 +272,7 @@ def _default_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration) -> GraphResult:
+def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration, fds=()) -> GraphResult:
     tmp = Path(tempfile.mkdtemp(prefix="fo_quad_"))
     pfile = write_params(params, tmp / "params.yaml")
     logs = Path(log_dir) if log_dir else tmp
@@ -282,7 +290,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             procs[name] = subprocess.Popen(
                 [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", str(pfile)],
                 env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
-                preexec_fn=_default_signals)
+                preexec_fn=_default_signals, pass_fds=fds)
         plant = procs["plant"]
         if on_start:
             on_start(procs)
@@ -355,6 +363,17 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                 lines.append(f"{n}: {_describe(c)}" + (f" -- {tail}" if tail else ""))
             result.error = "; ".join(lines)
     result.log_dir = str(logs)
+    if not log_dir:
+        # The parameter file (and, without log_dir, the node logs) live in a temporary folder:
+        # removed after a clean run, kept after a failed one so its logs can be read.
+        if result.error:
+            if progress:
+                print(f"  node logs kept in {tmp}", file=sys.stderr)
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+            result.log_dir = None
+    else:
+        shutil.rmtree(tmp, ignore_errors=True)
     return result
 
 

@@ -34,12 +34,12 @@ def delay_steps(tau: float, dt: float, *, name: str = "tau") -> int:
     ratio = tau / dt
     if not ratio < 1e15:
         raise ValueError(f"{name} = {tau!r} s is too long for the plant step dt = {dt!r} s "
-                         f"(tau/dt = {ratio:.3g} steps)")
+                         f"({name}/dt = {ratio:.3g} steps)")
     n = round(ratio)
     if abs(ratio - n) > _TOL * max(1.0, ratio):
         raise ValueError(
             f"{name} = {tau!r} s is not an integer multiple of the plant step dt = {dt!r} s "
-            f"(tau/dt = {ratio:.6g}); choose tau = k*dt")
+            f"({name}/dt = {ratio:.6g}); choose {name} = k*dt")
     return int(n)
 
 

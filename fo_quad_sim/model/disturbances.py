@@ -17,6 +17,10 @@ import numpy as np
 __all__ = ["Constant", "Step", "Sinusoid", "Gust", "DisturbanceSet", "make_disturbance", "KINDS"]
 
 
+#: Sinusoids a gust may sum (each costs a sine per plant step).
+MAX_GUST_SINES = 1000
+
+
 def _check_channel(channel: int) -> None:
     if isinstance(channel, bool) or not isinstance(channel, int) or channel not in (1, 2, 3, 4, 5, 6):
         raise ValueError(f"disturbance channel must be 1..6 (d1..d6), got {channel!r}")
@@ -91,8 +95,10 @@ class Gust:
 
     def __post_init__(self) -> None:
         _check_channel(self.channel)
-        if not (0 < self.f_lo <= self.f_hi) or self.n < 1:
-            raise ValueError("gust needs 0 < f_lo <= f_hi and n >= 1")
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or not 1 <= self.n <= MAX_GUST_SINES:
+            raise ValueError(f"gust n (sinusoids) must be a whole number in 1..{MAX_GUST_SINES}, got {self.n!r}")
+        if not (0 < self.f_lo <= self.f_hi):
+            raise ValueError("gust needs 0 < f_lo <= f_hi")
         rng = np.random.default_rng(self.seed)
         object.__setattr__(self, "_freqs", tuple(rng.uniform(self.f_lo, self.f_hi, self.n)))
         object.__setattr__(self, "_phases", tuple(rng.uniform(0, 2 * math.pi, self.n)))

@@ -215,6 +215,9 @@ class Scenario:
         if isinstance(self.disturbances, (str, bytes, Mapping)):
             raise ConfigError(f"scenario.disturbances must be a list of mappings, got {self.disturbances!r}")
         dists = tuple(self.disturbances)
+        if len(dists) > MAX_DISTURBANCES:
+            raise ConfigError(f"scenario.disturbances has {len(dists)} entries; at most {MAX_DISTURBANCES} "
+                              f"(each is evaluated at every plant step)")
         for i, d in enumerate(dists):
             if not isinstance(d, Mapping):
                 raise ConfigError(f"scenario.disturbances[{i}] must be a mapping, got {d!r}")
@@ -270,6 +273,8 @@ class Scenario:
 #: a step (time, state, reference, inputs; measured: `fo-quad sim --duration 70` peaks 14.4 MB
 #: above `--duration 10`), so 2e7 steps (5.6 h at 1 kHz) need about 4.5 GiB.
 MAX_CONTROL_STEPS = 20_000_000
+#: Disturbances a scenario may list.
+MAX_DISTURBANCES = 1000
 BYTES_PER_STEP = 240
 
 

@@ -128,11 +128,52 @@ def _open_reader(path: Path):
     return reader
 
 
-def _salvage(path: Path):
-    """Messages of an MCAP file read as a stream, up to its last complete chunk.
+def _salvage_chunks(f: Path, schemas: Dict[int, str], chans: Dict[int, Tuple[str, Optional[str]]], msgs: list):
+    """Messages of ``f`` read chunk by chunk through its summary (its index), skipping a chunk
+    that does not read back (corrupt bytes, bad CRC).  Returns the number of chunks skipped,
+    or None when the file has no readable summary (then it is read as a stream).
+    """
+    from io import BytesIO
 
-    For bags whose recorder died before closing them (no ``metadata.yaml``, no summary).
-    Returns ``(messages, deserialize, warning)``.
+    from mcap.reader import SeekingReader
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    try:
+        with open(f, "rb") as fh:
+            summary = SeekingReader(fh).get_summary()
+    except Exception:  # no footer, no summary: a file cut short
+        return None
+    if summary is None or not summary.chunk_indexes:
+        return None
+    for sid, sch in summary.schemas.items():
+        schemas[sid] = sch.name
+    for cid, ch in summary.channels.items():
+        chans[cid] = (ch.topic, schemas.get(ch.schema_id))
+    data = f.read_bytes()
+    bad = 0
+    for ci in summary.chunk_indexes:
+        try:
+            raw = data[ci.chunk_start_offset:ci.chunk_start_offset + ci.chunk_length]
+            chunk = next(r for r in StreamReader(BytesIO(raw), skip_magic=True, emit_chunks=True).records)
+            if not isinstance(chunk, Chunk):
+                raise ValueError("not a chunk")
+            got = [(chans[r.channel_id][0], chans[r.channel_id][1], r.log_time, r.data)
+                   for r in breakup_chunk(chunk, validate_crc=True)
+                   if isinstance(r, Message) and r.channel_id in chans]
+        except Exception:  # this chunk is damaged: the others still count
+            bad += 1
+            continue
+        msgs.extend(got)
+    return bad
+
+
+def _salvage(path: Path):
+    """Messages of an MCAP file that does not read whole: every intact chunk (through the
+    file's index when it has one, else read as a stream up to its last complete chunk).
+
+    For bags whose recorder died before closing them (no ``metadata.yaml``, no summary) and
+    for files with damaged bytes.  Returns ``(messages, deserialize, warning)``.
     """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
@@ -142,8 +183,12 @@ def _salvage(path: Path):
     if not files:
         raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
     ts = get_typestore(Stores.ROS2_JAZZY)
-    msgs, schemas, chans, stop = [], {}, {}, None
+    msgs, schemas, chans, stop, skipped = [], {}, {}, None, 0
     for f in files:
+        bad = _salvage_chunks(f, schemas, chans, msgs)
+        if bad is not None:
+            skipped += bad
+            continue
         try:
             with open(f, "rb") as fh:
                 for rec in StreamReader(fh, skip_magic=False).records:
@@ -159,8 +204,12 @@ def _salvage(path: Path):
             if not msgs and not chans:
                 raise BagError(f"{f}: not a readable MCAP file ({stop})") from None
     msgs.sort(key=lambda m: m[2])
-    warning = (f"{path}: bag was not closed (recorder killed?) or is truncated; read {len(msgs)} messages "
-               f"up to the last complete chunk" + (f" (stopped at {stop})" if stop else ""))
+    if skipped:
+        warning = (f"{path}: {skipped} damaged chunk(s) skipped; read {len(msgs)} messages from the intact "
+                   f"ones, before and after")
+    else:
+        warning = (f"{path}: bag was not closed (recorder killed?) or is truncated; read {len(msgs)} messages "
+                   f"up to the last complete chunk" + (f" (stopped at {stop})" if stop else ""))
     return [(t, ty, raw) for t, ty, _, raw in msgs], (lambda raw, typ: ts.deserialize_cdr(raw, typ)), warning
 
 
@@ -175,6 +224,16 @@ def _messages(path: Path):
     except BagError:
         if path.is_file() and path.suffix != ".mcap":
             raise
+        if path.is_dir() and not any(path.glob("*.mcap")):
+            meta = path / "metadata.yaml"
+            try:
+                import yaml
+                ok = isinstance(yaml.safe_load(meta.read_text()), dict)
+            except Exception:
+                ok = False
+            raise BagError(f"{path}: has metadata.yaml but no .mcap file (the messages were not copied?)" if ok
+                           else f"{path}: metadata.yaml is not rosbag2 metadata (not YAML, or damaged) and "
+                                f"there is no .mcap file") from None
         return _salvaged(path)
     custom = None
     for r in getattr(reader, "readers", []):
@@ -297,12 +356,12 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     state = run.plant_status.get("state")
     # An interrupted run did not diverge: its metrics are those of the steps it completed.
     # So is one whose plant vanished mid-run (killed: its last status still says running).
-    lost = state in ("running", "waiting") and not run.warning
+    lost = state in ("running", "waiting")
     stable = state in ("done", "interrupted") or lost if state else True
     cause = None
     if state in ("error", "interrupted"):
         cause = run.plant_status.get("error")
-    elif lost:
+    elif lost and not run.warning:
         t_last = float(run.t[-1]) if len(run.t) else 0.0
         cause = (f"interrupted at t = {t_last:.3f} s: the plant stopped without a final status "
                  f"(killed?); metrics of the steps recorded")
@@ -319,10 +378,11 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     if run.warning:
         out["warning"] = run.warning
         out["truncated"] = True
-        if run.plant_status.get("state") not in ("done", "error"):
-            stable = False
-            out["stable"] = False
-            out["cause"] = "the run did not finish in the bag (truncated)"
+        if run.plant_status.get("state") not in ("done", "error", "interrupted"):
+            # Nothing in the bag says the run diverged: the metrics are those of the steps it
+            # holds, and the cause says where the bag ends.
+            t_last = float(run.t[-1]) if len(run.t) else 0.0
+            out["cause"] = f"the bag ends at t = {t_last:.3f} s (truncated or damaged); metrics of the steps recorded"
     notes = []
     cdt = float(sc.get("control_dt") or 0.001)
     if len(run.t) and run.t[0] > 0.5 * cdt:
@@ -421,9 +481,10 @@ def format_segments(rows: list) -> str:
     return "\n".join(lines)
 
 
-def export_csv(path: str | Path, out_dir: str | Path) -> list:
+def export_csv(path: str | Path, out_dir: str | Path, *, with_warning: bool = False):
     """Write ``run.csv`` (t, the 12-state, reference, u1..u4, one row per control step) and
-    ``diagnostics_<loop>.csv`` for a bag; return the files written.
+    ``diagnostics_<loop>.csv`` for a bag; return the files written (and, ``with_warning``,
+    the reader's warning for a salvaged bag, or None).
     """
     import csv
 
@@ -449,7 +510,7 @@ def export_csv(path: str | Path, out_dir: str | Path) -> list:
             for i in range(len(cols[keys[0]]) if keys else 0):
                 w.writerow([repr(float(cols[k][i])) for k in keys])
         files.append(f)
-    return files
+    return (files, run.warning) if with_warning else files
 
 
 def format_table(rows: list) -> str:

@@ -53,6 +53,9 @@ from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
 TIMEOUT = LOCKSTEP_TIMEOUT
+#: A gap between two of the plant's 20 ms housekeeping ticks longer than this [s] means the
+#: plant process itself was paused.
+PAUSE_S = 1.0
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
 PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
@@ -116,6 +119,7 @@ class PlantNode(FoQuadNode, Node):
         self.control_steps = 0
         self._next_progress = max(1, self.n_steps // 10)
         self.publish_status(state="waiting", steps=0, mode=self.mode)
+        self._last_tick = time.monotonic()
         self.wall_timer(0.02, self._tick)
         self._realtime_timer = None
         self._held = [self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0]
@@ -160,8 +164,16 @@ class PlantNode(FoQuadNode, Node):
 
     def _tick(self):
         now = time.monotonic()
+        gap, self._last_tick = now - self._last_tick, now
         if self.finished:
             return
+        if gap > PAUSE_S and self.started:
+            # This timer runs every 20 ms: a gap this long means the plant itself was stopped
+            # (SIGSTOP, a suspended terminal, a starved machine), not that the others are
+            # silent.  The lockstep wait starts again instead of blaming them.
+            self.get_logger().warning(f"the plant was paused for {gap:.1f} s (stopped or starved); "
+                                      f"waiting for the step's commands again")
+            self.last_publish = now
         if not self.started:
             waiting = [n for n in self.others if not self.ready_nodes.get(n)]
             if not waiting and self.publishers_matched():

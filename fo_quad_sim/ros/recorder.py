@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import sys
 import time
 from typing import List, Optional
@@ -37,10 +38,31 @@ from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_s
 __all__ = ["RecorderNode", "main"]
 
 
-def _diag_ns(data):
-    """Stamp of a diagnostics message: its value labelled 't' (the step it describes)."""
-    t = diagnostics_from_msg(deserialize_message(bytes(data), Float64MultiArray)).get("t")
-    return None if t is None else int(round(t * 1e9))
+class _DiagStamp:
+    """Stamp of a diagnostics message: its value labelled ``t`` (the step it describes).
+
+    A stream keeps one layout for the whole run, so every message shares the bytes before
+    its data (labels, sizes, the data length): after one full decode the value of ``t`` is
+    read straight from its offset while that prefix matches (decoding 60 labels every step
+    was most of the recorder's work).  The doubles of ``data`` end the CDR buffer.
+    """
+
+    def __init__(self):  # noqa: D107
+        self.prefix: Optional[bytes] = None
+        self.offset = 0
+
+    def __call__(self, data) -> Optional[int]:
+        raw = bytes(data)
+        if self.prefix is not None and len(raw) > self.offset and raw.startswith(self.prefix):
+            return int(round(struct.unpack_from("<d" if raw[1] == 1 else ">d", raw, self.offset)[0] * 1e9))
+        msg = deserialize_message(raw, Float64MultiArray)
+        vals = diagnostics_from_msg(msg)
+        t = vals.get("t")
+        labels = [d.label for d in msg.layout.dim]
+        if t is not None and len(labels) == len(msg.data):
+            start = len(raw) - 8 * len(msg.data)
+            self.prefix, self.offset = raw[:start], start + 8 * labels.index("t")
+        return None if t is None else int(round(t * 1e9))
 
 class RecorderNode(FoQuadNode, Node):
     """The ``recorder`` node (see the module docstring)."""
@@ -95,6 +117,7 @@ class RecorderNode(FoQuadNode, Node):
 
     def _make_cb(self, topic, conn, stamped, diag):
         last = [None]
+        diag_ns = _DiagStamp()
 
         def cb(data):
             if stamped:
@@ -104,7 +127,7 @@ class RecorderNode(FoQuadNode, Node):
                 if raw == last[0]:
                     return
                 last[0] = raw
-            ns = cdr_stamp_ns(data) if stamped else (_diag_ns(data) if diag else None)
+            ns = cdr_stamp_ns(data) if stamped else (diag_ns(data) if diag else None)
             if ns is None:
                 ns = self.last_ns
             elif ns > self.last_ns:

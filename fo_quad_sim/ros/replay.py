@@ -46,8 +46,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     if topics:
         missing = sorted(set(topics) - {c.topic for c in conns})
         if missing:
+            have = sorted({c.topic for c in reader.connections})
             reader.close()
-            have = sorted(c.topic for c in reader.connections)
             raise BagError(f"{path}: no topic(s) {missing} in the bag; it has {have}")
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
