@@ -204,6 +204,8 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         assert not bad.successful and "lqr.q[1] must be > 0" in bad.reason   # law's own check
         bad = _set(node, ex, "attitude_controller", "swap_at", float("nan"))
         assert not bad.successful and "swap_at must be a finite time" in bad.reason
+        bad = _set(node, ex, "position_controller", "u1_max", -1.0)   # the CLI's own check, on the node
+        assert not bad.successful and "u1_max must be > 0" in bad.reason
         # 1. each node on its own: each loop swaps at the next step of its own
         for target in ("position_controller", "attitude_controller"):
             ok = _set(node, ex, target, "controller", "fopid")
