@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_sim.cli.common import strict_json
+from fo_quad_sim.cli.common import check_output, strict_json
 
 
 #: What a report folder holds that ``fo-quad paper`` wrote (cleared before a new report).
@@ -20,16 +20,9 @@ def report_dir(out: str) -> Path:
     """Check ``--out`` before any run: a folder we can write (made if missing); the files an
     earlier report left there are removed, so the new one never sits beside stale tables.
     """
+    check_output(out, "--out", folder=True)
     path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {out!r} exists and is not a folder")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".fo_quad_write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise ConfigError(f"--out {out!r} is not writable: {exc.strerror}") from None
+    path.mkdir(parents=True, exist_ok=True)
     for pattern in REPORT_FILES:
         for f in path.glob(pattern):
             f.unlink()
