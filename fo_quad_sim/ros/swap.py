@@ -66,6 +66,15 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         if len(status) < 2:
             missing = [n for n in LOOP_NODES if n not in status]
             raise GraphError(f"no {', '.join(missing)} found on {_join(namespace, 'status/...')} within {timeout:g} s")
+        # Find both nodes' parameter services first (discovery can take a second): the swap
+        # time is taken from the graph's clock only once both can be set at once.
+        clients = {}
+        for n in LOOP_NODES:
+            clients[n] = AsyncParameterClient(node, _join(namespace, n))
+            if not clients[n].wait_for_services(timeout_sec=timeout):
+                raise GraphError(f"{_join(namespace, n)}: parameter services not found within {timeout:g} s")
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.01)   # the newest odometry
         now = clock["t"] if clock["t"] is not None else 0.0   # no odometry yet: the run has not started
         when = now + lead if at is None else float(at)
         if when < now:
@@ -74,10 +83,7 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         params = [Parameter("controller", value=law), Parameter("swap_at", value=float(when))]
         params += [Parameter(k, value=v) for k, v in (gains or {}).items()]
         for n in LOOP_NODES:
-            client = AsyncParameterClient(node, _join(namespace, n))
-            if not client.wait_for_services(timeout_sec=timeout):
-                raise GraphError(f"{_join(namespace, n)}: parameter services not found within {timeout:g} s")
-            fut = client.set_parameters_atomically(params)
+            fut = clients[n].set_parameters_atomically(params)
             ex.spin_until_future_complete(fut, timeout_sec=timeout)
             if fut.result() is None:
                 raise GraphError(f"{_join(namespace, n)}: no answer to the parameter change within {timeout:g} s")
