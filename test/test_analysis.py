@@ -240,8 +240,8 @@ def _chunks(mcap_path):
         return SeekingReader(fh).get_summary().chunk_indexes
 
 
-def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
-    # 4 KB of random bytes inside one chunk: every other chunk, before and after, is read.
+def _damaged_bag(tmp_path):
+    """A known bag, and a copy with 4 KB of random bytes inside its middle chunk."""
     good = _write_known_bag(tmp_path / "good", n=20000)
     mcap = next(good.glob("*.mcap"))
     idx = _chunks(mcap)
@@ -254,6 +254,12 @@ def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
     bad.mkdir()
     (bad / mcap.name).write_bytes(bytes(data))
     (bad / "metadata.yaml").write_bytes((good / "metadata.yaml").read_bytes())
+    return good, bad, idx
+
+
+def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
+    # 4 KB of random bytes inside one chunk: every other chunk, before and after, is read.
+    good, bad, idx = _damaged_bag(tmp_path)
     run, full = read_run(bad), read_run(good)
     assert "1 damaged chunk(s) skipped" in run.warning
     t_full = set(np.round(full.t * 1e9).astype(int))
@@ -270,6 +276,28 @@ def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
     assert out["truncated"] and out["rmse"] == pytest.approx(0.5, abs=1e-12)   # the offset is 0.5 m everywhere
     assert cli.main(["export", str(bad), "--csv", str(tmp_path / "csv")]) == 0
     assert "damaged chunk(s) skipped" in capsys.readouterr().err
+
+
+@pytest.mark.ros
+def test_replay_of_a_damaged_bag_publishes_the_intact_chunks_and_says_so(tmp_path, ros_domain):
+    # Before: an exception from the MCAP reader part-way through publishing.  Now the bag is read
+    # through first, and the intact chunks before and after the damage are what goes out.
+    from fo_quad_sim.offline.analysis import _salvage
+    from fo_quad_sim.ros.replay import replay
+
+    good, bad, _ = _damaged_bag(tmp_path)
+    said = []
+    n = replay(bad, rate=1000.0, topics=["/odom"], log=said.append)
+    intact = sum(1 for m in _salvage(bad)[0] if m[0] == "/odom")
+    assert n == intact and 0 < n < 20000
+    assert "1 damaged chunk(s) skipped" in said[0] and f"replaying the {n} messages" in said[1], said
+    said.clear()
+    assert replay(good, rate=1000.0, topics=["/odom"], log=said.append) == 20000 and said == []
+    # a bag whose recorder died before writing metadata.yaml: its chunks, with a warning
+    (bad / "metadata.yaml").unlink()
+    said.clear()
+    assert replay(bad, rate=1000.0, topics=["/odom"], log=said.append) == n
+    assert "1 damaged chunk(s) skipped" in said[0], said
 
 
 def test_a_bag_cut_short_gives_the_metrics_of_what_it_holds(tmp_path):

@@ -134,12 +134,6 @@ def test_json_output_is_strict_json():
     assert got["non_finite"] == ["rmse: inf", "u_rms[1]: nan", "u_rms[2]: -inf", "nested.x: nan"]
 
 
-def test_sim_json_of_a_diverging_run_parses_strictly(capsys):
-    code, out, _ = _run(capsys, "sim", "--controller", "lqr", "--payload", "1e308", "--duration", "0.05", "--json")
-    res = _strict(out)
-    assert res["stable"] is False and code == 0   # a diverging run is a result, not an error
-
-
 def test_messages_name_what_is_wrong(tmp_path, capsys):
     code, _, err = _run(capsys, "sim", "--dt", "0.002", "--control-dt", "0.001")
     assert code == 2 and "control_dt/dt = 0.5); choose control_dt = k*dt" in err and "tau" not in err

@@ -206,6 +206,9 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         assert not bad.successful and "swap_at must be a finite time" in bad.reason
         bad = _set(node, ex, "position_controller", "u1_max", -1.0)   # the CLI's own check, on the node
         assert not bad.successful and "u1_max must be > 0" in bad.reason
+        bad = _set(node, ex, "attitude_controller", "lqr.rr", 5.0)    # rclpy alone says "parameter(s): []"
+        assert not bad.successful and "'lqr.rr' (did you mean 'lqr.r'?)" in bad.reason, bad.reason
+        assert "attitude_controller has no such parameter" in bad.reason
         # 1. each node on its own: each loop swaps at the next step of its own
         for target in ("position_controller", "attitude_controller"):
             ok = _set(node, ex, target, "controller", "fopid")
@@ -229,7 +232,8 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     out = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5", "--json"], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    swapped = json.loads(out.stdout)
+    from test_json_outputs import strict_loads
+    swapped = strict_loads(out.stdout)
     assert swapped["applied"]["position_controller"] == swapped["applied"]["attitude_controller"]
     assert swapped["applied"]["position_controller"] >= swapped["at"] - 1e-9
     _graph_result(th, box, logs)

@@ -28,6 +28,7 @@ from std_msgs.msg import String
 
 from fo_quad_msgs.contract import BY_NAME, NODES, expected_subscribers
 from fo_quad_msgs.errors import FoQuadError
+from fo_quad_msgs.jsonio import strict_json
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.qos import profile
 
@@ -220,6 +221,23 @@ class FoQuadNode:
                 self.create_subscription(String, f"status/{peer}", self._peer_cb(peer), profile("latched"))
         self._stop_timer = self.wall_timer(0.05, self._check_stop)
 
+    def _check_undeclared_parameters(self, parameter_list) -> None:
+        """Refuse a set of a parameter the node does not have, naming it (and its likely
+        intended name): rclpy's own check names none (``undeclared parameter(s): []``).
+        """
+        unknown = [p.name for p in parameter_list if p.name not in self._parameters]
+        if unknown and not self._allow_undeclared_parameters:
+            import difflib
+
+            from rclpy.exceptions import ParameterNotDeclaredException
+
+            known = sorted(self._parameters)
+            hints = [f"{n!r} (did you mean {m[0]!r}?)" if (m := difflib.get_close_matches(n, known, n=1))
+                     else repr(n) for n in unknown]
+            raise ParameterNotDeclaredException(
+                f"{', '.join(hints)}: {self.get_name()} has no such parameter; `ros2 param list "
+                f"{self.get_fully_qualified_name()}` lists its {len(known)} parameters")
+
     def wall_timer(self, period: float, callback):
         """A timer on the steady clock: it runs with ``use_sim_time`` too, where a ROS-time
         timer would wait for a ``/clock`` that only starts once every node is ready.
@@ -371,7 +389,7 @@ class FoQuadNode:
         """Publish the node's status (latched JSON) with ``fields_`` merged in."""
         self._status.update(fields_)
         msg = self._String()
-        msg.data = json.dumps(self._status, default=str)
+        msg.data = strict_json(self._status, default=str)
         self._status_pub.publish(msg)
 
     def finish(self, code: int = 0, *, flush: bool = False, within: float = 2.0) -> None:

@@ -7,6 +7,7 @@ import math
 from typing import Any, Dict, Optional
 
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.jsonio import strict_json  # noqa: F401  (the commands print with it)
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -23,33 +24,6 @@ def scenario_from_args(args: argparse.Namespace):
             raise ConfigError(f"--variant applies to rbf_adfobc, not to {sc.controller!r}")
         sc = sc.with_(gains=dict(sc.gains, variant=variant))
     return sc
-
-
-def strict_json(obj: Any, **kwargs: Any) -> str:
-    """JSON that a strict parser reads: a non-finite number becomes null, and the object's
-    ``non_finite`` key lists where (``rmse: inf``, say) so the reason is not lost.
-    """
-    import json
-    import math
-
-    found = []
-
-    def clean(v, path):
-        if isinstance(v, float) and not math.isfinite(v):
-            found.append(f"{path or 'value'}: {v}")
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x, f"{path}.{k}" if path else str(k)) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x, f"{path}[{i}]") for i, x in enumerate(v)]
-        if hasattr(v, "item") and hasattr(v, "dtype"):   # numpy scalars
-            return clean(v.item(), path)
-        return v
-
-    out = clean(obj, "")
-    if found and isinstance(out, dict):
-        out["non_finite"] = found
-    return json.dumps(out, allow_nan=False, **kwargs)
 
 
 def _window_text(s: Dict[str, Any]) -> str:

@@ -59,7 +59,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         if format_realtime(s):
             print(format_realtime(s))
         print(f"bag         {bag}")
-        print(f"wall time   {res.wall_time:.2f} s (real-time factor {summary['real_time_factor']})")
+        rtf = summary["real_time_factor"]
+        print(f"wall time   {res.wall_time:.2f} s (real-time factor "
+              f"{rtf if rtf is not None else 'n/a: the run did not reach its end'})")
         if res.error:
             print(f"graph       {res.error}")
     if res.error and res.error != "interrupted":

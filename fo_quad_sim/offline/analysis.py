@@ -168,12 +168,13 @@ def _salvage_chunks(f: Path, schemas: Dict[int, str], chans: Dict[int, Tuple[str
     return bad
 
 
-def _salvage(path: Path):
+def _salvage(path: Path, *, timed: bool = False):
     """Messages of an MCAP file that does not read whole: every intact chunk (through the
     file's index when it has one, else read as a stream up to its last complete chunk).
 
     For bags whose recorder died before closing them (no ``metadata.yaml``, no summary) and
-    for files with damaged bytes.  Returns ``(messages, deserialize, warning)``.
+    for files with damaged bytes.  Returns ``(messages, deserialize, warning)``; a message is
+    ``(topic, type, raw)``, or ``(topic, type, log_time_ns, raw)`` with ``timed``.
     """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
@@ -210,7 +211,8 @@ def _salvage(path: Path):
     else:
         warning = (f"{path}: bag was not closed (recorder killed?) or is truncated; read {len(msgs)} messages "
                    f"up to the last complete chunk" + (f" (stopped at {stop})" if stop else ""))
-    return [(t, ty, raw) for t, ty, _, raw in msgs], (lambda raw, typ: ts.deserialize_cdr(raw, typ)), warning
+    out = msgs if timed else [(t, ty, raw) for t, ty, _, raw in msgs]
+    return out, (lambda raw, typ: ts.deserialize_cdr(raw, typ)), warning
 
 
 def _messages(path: Path):

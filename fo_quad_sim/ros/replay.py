@@ -16,18 +16,49 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
+from fo_quad_msgs.contract import TOPICS
 from fo_quad_msgs.errors import GraphError
 from fo_quad_msgs.ros.node import prepare_environment
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.analysis import BagError, _open_reader
+from fo_quad_sim.offline.analysis import BagError, _open_reader, _salvage
 
 __all__ = ["replay"]
+
+
+def _latched(conn) -> bool:
+    """Whether the bag recorded ``conn`` as transient-local (latched)."""
+    return any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
+               for q in getattr(conn.ext, "offered_qos_profiles", []) or [])
+
+
+def _contract_latched(topic: str) -> bool:
+    """Latched by the contract (for a bag without its metadata): matched on the topic's end,
+    so a namespaced ``/uav1/status/plant`` counts too.
+    """
+    return any(spec.qos == "latched" and (topic == spec.name or topic.endswith("/" + spec.name.lstrip("/")))
+               for spec in TOPICS)
+
+
+def _damage(reader, conns) -> Optional[str]:
+    """Read every selected message once (nothing kept): None if the bag reads whole, else why not."""
+    try:
+        for _ in reader.messages(connections=conns):
+            pass
+    except Exception as exc:  # the MCAP and zstd readers raise many types on damaged bytes
+        return f"{type(exc).__name__}: {exc}"
+    return None
 
 
 def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]] = None, loop: bool = False,
            wait_subscribers: int = 0, wait_timeout: float = 20.0, log=print) -> int:
     """Replay ``bag``; return the number of messages published.
+
+    The bag is read through once before anything is published.  A damaged bag (bytes that do
+    not decode) is not published part-way: its intact chunks, before and after the damage, are
+    replayed instead, with a warning on ``log`` saying how many messages that is.  So is a bag
+    without its metadata (a recorder killed before closing it): its complete chunks, with the
+    QoS the contract gives each topic.
 
     ``wait_subscribers``: before starting, wait (up to ``wait_timeout`` s) until every
     publisher has matched that many subscriptions and, when a fo_quad recorder is on the
@@ -39,27 +70,56 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     if wait_subscribers < 0:
         raise BagError(f"--wait-for-subscribers must be >= 0, got {wait_subscribers!r}")
     path = Path(bag)
-    reader = _open_reader(path)
+    reader, salvaged = None, None
+    try:
+        reader = _open_reader(path)
+    except BagError:
+        unclosed = path.suffix == ".mcap" if path.is_file() else path.is_dir() and any(path.glob("*.mcap"))
+        if not unclosed:
+            raise
+        # no (readable) metadata.yaml: a recorder killed before it closed the bag
+        msgs, _des, warning = _salvage(path, timed=True)
+        salvaged = msgs
+        log(f"replay: warning: {warning}")
+    if reader is not None:
+        channels = {c.topic: (c.msgtype, _latched(c)) for c in reader.connections}
+    else:
+        channels = {m[0]: (m[1], _contract_latched(m[0])) for m in salvaged}
+    if topics:
+        missing = sorted(set(topics) - set(channels))
+        if missing:
+            if reader is not None:
+                reader.close()
+            raise BagError(f"{path}: no topic(s) {missing} in the bag; it has {sorted(channels)}")
+    wanted = set(topics) if topics else set(channels)
+    channels = {t: v for t, v in channels.items() if t in wanted}
+    if reader is not None:
+        conns = [c for c in reader.connections if c.topic in wanted]
+        damage = _damage(reader, conns)
+        if damage is not None:
+            msgs, _des, warning = _salvage(path, timed=True)
+            salvaged = msgs
+            log(f"replay: warning: bytes that do not decode ({damage[:200]}): {warning}")
+    if salvaged is not None:
+        salvaged = [(topic, ts, raw) for topic, _ty, ts, raw in salvaged if topic in wanted]
+        log(f"replay: replaying the {len(salvaged)} messages of the selected topics found intact, "
+            f"nothing from the missing or damaged part")
     prepare_environment()
 
-    conns = [c for c in reader.connections if not topics or c.topic in topics]
-    if topics:
-        missing = sorted(set(topics) - {c.topic for c in conns})
-        if missing:
-            have = sorted({c.topic for c in reader.connections})
-            reader.close()
-            raise BagError(f"{path}: no topic(s) {missing} in the bag; it has {have}")
+    def messages():
+        if salvaged is not None:
+            return iter(salvaged)
+        return ((c.topic, ts, raw) for c, ts, raw in reader.messages(connections=conns))
+
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("fo_quad_replay", context=ctx)
     published = 0
     try:
         pubs = {}
-        for c in conns:
-            latched = any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
-                          for q in getattr(c.ext, "offered_qos_profiles", []) or [])
+        for topic, (msgtype, latched) in channels.items():
             qos = profile("latched" if latched else "control")   # the contract's profiles, as recorded
-            pubs[c.id] = node.create_publisher(msg_class(c.msgtype), c.topic, qos)
+            pubs[topic] = node.create_publisher(msg_class(msgtype), topic, qos)
         if wait_subscribers:
             import json
 
@@ -78,20 +138,20 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
                 if matched and recorder_ok and (rec or not node.count_publishers("status/recorder")):
                     break
             else:
-                short = sorted(c.topic for c in conns if pubs[c.id].get_subscription_count() < wait_subscribers)
+                short = sorted(t for t, p in pubs.items() if p.get_subscription_count() < wait_subscribers)
                 what = (f"{len(short)} topic(s) still have fewer subscribers ({', '.join(short[:5])}"
                         f"{' ...' if len(short) > 5 else ''})" if short else "the recorder never reported ready")
                 raise GraphError(f"--wait-for-subscribers {wait_subscribers}: after {wait_timeout:g} s {what}; "
                                  f"nothing replayed")
         while True:
             t_wall0, t_bag0 = None, None
-            for conn, ts, raw in reader.messages(connections=conns):
+            for topic, ts, raw in messages():
                 if t_wall0 is None:
                     t_wall0, t_bag0 = time.monotonic(), ts
                 delay = t_wall0 + (ts - t_bag0) / 1e9 / rate - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-                pubs[conn.id].publish(bytes(raw))
+                pubs[topic].publish(bytes(raw))
                 published += 1
             if not loop:
                 break
@@ -102,7 +162,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     except KeyboardInterrupt:
         log("replay: interrupted")
     finally:
-        reader.close()
+        if reader is not None:
+            reader.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     return published

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from fo_quad_msgs.jsonio import strict_json
 from fo_quad_sim.study import paper
 from fo_quad_sim.study.sweep import BETAS, CELLS_CD, LAWS, RBF_LAWS
 
@@ -335,5 +335,5 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
     if ensemble:
         obj["roundoff"] = ensemble
     obj.update(extra or {})
-    (out / "results.json").write_text(json.dumps(obj, indent=1, default=str))
+    (out / "results.json").write_text(strict_json(obj, indent=1, default=str))
     return obj

@@ -1,0 +1,90 @@
+"""Every ``--json`` output of ``fo-quad`` is JSON a strict parser reads, and nothing else.
+
+Each command runs as a user runs it (the installed ``fo-quad`` executable, stdout piped), so a
+log line on stdout or a ``NaN``/``Infinity`` anywhere fails the test.  The command list is taken
+from the parser itself: a new command with ``--json`` and no entry here fails the coverage test.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fo_quad_sim.cli import build_parser
+
+EXE = Path(sys.prefix) / "bin" / "fo-quad"
+
+
+def strict_loads(text):
+    """``json.loads`` that refuses ``NaN``, ``Infinity`` and ``-Infinity``."""
+    def bad(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=bad)
+
+
+# Cheap invocations; {tmp} is the test's folder, {bag} a small bag written with rosbags.
+PURE = {
+    # a diverging run: its RMSE is inf, which must come out as null
+    "sim": ["sim", "--controller", "lqr", "--payload", "1e308", "--duration", "0.05"],
+    "analyze": ["analyze", "{bag}", "{bag}"],
+    "margin": ["margin", "--controller", "lqr", "--scan", "0.1"],
+    "bench": ["bench", "--steps", "20", "--no-graph", "--no-paper", "--batch-seconds", "0.05"],
+    "paper": ["paper", "--grids", "A", "--duration", "0.1", "--no-margins", "--ensemble", "0",
+              "--out", "{tmp}/report"],
+}
+ROS = {
+    "run": ["run", "--controller", "lqr", "--duration", "0.3", "--bag", "{tmp}/bag"],
+    "bench-graph": ["bench-graph", "--duration", "0.3", "--no-floor"],
+    "soak": ["soak", "--duration", "0.5"],
+}
+# Needs a running graph to talk to: test_graph.py's swap test parses its output with strict_loads.
+ELSEWHERE = {"swap"}
+
+
+def _json_commands():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    return {name for name, p in sub.choices.items()
+            if any("--json" in a.option_strings for a in p._actions)}
+
+
+def test_every_command_with_json_is_checked():
+    assert _json_commands() == set(PURE) | set(ROS) | ELSEWHERE
+
+
+def _check(argv, tmp_path, env=None):
+    from test_analysis import _write_known_bag
+    subs = {"tmp": str(tmp_path)}
+    if any("{bag}" in a for a in argv):
+        subs["bag"] = str(_write_known_bag(tmp_path / "known", n=200))
+    argv = [a.format(**subs) for a in argv] + ["--json"]
+    out = subprocess.run([str(EXE), *argv], capture_output=True, text=True, timeout=600,
+                         env=env, stdin=subprocess.DEVNULL)
+    assert out.returncode in (0, 3), out.stderr        # 3: a run that diverged, still a result
+    return strict_loads(out.stdout)
+
+
+def test_sim_json_of_a_diverging_run_is_strict(tmp_path):
+    res = _check(PURE["sim"], tmp_path)
+    assert res["stable"] is False and res["rmse"] is None and res["u_rms"] == [None] * 4
+
+
+@pytest.mark.parametrize("command", sorted(set(PURE) - {"sim"}))
+def test_pure_command_json_is_strict(command, tmp_path):
+    res = _check(PURE[command], tmp_path)
+    assert res
+    if command == "analyze":
+        assert isinstance(res, list) and len(res) == 2     # one object per bag
+    if command == "paper":
+        strict_loads((tmp_path / "report" / "results.json").read_text())
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("command", sorted(ROS))
+def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    res = _check(ROS[command], tmp_path, env=env)
+    assert isinstance(res, dict) and res
