@@ -22,7 +22,7 @@ from fo_quad_msgs.reference import RefSample
 __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
     "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
-    "fill_diagnostics", "diagnostics_from_msg",
+    "diagnostics_from_msg",
 ]
 
 WORLD_FRAME = "world"
@@ -112,24 +112,6 @@ def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
                      vel=(v.linear.x, v.linear.y, v.linear.z),
                      acc=(a.linear.x, a.linear.y, a.linear.z),
                      jerk=(0.0, 0.0, 0.0), yaw=yaw, yaw_rate=v.angular.z)
-
-
-def fill_diagnostics(values: Dict[str, float], msg: Any, dim_cls: Any) -> Any:
-    """Fill a std_msgs/Float64MultiArray: one layout dimension per value, labelled.
-
-    A message reused with the same keys keeps its layout (only ``data`` is rewritten).
-    """
-    keys = sorted(values)
-    if [d.label for d in msg.layout.dim] != keys:
-        dims = []
-        for k in keys:
-            d = dim_cls()
-            d.label, d.size, d.stride = k, 1, 1
-            dims.append(d)
-        msg.layout.dim = dims
-        msg.layout.data_offset = 0
-    msg.data = [float(values[k]) for k in keys]
-    return msg
 
 
 def diagnostics_from_msg(msg: Any) -> Dict[str, float]:

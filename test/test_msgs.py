@@ -128,3 +128,98 @@ def test_ros_descriptors_come_from_the_specs():
     d = descriptor("max_tilt", math.pi / 2, spec=spec_of(Scenario, "max_tilt"))
     assert [(r.from_value, r.to_value) for r in d.floating_point_range] == [(0.0, math.pi / 2)]
     assert "(see docs)" not in d.description
+
+
+@pytest.mark.parametrize("loop", ["position", "attitude", "plant"])
+def test_the_fixed_layout_bytes_are_the_message_the_slow_path_builds(loop):
+    # The diagnostics publishers append the values to a layout serialized once: the bytes must
+    # be those of the labelled message built field by field, for any values (same length, same
+    # content; the serializer leaves its alignment padding unset, so those bytes may differ).
+    pytest.importorskip("rclpy")
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from fo_quad_control.contract import diagnostics_layout
+    from fo_quad_msgs.ros.layout import FixedLayoutPublisher, layout_message
+    from fo_quad_sim.ros.plant import RT_LAYOUT
+
+    labels = RT_LAYOUT if loop == "plant" else diagnostics_layout(loop)
+    assert list(labels) == sorted(labels)
+    sent = []
+
+    class Pub:
+        def publish(self, raw):
+            sent.append(raw)
+
+    fixed = FixedLayoutPublisher(Pub(), labels)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        vals = list(rng.normal(0, 1e3, len(labels)))
+        vals[rng.integers(len(labels))] = math.nan
+        vals[rng.integers(len(labels))] = -math.inf
+        fixed.publish(vals)
+        slow = bytes(serialize_message(layout_message(labels, vals)))
+        assert len(sent[-1]) == len(slow) and sent[-1][-8 * len(labels):] == slow[-8 * len(labels):]
+        back, ref = (deserialize_message(raw, Float64MultiArray) for raw in (sent[-1], slow))
+        assert back.layout == ref.layout and [d.label for d in back.layout.dim] == list(labels)
+        assert [(d.size, d.stride) for d in back.layout.dim] == [(1, 1)] * len(labels)
+        np.testing.assert_array_equal(np.asarray(back.data), np.asarray(vals))
+
+
+def test_every_per_step_message_from_its_template_equals_the_filled_message():
+    # The nodes publish their per-step messages as bytes written into a template; each must
+    # read back as the message the field-by-field path fills, for any values and stamps.
+    pytest.importorskip("rclpy")
+    from geometry_msgs.msg import Transform, Twist, Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from rosgraph_msgs.msg import Clock
+    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+    from fo_quad_msgs.convert import fill_reference, ns_to_stamp, state_to_odometry
+    from fo_quad_msgs.reference import RefSample
+    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, reference_packer, stamped_packer
+
+    def same(raw, msg):
+        # compare through a second serialization of both (padding bytes aside, the same message)
+        back = deserialize_message(raw, type(msg))
+        assert back == msg
+        assert len(raw) == len(bytes(serialize_message(msg)))
+
+    rng = np.random.default_rng(11)
+    odom, clock, ref = odometry_packer(), clock_packer(), reference_packer()
+    w = WrenchStamped()
+    w.header.frame_id = "base_link"
+    a = Vector3Stamped()
+    a.header.frame_id = "world"
+    thrust = stamped_packer(w, ("wrench.force.z",))
+    torque = stamped_packer(w, ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
+    att = stamped_packer(a, ("vector.x", "vector.y", "vector.z"))
+    for ns in [0, 1, 999_999_999, 1_000_000_000, 29_999_000_000] + list(rng.integers(0, 10**12, 20)):
+        ns = int(ns)
+        x = list(rng.uniform(-5, 5, 12))
+        x[8] = rng.uniform(-1.4, 1.4)
+        same(odom(ns, x), state_to_odometry(x, ns, Odometry()))
+        c = Clock()
+        ns_to_stamp(ns, c.clock)
+        same(clock(ns), c)
+        r = RefSample(pos=tuple(rng.normal(size=3)), vel=tuple(rng.normal(size=3)), acc=tuple(rng.normal(size=3)),
+                      jerk=(0.0, 0.0, 0.0), yaw=float(rng.uniform(-3, 3)), yaw_rate=float(rng.normal()))
+        same(ref(ns, r), fill_reference(r, ns, MultiDOFJointTrajectory(), MultiDOFJointTrajectoryPoint,
+                                        Transform, Twist))
+        u = [float(v) for v in rng.normal(0, 10, 4)]
+        m = WrenchStamped()
+        m.header.frame_id = "base_link"
+        ns_to_stamp(ns, m.header.stamp)
+        m.wrench.force.z = u[0]
+        same(thrust(ns, u[:1]), m)
+        m = WrenchStamped()
+        m.header.frame_id = "base_link"
+        ns_to_stamp(ns, m.header.stamp)
+        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z = u[1:]
+        same(torque(ns, u[1:]), m)
+        m = Vector3Stamped()
+        m.header.frame_id = "world"
+        ns_to_stamp(ns, m.header.stamp)
+        m.vector.x, m.vector.y, m.vector.z = u[1:]
+        same(att(ns, u[1:]), m)

@@ -86,3 +86,51 @@ def test_huge_input_marks_failure_not_crash():
     pl = Plant(Scenario(tau=0.0))
     assert not pl.step([1e308, 1e308, 0.0, 0.0])
     assert pl.failure and "non-finite" in pl.failure
+
+
+@pytest.mark.parametrize("axis", [1, 2, 3])
+def test_a_vehicle_spun_up_by_runaway_torque_is_diverged(axis):
+    # A runaway torque spins the vehicle up while its position stays put: finite state, inside
+    # the position bound, yet no flight.  The rate bound ends it, in the batch runner alike.
+    from fo_quad_sim.model.plant import RATE_BOUND, Plant
+    from fo_quad_sim.model.scenario import Scenario
+
+    pl = Plant(Scenario(tau=0.0, payload=0.0))
+    u = [P.m * P.g, 0.0, 0.0, 0.0]
+    u[axis] = 50.0
+    inertia = (P.Ix, P.Iy, P.Iz)[axis - 1]
+    steps = 0
+    while pl.step(u):
+        steps += 1
+        assert steps < 1000
+    rate = abs(pl.x[5 + 2 * axis])
+    assert rate > RATE_BOUND and "angular rate beyond 1000 rad/s" in pl.failure
+    assert max(abs(pl.x[0]), abs(pl.x[2]), abs(pl.x[4])) < 1.0 and all(math.isfinite(v) for v in pl.x)
+    # rate grows by about u/I per second (the gyroscopic terms vanish with one axis spinning)
+    assert steps + 1 == pytest.approx(RATE_BOUND / (50.0 / inertia) / 1e-3, abs=2)
+
+
+def test_the_scenario_seed_seeds_the_gusts_without_their_own():
+    # Scenario.seed used to be read by nothing: a gust without a seed was seed 0 whatever it said.
+    from fo_quad_sim.model.disturbances import make_disturbance
+    from fo_quad_sim.model.plant import Plant
+    from fo_quad_sim.model.scenario import Scenario
+
+    gusts = ({"kind": "gust", "channel": 1, "rms": 1.0}, {"kind": "gust", "channel": 2, "rms": 1.0},
+             {"kind": "gust", "channel": 3, "rms": 1.0, "seed": 42})
+    ts = np.linspace(0.0, 20.0, 201)
+
+    def d(seed):
+        dist = Plant(Scenario(payload=0.0, disturbances=gusts, seed=seed)).dist
+        return np.array([dist(t)[:3] for t in ts])
+
+    def gust(seed, channel):
+        g = make_disturbance({"kind": "gust", "channel": channel, "rms": 1.0, "seed": seed})
+        return np.array([g(t) for t in ts])
+
+    for seed in (0, 7):
+        got = d(seed)
+        np.testing.assert_array_equal(got[:, 0], gust(seed, 1))        # the i-th gets seed + i
+        np.testing.assert_array_equal(got[:, 1], gust(seed + 1, 2))
+        np.testing.assert_array_equal(got[:, 2], gust(42, 3))          # its own seed wins
+    assert np.max(np.abs(d(0)[:, 0] - d(7)[:, 0])) > 0.1

@@ -14,7 +14,7 @@ from typing import List, Optional
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 from fo_quad_control import defaults
 from fo_quad_control.contract import AttitudeSetpoint, make_controllers
@@ -23,10 +23,12 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state
+from fo_quad_msgs.convert import ns_to_s, odometry_to_state
 from fo_quad_msgs.params import spec_of
+from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, run_node
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.raw import stamped_packer
 
 __all__ = ["AttitudeControllerNode", "main"]
 
@@ -47,13 +49,15 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.setup_controller(graph, extra)
         self.pub_torque = self.create_publisher(WrenchStamped, "cmd/torque", profile("control"))
         self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/attitude", profile("control"))
+        self._diag = FixedLayoutPublisher(self.pub_diag, self._layout)
         self.watch_ready("cmd/torque", self.pub_torque)
         self.watch_ready("diagnostics/attitude", self.pub_diag)
         self.prev_x = None
         self.pair_inputs(Vector3Stamped, "cmd/attitude")
         # Messages are reused: publish() serializes at once.
-        self._msgs = (WrenchStamped(), Float64MultiArray(), MultiArrayDimension)
-        self._msgs[0].header.frame_id = "base_link"
+        torque = WrenchStamped()
+        torque.header.frame_id = "base_link"
+        self._pack_torque = stamped_packer(torque, ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
         self.publish_status(**self.status_fields())
 
     def warm_target(self):
@@ -77,11 +81,8 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.apply_pending(t, x, sp)
         u = self.law.step(t, x, sp)
         self.last_output = tuple(u)
-        m, d, dim = self._msgs
-        ns_to_stamp(ns, m.header.stamp)
-        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z = (float(s) for s in u)
-        self.pub_torque.publish(m)
-        self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
+        self.pub_torque.publish(self._pack_torque(ns, tuple(float(s) for s in u)))
+        self._diag.publish(self.diagnostics_row(t))
         self.steps += 1
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad attitude_controller``."""

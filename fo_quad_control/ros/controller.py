@@ -16,7 +16,7 @@ alone, say) is no swap: nothing is reset.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Dict, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
@@ -70,6 +70,9 @@ class ControllerNodeMixin(FoQuadNode):
         self.since = 0.0          # when the running law (and its gains) took over [s]
         self._laws = available()
         self._layout = diagnostics_layout(self.loop.split("_", 1)[0])
+        self._diag_index = {k: i for i, k in enumerate(self._layout)}
+        self._diag_nan = [math.nan] * len(self._layout)
+        self._diag_active = [self._diag_index[f"active.{n}"] for n in self._laws]
         self._unknown_diag: set = set()
         self.add_on_set_parameters_callback(self._on_set)
 
@@ -249,25 +252,32 @@ class ControllerNodeMixin(FoQuadNode):
                 and self.inputs_ready():
             self.publish_status(ready=True)
 
-    def diagnostics(self, t: float) -> Dict[str, float]:
-        """The loop's diagnostics in its fixed layout (:func:`diagnostics_layout`): the law's
-        internals (NaN where the running law has no such signal), the step time, the running
-        law (``law`` index, ``active.<law>`` flags) and ``swap``, the number of swaps so far
-        (a new value starts a new segment: new law or new gains).
+    def diagnostics_row(self, t: float) -> List[float]:
+        """The loop's diagnostics in its fixed layout (:func:`diagnostics_layout`), as values in
+        label order: the law's internals (NaN where the running law has no such signal), the
+        step time, the running law (``law`` index, ``active.<law>`` flags) and ``swap``, the
+        number of swaps so far (a new value starts a new segment: new law or new gains).
         """
-        diag = dict.fromkeys(self._layout, math.nan)
+        idx = self._diag_index
+        row = self._diag_nan.copy()
         for k, v in self.law.internals().items():
-            if k in diag:
-                diag[k] = v
+            i = idx.get(k)
+            if i is not None:
+                row[i] = v
             elif k not in self._unknown_diag:   # a law whose spec does not list a signal
                 self._unknown_diag.add(k)
                 self.get_logger().warning(f"diagnostic {k!r} of {self.law_name} is not in the layout: dropped")
-        diag["t"] = t
-        diag["law"] = float(self._laws.index(self.law_name))
-        for n in self._laws:
-            diag[f"active.{n}"] = 1.0 if n == self.law_name else 0.0
-        diag["swap"] = float(self.swaps)
-        return diag
+        row[idx["t"]] = t
+        law = self._laws.index(self.law_name)
+        row[idx["law"]] = float(law)
+        for j, i in enumerate(self._diag_active):
+            row[i] = 1.0 if j == law else 0.0
+        row[idx["swap"]] = float(self.swaps)
+        return row
+
+    def diagnostics(self, t: float) -> Dict[str, float]:
+        """:meth:`diagnostics_row` as a mapping label -> value."""
+        return dict(zip(self._layout, self.diagnostics_row(t)))
 
 
 def finite_or_none(v: float) -> Optional[float]:

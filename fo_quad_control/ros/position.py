@@ -15,7 +15,7 @@ from typing import List, Optional
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fo_quad_control import defaults
@@ -25,11 +25,13 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import fill_diagnostics, ns_to_s, ns_to_stamp, odometry_to_state, reference_from_msg
+from fo_quad_msgs.convert import ns_to_s, odometry_to_state, reference_from_msg
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.reference import RefSample
+from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, run_node
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.raw import stamped_packer
 
 __all__ = ["PositionControllerNode", "main"]
 
@@ -59,6 +61,7 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", profile("control"))
         self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", profile("control"))
         self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/position", profile("control"))
+        self._diag = FixedLayoutPublisher(self.pub_diag, self._layout)
         for t, p in (("cmd/thrust", self.pub_thrust), ("cmd/attitude", self.pub_att),
                      ("diagnostics/position", self.pub_diag)):
             self.watch_ready(t, p)
@@ -66,9 +69,11 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.prev_yaw = None
         self.pair_inputs(MultiDOFJointTrajectory, "reference")
         # Messages are reused: publish() serializes at once.
-        self._msgs = (WrenchStamped(), Vector3Stamped(), Float64MultiArray(), MultiArrayDimension)
-        self._msgs[0].header.frame_id = "base_link"
-        self._msgs[1].header.frame_id = "world"
+        thrust, att = WrenchStamped(), Vector3Stamped()
+        thrust.header.frame_id, att.header.frame_id = "base_link", "world"
+        # bytes from templates: no per-step message conversion
+        self._pack_thrust = stamped_packer(thrust, ("wrench.force.z",))
+        self._pack_att = stamped_packer(att, ("vector.x", "vector.y", "vector.z"))
         self.publish_status(**self.status_fields())
 
     def inputs_ready(self) -> bool:
@@ -102,14 +107,9 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.apply_pending(t, x, ref)
         cmd = self.law.step(t, x, ref)
         self.last_output = getattr(self.law, "last_virtual", None)
-        m, a, d, dim = self._msgs
-        ns_to_stamp(ns, m.header.stamp)
-        m.wrench.force.z = float(cmd.u1)
-        ns_to_stamp(ns, a.header.stamp)
-        a.vector.x, a.vector.y, a.vector.z = (float(s) for s in cmd.setpoint)
-        self.pub_thrust.publish(m)
-        self.pub_att.publish(a)
-        self.pub_diag.publish(fill_diagnostics(self.diagnostics(t), d, dim))
+        self.pub_thrust.publish(self._pack_thrust(ns, (float(cmd.u1),)))
+        self.pub_att.publish(self._pack_att(ns, tuple(float(s) for s in cmd.setpoint)))
+        self._diag.publish(self.diagnostics_row(t))
         self.steps += 1
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad position_controller``."""

@@ -17,12 +17,27 @@ from fo_quad_sim.model.disturbances import DisturbanceSet, make_disturbance
 from fo_quad_sim.model.dynamics import rk4_step
 from fo_quad_sim.model.scenario import Scenario
 
-__all__ = ["Plant", "dt_ns"]
+__all__ = ["Plant", "RATE_BOUND", "dt_ns", "seeded_disturbances"]
 
 
 def dt_ns(dt: float) -> int:
     """A step in integer nanoseconds (the scenario guarantees it is whole)."""
     return int(round(dt * 1e9))
+
+
+#: An angular rate beyond this [rad/s] on any axis ends the run as diverged.  The position bound
+#: alone misses a vehicle spinning up under runaway torques (its position stays near the start
+#: while its rates grow without limit); no flight of a quadrotor comes within orders of it.
+RATE_BOUND = 1e3
+
+
+def seeded_disturbances(disturbances, seed: int) -> list:
+    """The scenario's disturbances with the scenario's ``seed`` filled in: a gust without a
+    ``seed`` of its own gets ``seed + i``, ``i`` its place in the list (so two unseeded gusts
+    differ, and changing the scenario's seed changes every unseeded gust).
+    """
+    return [dict(d, seed=int(seed) + i) if d.get("kind") == "gust" and "seed" not in d else dict(d)
+            for i, d in enumerate(disturbances)]
 
 
 class Plant:
@@ -35,7 +50,8 @@ class Plant:
     k : int
         Plant steps taken.
     failure : str or None
-        Why the run diverged (non-finite state, position beyond the bound), else None.
+        Why the run diverged (non-finite state, position beyond the bound, an angular rate
+        beyond :data:`RATE_BOUND`), else None.
     """
 
     def __init__(self, sc: Scenario):  # noqa: D107
@@ -43,7 +59,7 @@ class Plant:
         self.params: QuadParams = NOMINAL.with_mismatch(**sc.plant) if sc.plant else NOMINAL
         self.dist = DisturbanceSet(
             [make_disturbance({"kind": "constant", "channel": 3, "value": sc.payload})]
-            + [make_disturbance(d) for d in sc.disturbances])
+            + [make_disturbance(d) for d in seeded_disturbances(sc.disturbances, sc.seed)])
         taus = [sc.tau if (i + 1) in sc.delay_channels else 0.0 for i in range(4)]
         self.delay = DelayLine(taus, sc.dt, initial=(self.params.m * self.params.g, 0.0, 0.0, 0.0))
         self.dt = sc.dt
@@ -84,5 +100,8 @@ class Plant:
         b = self.sc.divergence_bound
         if abs(x[0]) > b or abs(x[2]) > b or abs(x[4]) > b:
             self.failure = f"position beyond {b} m at t={self.t:.6g} s"
+            return False
+        if abs(x[7]) > RATE_BOUND or abs(x[9]) > RATE_BOUND or abs(x[11]) > RATE_BOUND:
+            self.failure = f"angular rate beyond {RATE_BOUND:g} rad/s at t={self.t:.6g} s"
             return False
         return True

@@ -75,7 +75,8 @@ class Scenario:
     divergence_bound : float
         A position beyond this [m] on any axis ends the run as unstable.
     seed : int
-        Seed for random disturbances.
+        Seed of the gusts that have no ``seed`` of their own: the i-th disturbance, if such a
+        gust, is seeded ``seed + i``.
     """
 
     controller: str = param(defaults.CONTROLLER, doc="law of both loops")
@@ -102,7 +103,7 @@ class Scenario:
     window: Tuple[float, float] = param((0.0, 30.0), lo=0.0, unit="s", doc="metrics window [t0, t1]")
     divergence_bound: float = param(100.0, lo=0.0, lo_open=True, unit="m",
                                     doc="a position beyond this on any axis ends the run as unstable")
-    seed: int = param(0, lo=0, integer=True, doc="seed of random disturbances")
+    seed: int = param(0, lo=0, integer=True, doc="seed of the gusts without their own (the i-th gets seed + i)")
 
     def __post_init__(self) -> None:
         at = [""]

@@ -38,15 +38,17 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
-from fo_quad_msgs.convert import fill_diagnostics, ns_to_stamp, stamp_to_ns, state_to_odometry
+from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
+from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.raw import clock_packer, odometry_packer
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
@@ -56,6 +58,8 @@ TIMEOUT = LOCKSTEP_TIMEOUT
 #: A gap between two of the plant's 20 ms housekeeping ticks longer than this [s] means the
 #: plant process itself was paused.
 PAUSE_S = 1.0
+#: Labels of ``diagnostics/plant`` (realtime mode), sorted as every diagnostics layout is.
+RT_LAYOUT = ("cmd_age_thrust", "cmd_age_torque", "lateness", "t", "u1", "u2", "u3", "u4")
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
 PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
@@ -112,7 +116,7 @@ class PlantNode(FoQuadNode, Node):
         self.watch_subscription("cmd/thrust", subs[0])
         self.watch_subscription("cmd/torque", subs[1])
         self.ready_nodes: Dict[str, bool] = {}
-        self._clock_msg, self._odom_msg = Clock(), Odometry()  # reused: publish() serializes at once
+        self._pack_clock, self._pack_odom = clock_packer(), odometry_packer()   # bytes from templates
         self.started = False
         self.t_wall0 = time.monotonic()
         self.last_publish = time.monotonic()
@@ -125,7 +129,7 @@ class PlantNode(FoQuadNode, Node):
         self._held = [self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0]
         self._held_ns = [None, None]          # stamps of the held thrust and torque commands
         self._rt_log: Dict[str, list] = {"age_thrust": [], "age_torque": [], "lateness": []}
-        self._rt_msg = (Float64MultiArray(), MultiArrayDimension)
+        self._rt_diag = FixedLayoutPublisher(self.pub_rt, RT_LAYOUT)
         self._rt_warned = False
         self._rx = [0, 0]          # thrust and torque commands received (one per step a loop computed)
 
@@ -206,9 +210,8 @@ class PlantNode(FoQuadNode, Node):
     def _publish_step(self):
         ns = self.plant.ns
         if self.pub_clock is not None:
-            ns_to_stamp(ns, self._clock_msg.clock)
-            self.pub_clock.publish(self._clock_msg)
-        self.pub_odom.publish(state_to_odometry(self.plant.x, ns, self._odom_msg))
+            self.pub_clock.publish(self._pack_clock(ns))
+        self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
         self.last_publish = time.monotonic()
 
     def _on_thrust(self, msg):
@@ -270,11 +273,8 @@ class PlantNode(FoQuadNode, Node):
             log["age_thrust"].append(age[0])
             log["age_torque"].append(age[1])
             log["lateness"].append(late)
-            m, dim = self._rt_msg
             u = self._held
-            self.pub_rt.publish(fill_diagnostics({"t": ns * 1e-9, "cmd_age_thrust": age[0], "cmd_age_torque": age[1],
-                                                  "lateness": late, "u1": u[0], "u2": u[1], "u3": u[2], "u4": u[3]},
-                                                 m, dim))
+            self._rt_diag.publish((age[0], age[1], late, ns * 1e-9, u[0], u[1], u[2], u[3]))   # RT_LAYOUT order
             self._advance(list(self._held))
             if not self._rt_warned and self.control_steps == int(round(1.0 / cdt)):
                 self._check_keeping_up()

@@ -15,17 +15,17 @@ import sys
 import time
 from typing import List, Optional
 
-from geometry_msgs.msg import Transform, Twist
 from rclpy.node import Node
 from nav_msgs.msg import Odometry
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import fill_reference, ns_to_s, stamp_to_ns
+from fo_quad_msgs.convert import ns_to_s, stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.raw import reference_packer
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -60,8 +60,7 @@ class ReferenceNode(FoQuadNode, Node):
         # namespaced graphs in one domain never drive each other.
         sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
         self.watch_subscription("odom", sub)
-        self._cls = (MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint, Transform, Twist)
-        self._msg = MultiDOFJointTrajectory()  # reused: publish() serializes at once
+        self._pack = reference_packer()   # bytes from a template: no per-step message conversion
         self.sent_first = False
         self.last_sent = -1
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
@@ -70,8 +69,7 @@ class ReferenceNode(FoQuadNode, Node):
     def _send(self, ns: int):
         if ns >= self.end_ns or ns <= self.last_sent:
             return
-        m, p, tf, tw = self._cls
-        self.pub.publish(fill_reference(self.traj(ns_to_s(ns)), ns, self._msg, p, tf, tw))
+        self.pub.publish(self._pack(ns, self.traj(ns_to_s(ns))))
         self.last_sent = ns
 
     def _tick(self):
@@ -85,8 +83,7 @@ class ReferenceNode(FoQuadNode, Node):
             # Until the run starts, send step 0 again every 0.1 s: a reader that matched our
             # writer after the first send would otherwise never get it (volatile QoS), and
             # the position loop cannot compute step 0 without it.  Readers drop repeats.
-            m, p, tf, tw = self._cls
-            self.pub.publish(fill_reference(self.traj(0.0), 0, self._msg, p, tf, tw))
+            self.pub.publish(self._pack(0, self.traj(0.0)))
             self._resent = time.monotonic()
 
     def _on_odom(self, msg):

@@ -33,6 +33,7 @@ from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.codec import observe_reference
 from fo_quad_sim.model.delay import delay_steps
 from fo_quad_sim.model.dynamics import rk4_many
+from fo_quad_sim.model.plant import RATE_BOUND
 from fo_quad_sim.model.plant import dt_ns as to_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -191,12 +192,14 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
             x, x_next = x_next, x
             finite = np.isfinite(x).all(axis=0)
             out = (np.abs(x[0]) > bound) | (np.abs(x[2]) > bound) | (np.abs(x[4]) > bound)
-            for r in np.flatnonzero(alive & (~finite | out)):
+            spin = (np.abs(x[7]) > RATE_BOUND) | (np.abs(x[9]) > RATE_BOUND) | (np.abs(x[11]) > RATE_BOUND)
+            for r in np.flatnonzero(alive & (~finite | out | spin)):
                 t1 = ((k + 1) * step_ns) / 1e9
                 alive[r], m[r], fail[r] = False, k + 1, k + 1
                 final[r] = x[:, r].copy()
                 cause[r] = (f"non-finite state at t={t1:.6g} s" if not finite[r]
-                            else f"position beyond {bound} m at t={t1:.6g} s")
+                            else f"position beyond {bound} m at t={t1:.6g} s" if out[r]
+                            else f"angular rate beyond {RATE_BOUND:g} rad/s at t={t1:.6g} s")
             if not alive.any():
                 break
             if progress is not None and (k + 1) % report == 0:

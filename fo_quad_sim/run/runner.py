@@ -15,8 +15,9 @@ arrays.  Per plant step ``k`` (``t_k = k dt``):
 as the nodes derive it from message stamps.
 
 Row ``k`` of the log holds ``t_k``, ``x_k``, the reference at ``t_k`` and the
-command applied over ``[t_k, t_{k+1})``.  A non-finite state or command, or a
-position beyond ``divergence_bound``, ends the run early as unstable with the step
+command applied over ``[t_k, t_{k+1})``.  A non-finite state or command, a
+position beyond ``divergence_bound`` or an angular rate beyond ``RATE_BOUND`` (1000 rad/s)
+ends the run early as unstable with the step
 and the cause; that is a result, not an exception.
 """
 
