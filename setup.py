@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+        ("share/" + package_name + "/config/foxglove", sorted(glob("config/foxglove/*.json"))),
         # Executables where `ros2 run fo_quad <exe>` looks (lib/<package>); pip ignores
         # setup.cfg's install_scripts, so they ship as data files too.
         ("lib/" + package_name, sorted(glob("scripts/*"))),
@@ -21,13 +22,13 @@ setup(
     python_requires=">=3.10",
     # Every entry has its rosdep key in package.xml (test_layers checks the pairing).
     install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "zstandard", "lz4",
-                      "matplotlib", "dask[distributed]"],
+                      "matplotlib", "dask[distributed]", "tqdm"],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",
                 "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
-                "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python"],
-        "test": ["pytest", "hypothesis", "ruff", "import-linter"],
+                "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python", "ros-jazzy-visualization-msgs"],
+        "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support"],
     },
     zip_safe=True,
     maintainer="fo_quad maintainers",

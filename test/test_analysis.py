@@ -201,7 +201,16 @@ def test_replay_round_trip(tmp_path, ros_domain):
             return out
 
     a, b = dump(src), dump(again)
-    assert n == sum(len(v) for v in a.values())
+    from fo_quad_msgs.ros.types import msg_class
+
+    def installed(typ):
+        try:
+            return bool(msg_class(typ))
+        except ImportError:   # tf2_msgs has no PyPI wheel: replay skips /tf here, with a warning
+            return False
+    with AnyReader([src]) as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+    assert n == sum(len(v) for t, v in a.items() if installed(types[t]))
     for topic in ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
                   "/diagnostics/position", "/diagnostics/attitude"):
         assert len(a[topic]) == len(b[topic]) == 500, topic
@@ -313,3 +322,60 @@ def test_a_bag_cut_short_gives_the_metrics_of_what_it_holds(tmp_path):
     assert out["cause"].startswith("the bag ends at t = ") and "truncated" in out["cause"]
     inside = analyze(trunc, window=(1.0, 5.0))
     assert inside["rmse"] == pytest.approx(0.5, abs=1e-12)
+
+
+def test_the_shipped_foxglove_layout_is_the_generated_one():
+    # config/foxglove/fo_quad.json names data[i] of the fixed diagnostics layouts: regenerated
+    # (python -m fo_quad_sim.offline.foxglove) whenever a layout changes, or this fails.
+    from fo_quad_sim.offline.foxglove import EXPECTED_TYPES, layout, topics_used
+
+    shipped = json.loads((Path(__file__).parents[1] / "config" / "foxglove" / "fo_quad.json").read_text())
+    assert shipped == layout()
+    used = topics_used(shipped)
+    assert set(used) == set(EXPECTED_TYPES)
+    panels = shipped["configById"]
+    assert any(k.startswith("3D!") for k in panels) and sum(k.startswith("Plot!") for k in panels) >= 5
+    ids = set()
+
+    def leaves(node):
+        if isinstance(node, str):
+            ids.add(node)
+        else:
+            leaves(node["first"])
+            leaves(node["second"])
+    leaves(shipped["layout"])
+    assert ids == set(panels)     # every panel is placed, and only those
+
+
+def test_the_derived_topics_follow_the_odometry_at_their_rates():
+    from rosbags.typesys import Stores, get_typestore
+
+    from fo_quad_sim.offline.derived import Deriver
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    d = Deriver(ts)
+    out = []
+    for k in range(2500):                       # 2.5 s at 1 kHz, x = t
+        ns = k * 1_000_000
+        odom = T["nav_msgs/msg/Odometry"](
+            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
+                                                                                     nanosec=ns % 10**9),
+                                            frame_id="world"),
+            child_frame_id="base_link",
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=k * 1e-3, y=0.0, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
+                covariance=np.zeros(36)),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=T["geometry_msgs/msg/Twist"](
+                linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)), covariance=np.zeros(36)))
+        out += d.odom(ns, bytes(ts.serialize_cdr(odom, "nav_msgs/msg/Odometry")))
+    out += d.final()
+    by = {}
+    for topic, ns, _raw in out:
+        by.setdefault(topic, []).append(ns)
+    assert len(by["pose"]) == len(by["/tf"]) == 125 and by["pose"][:3] == [0, 20_000_000, 40_000_000]
+    assert by["flown_path"] == [1_000_000_000, 2_000_000_000, 2_499_000_000]   # each second, and the end
+    last = ts.deserialize_cdr(out[-1][2], "nav_msgs/msg/Path")
+    assert [round(p.pose.position.x, 9) for p in last.poses] == [round(0.1 * i, 9) for i in range(25)]

@@ -93,6 +93,75 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
     assert next(r for r in recs if isinstance(r, DataEnd)).data_section_crc != 0
     assert next(r for r in recs if isinstance(r, Footer)).summary_crc != 0
     assert sum(len(c.data) for c in chunks) < 0.5 * sum(c.uncompressed_size for c in chunks)
+    _assert_derived_topics(bag, sc, run)
+    _assert_layout_reads_the_bag(bag)
+
+
+def _assert_layout_reads_the_bag(bag):
+    """Every topic of the shipped Foxglove layout is in the bag with the type it expects, and
+    every plotted message path resolves to a number on the recorded messages."""
+    import re
+
+    from rosbags.highlevel import AnyReader
+
+    from fo_quad_sim.offline.foxglove import EXPECTED_TYPES, layout, topics_used
+
+    used = topics_used(layout())
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for topic, paths in used.items():
+            assert types.get(topic) == EXPECTED_TYPES[topic], topic
+            conns = [c for c in reader.connections if c.topic == topic]
+            _c, _t, raw = next(reader.messages(connections=conns))
+            msg = reader.deserialize(raw, conns[0].msgtype)
+            for path in paths:
+                v = msg
+                for name, idx in re.findall(r"([A-Za-z_]\w*)(?:\[(\d+)\])?", path):
+                    v = getattr(v, name)
+                    if idx:
+                        v = v[int(idx)]
+                assert isinstance(float(v), float), (topic, path)
+
+
+def _assert_derived_topics(bag, sc, run):
+    """The recorder's derived topics (3-D views): decoded with mcap-ros2-support, which knows
+    nothing of this package, against the scenario and the recorded odometry."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from fo_quad_sim.model.trajectories import make_trajectory
+
+    got = {}
+    with open(bag / "bag.mcap", "rb") as fh:
+        for _schema, channel, message, msg in make_reader(fh, decoder_factories=[DecoderFactory()]
+                                                         ).iter_decoded_messages(
+                topics=["/reference_path", "/reference_markers", "/pose", "/tf", "/flown_path"]):
+            got.setdefault(channel.topic, []).append((message.log_time, msg))
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    derived = json.loads(meta["custom_data"]["fo_quad.derived_topics"])
+    assert set(derived) == set(got) and all(v.startswith("derived:") for v in derived.values())
+    (t0, path), = got["/reference_path"]
+    traj = make_trajectory(sc.trajectory, **sc.trajectory_params)
+    assert t0 == 0 and path.header.frame_id == "world" and len(path.poses) == int(sc.duration / 0.05) + 1
+    for p in path.poses:
+        t = p.header.stamp.sec + p.header.stamp.nanosec * 1e-9
+        np.testing.assert_allclose([p.pose.position.x, p.pose.position.y, p.pose.position.z], traj(t).pos, atol=1e-12)
+    (_, markers), = got["/reference_markers"]
+    assert len(markers.markers[0].points) == len(path.poses) and markers.markers[0].type == 4   # LINE_STRIP
+    # pose and tf at 50 Hz from odom, equal to the recorded odometry at their stamps
+    poses = got["/pose"]
+    assert len(poses) == len(got["/tf"]) == int(round(sc.duration / 0.02))
+    rows = {int(round(t * 1e9)): i for i, t in enumerate(run.t)}
+    for (ns, ps), (_, tf) in zip(poses, got["/tf"]):
+        i = rows[ns]
+        np.testing.assert_allclose([ps.pose.position.x, ps.pose.position.y, ps.pose.position.z], run.odom[i][:3],
+                                   atol=0, rtol=0)
+        tr = tf.transforms[0]
+        assert (tr.header.frame_id, tr.child_frame_id) == ("world", "base_link")
+        assert tr.transform.translation.x == ps.pose.position.x
+    flown = got["/flown_path"]
+    assert len(flown[-1][1].poses) == int(round(sc.duration / 0.1))      # 10 Hz, the whole run
+    assert [len(m.poses) for _, m in flown] == sorted(len(m.poses) for _, m in flown)
 
 
 def test_composed_graph_equals_in_process(tmp_path, ros_domain):

@@ -63,7 +63,7 @@ def test_package_xml_lists_every_run_time_dependency():
             "scipy": ("python3-scipy",), "PyYAML": ("python3-yaml",), "rosbags": ("python3-rosbags-pip",),
             "mcap": ("python3-mcap-ros2-support-pip",), "zstandard": ("python3-zstandard",),
             "lz4": ("python3-lz4",), "matplotlib": ("python3-matplotlib",),
-            "dask": ("python3-dask", "python3-distributed")}
+            "dask": ("python3-dask", "python3-distributed"), "tqdm": ("python3-tqdm",)}
     tree = ast.parse((ROOT / "setup.py").read_text())
     call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
     reqs = next(ast.literal_eval(k.value) for k in call.keywords if k.arg == "install_requires")
@@ -74,5 +74,5 @@ def test_package_xml_lists_every_run_time_dependency():
         for key in keys[name]:
             assert key in deps, f"package.xml lacks {key} (for {req})"
     for ros_pkg in ("rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "trajectory_msgs", "rosgraph_msgs",
-                    "rcl_interfaces"):
+                    "rcl_interfaces", "visualization_msgs", "tf2_msgs"):
         assert ros_pkg in deps

@@ -69,7 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--topics", nargs="+", help="only these topics (recorded names, e.g. /odom)")
     rp.add_argument("--loop", action="store_true", help="start over at the end")
     rp.add_argument("--wait-for-subscribers", type=int, default=0, dest="wait_subscribers",
-                    help="wait until every topic has this many subscribers before starting")
+                    help="wait until every graph topic (not the derived viewer topics) has this many "
+                         "subscribers before starting")
     sw = sub.add_parser("swap", help="swap the law (and gains) of both loops of a running graph at one step")
     sw.add_argument("law", metavar="LAW", help="lqr | fopid | rbf_adfobc")
     sw.add_argument("--set", nargs="+", default=[], metavar="LAW.FIELD=VALUE", dest="sets",

@@ -10,6 +10,7 @@ from typing import Any, Dict, Optional
 
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.cli.common import check_output, format_summary, scenario_from_args, strict_json
+from fo_quad_sim.cli.progress import Bar, wanted
 
 
 def _default_bag(sc) -> str:
@@ -36,8 +37,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
               f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
-    res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
-                    log_dir=args.logs, progress=not args.json)
+    with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
+        res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
+                        log_dir=args.logs, progress=bar.to if bar.enabled else False)
+        if not res.error:
+            bar.to(sc.duration)
+    if res.error and res.log_dir and not args.logs and not args.json:
+        print(f"  node logs kept in {res.log_dir}", file=sys.stderr)
     summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
                                "codes": res.codes, "error": res.error or None}
     try:
@@ -110,7 +116,11 @@ def cmd_soak(args: argparse.Namespace) -> int:
                 stop.wait(2.0)
         threading.Thread(target=sample, daemon=True).start()
 
-    res = run_graph(sc, bag=f"{tmp}/bag", log_dir=f"{tmp}/logs", on_start=on_start, progress=not args.json)
+    with Bar(sc.duration, f"soak {sc.controller}", enabled=wanted(args)) as bar:
+        res = run_graph(sc, bag=f"{tmp}/bag", log_dir=f"{tmp}/logs", on_start=on_start,
+                        progress=bar.to if bar.enabled else False)
+        if not res.error:
+            bar.to(sc.duration)
     stop.set()
     run = read_run(f"{tmp}/bag")
     steps = int(round(sc.duration / sc.control_dt))

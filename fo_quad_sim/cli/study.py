@@ -10,6 +10,7 @@ from pathlib import Path
 
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.cli.common import check_output, strict_json
+from fo_quad_sim.cli.progress import Bar, wanted
 
 
 #: What a report folder holds that ``fo-quad paper`` wrote (cleared before a new report).
@@ -48,7 +49,7 @@ def _check_scheduler(address) -> None:
 def cmd_paper(args: argparse.Namespace) -> int:
     """``fo-quad paper``: the grids, the margins and the report."""
     from fo_quad_sim.study.report import write_report
-    from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary, grid_runs, progress_bar, run_specs
+    from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary, grid_runs, run_specs
 
     grids = [g.strip().upper() for g in args.grids.split(",") if g.strip()]
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
@@ -73,9 +74,16 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if mcs and not args.json:
         print("grids" + (", round-off ensemble" if extra else "") + " and delay margins, on the same workers ...",
               file=sys.stderr, flush=True)
-    out = run_specs(specs + extra, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                    overrides=overrides, keep_logs=True, progress=None if args.json else progress_bar,
-                    margin_controllers=mcs)
+    with Bar(1, "paper", unit="steps simulated", enabled=wanted(args)) as bar:
+        def on_progress(done, total, label):
+            if done >= total:
+                bar.finish(label)
+            else:
+                bar.set_total(total)
+                bar.to(done, label)
+        out = run_specs(specs + extra, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                        overrides=overrides, keep_logs=True, progress=on_progress if bar.enabled else None,
+                        margin_controllers=mcs)
     res, traces = out[0], out[1]
     found = out[2] if mcs else {}
     ensemble = ensemble_summary(res, n_ens) if n_ens else None
@@ -104,7 +112,6 @@ def cmd_margin(args: argparse.Namespace) -> int:
     """``fo-quad margin``."""
     from fo_quad_sim.study.sweep import controller_margin
 
-    log = (lambda m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
     if not 1 <= args.probes <= MAX_PROBES:
         raise ConfigError(f"--probes must be in 1..{MAX_PROBES}, got {args.probes}")
     if not (math.isfinite(args.factor) and args.factor > 1):
@@ -117,9 +124,19 @@ def cmd_margin(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scan must be a whole number of milliseconds in [0.001, 0.5] s, got {args.scan!r}")
     if args.known_delay and args.controller != "rbf_adfobc":
         raise ConfigError("--known-delay applies to rbf_adfobc (our variant) only")
-    m, base, evals, failing = controller_margin(args.controller, beta=args.beta, payload=args.payload,
-                                                factor=args.factor, probes=args.probes, scan=args.scan,
-                                                log=log, known_delay=args.known_delay)
+    n_scan = int(round(0.5 / args.scan)) + 1
+    with Bar(n_scan, f"margin {args.controller}", unit="delays run", enabled=wanted(args)) as bar:
+        seen = []
+
+        def note(m):
+            seen.append(m)
+            if len(seen) >= n_scan:   # the scan is done; the bisection after it adds rounds
+                bar.set_total(len(seen) + args.probes)
+            bar.to(len(seen), m.strip())
+        m, base, evals, failing = controller_margin(args.controller, beta=args.beta, payload=args.payload,
+                                                    factor=args.factor, probes=args.probes, scan=args.scan,
+                                                    log=note, known_delay=args.known_delay)
+        bar.finish()
     out = {"controller": args.controller, "known_delay": args.known_delay, "beta": args.beta,
            "payload": args.payload, "factor": args.factor,
            "margin": m, "rmse_tau0": base, "evaluations": len(evals), "failing": [list(f) for f in failing]}

@@ -24,7 +24,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Union
 
 import yaml
 
@@ -231,9 +231,13 @@ def _describe(code: Optional[int]) -> str:
 
 def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: str = "lockstep",
               timeout: float = 5.0, domain: Optional[int] = None, log_dir: Optional[str] = None,
-              progress: bool = False, on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
-              ) -> GraphResult:
+              progress: Union[bool, Callable[[float], None]] = False,
+              on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None) -> GraphResult:
     """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
+
+    ``progress``: a callable gets the simulated time [s] the plant has reached, four times a
+    second; ``True`` prints it every 2 s.  After a failed run without ``log_dir`` the node logs
+    are kept, in ``GraphResult.log_dir``.
 
     ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it); by default one is
     leased for the run.  ``on_start`` is called with the child processes once started.
@@ -262,6 +266,15 @@ def _progress_line(log: Path) -> Optional[str]:
     except OSError:
         return None
     return lines[-1].split("progress", 1)[1].strip(" :") if lines else None
+
+
+def _progress_t(log: Path) -> float:
+    """Simulated time [s] of the plant's last progress line (0 before the first)."""
+    line = _progress_line(log) or ""
+    try:
+        return float(line.split("t=", 1)[1].split()[0])
+    except (IndexError, ValueError):
+        return 0.0
 
 
 def _default_signals() -> None:
@@ -311,7 +324,10 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                     pass
                 break
             time.sleep(0.05)
-            if progress and time.monotonic() - last > 2.0:
+            if callable(progress) and time.monotonic() - last > 0.25:
+                last = time.monotonic()
+                progress(_progress_t(logs / "plant.log"))
+            elif progress and time.monotonic() - last > 2.0:
                 last = time.monotonic()
                 where = _progress_line(logs / "plant.log") or "starting"
                 print(f"  {where} of {duration:g} s simulated, {time.monotonic() - t0:.0f} s wall",
@@ -366,10 +382,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
     if not log_dir:
         # The parameter file (and, without log_dir, the node logs) live in a temporary folder:
         # removed after a clean run, kept after a failed one so its logs can be read.
-        if result.error:
-            if progress:
-                print(f"  node logs kept in {tmp}", file=sys.stderr)
-        else:
+        if not result.error:
             shutil.rmtree(tmp, ignore_errors=True)
             result.log_dir = None
     else:

@@ -122,6 +122,7 @@ class PlantNode(FoQuadNode, Node):
         self.last_publish = time.monotonic()
         self.control_steps = 0
         self._next_progress = max(1, self.n_steps // 10)
+        self._progress_at = time.monotonic()
         self.publish_status(state="waiting", steps=0, mode=self.mode)
         self._last_tick = time.monotonic()
         self.wall_timer(0.02, self._tick)
@@ -319,8 +320,12 @@ class PlantNode(FoQuadNode, Node):
             if self.plant.k >= self.n_steps:
                 break
         self.control_steps += 1
-        if self.plant.k >= self._next_progress:
-            self._next_progress += max(1, self.n_steps // 10)
+        if self.plant.k >= self._next_progress or (self.control_steps % 100 == 0
+                                                    and time.monotonic() - self._progress_at > 1.0):
+            # every tenth of the run, and at least once a second of wall time (progress bars)
+            while self._next_progress <= self.plant.k:
+                self._next_progress += max(1, self.n_steps // 10)
+            self._progress_at = time.monotonic()
             self.get_logger().info(f"progress t={self.plant.t:.3f} s")
         if self.plant.k >= self.n_steps:
             extra = {"realtime": self.realtime_summary()} if self.mode == "realtime" else {}

@@ -5,6 +5,8 @@ they travelled, with their ros2msg schemas, and ``ros2 bag info``, Foxglove and
 rosbags read the bag without this package.  Each message is stamped with the
 simulated time it carries (its header stamp, a diagnostics message's ``t`` value,
 else the latest stamp seen).  The scenario JSON goes to ``metadata.yaml`` custom data as well.
+It also writes, into the bag only, the derived topics of :mod:`fo_quad_sim.offline.derived`
+(reference path and markers, pose, tf, flown path) for 3-D viewers.
 
 When the plant reports ``done`` or ``error`` the recorder waits until every stream
 has as many messages as the plant ran steps (or until no message arrived for
@@ -15,6 +17,7 @@ Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import struct
@@ -34,6 +37,7 @@ from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag, open_writer,
                                        rosbags_qos)
+from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 
 __all__ = ["RecorderNode", "main"]
 
@@ -105,6 +109,16 @@ class RecorderNode(FoQuadNode, Node):
             sub = self.create_subscription(msg_class(spec.type), spec.name,
                                            self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
             self.watch_subscription(spec.name, sub)
+        # Derived topics (bag only): reference path and markers, pose, tf, flown path.
+        self.deriver = Deriver(ts)
+        self.derived_conns = {}
+        for topic, (typ, latched, _what) in DERIVED.items():
+            self.derived_conns[topic] = self.writer.add_connection(
+                self.resolve_topic_name(topic), typ, typestore=ts,
+                offered_qos_profiles=[rosbags_qos("latched" if latched else "control")])
+        self.writer.set_custom_data(CUSTOM_DERIVED_KEY, json.dumps(
+            {self.resolve_topic_name(t): what for t, (_typ, _l, what) in DERIVED.items()}))
+        self._reference_written = False
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.expected = None
         self._stopping = None   # wall time of a stop signal
@@ -135,14 +149,26 @@ class RecorderNode(FoQuadNode, Node):
             if not self.closed:
                 self.writer.write(conn, ns, bytes(data))
                 self.counts[topic] += 1
+                if topic == "odom":
+                    self._write_derived(self.deriver.odom(ns, bytes(data)))
                 self.last_rx = time.monotonic()
                 if topic == "reference" and ns == 0:
                     self._have_first_reference = True
         return cb
 
+    def _write_derived(self, items) -> None:
+        for topic, ns, raw in items:
+            self.writer.write(self.derived_conns[topic], ns, raw)
+
     def _on_scenario(self, msg):
         if not self.closed:
             self.writer.set_custom_data(CUSTOM_SCENARIO_KEY, msg.data)
+            if not self._reference_written:
+                self._reference_written = True
+                try:
+                    self._write_derived(self.deriver.reference(json.loads(msg.data)))
+                except Exception as exc:  # a scenario from another tool: the bag goes on without them
+                    self.get_logger().warning(f"no reference path in the bag: {exc!r}")
 
     def on_plant_status(self, st):
         """The run is over: note how many steps the plant ran; the bag closes once they are in."""
@@ -219,6 +245,7 @@ class RecorderNode(FoQuadNode, Node):
     def close(self):
         """Finish the bag (metadata.yaml), then compress it with chunk CRCs; safe to call twice."""
         if not self.closed:
+            self._write_derived(self.deriver.final())
             self.closed = True
             self.writer.close()
             if self.compression != "none":

@@ -22,6 +22,7 @@ from fo_quad_msgs.ros.node import prepare_environment
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.analysis import BagError, _open_reader, _salvage
+from fo_quad_sim.offline.derived import DERIVED
 
 __all__ = ["replay"]
 
@@ -38,6 +39,11 @@ def _contract_latched(topic: str) -> bool:
     """
     return any(spec.qos == "latched" and (topic == spec.name or topic.endswith("/" + spec.name.lstrip("/")))
                for spec in TOPICS)
+
+
+def _derived(topic: str) -> bool:
+    """A topic the recorder derived for viewers (nobody on the graph subscribes to it)."""
+    return any(topic == name or topic.endswith("/" + name.lstrip("/")) for name in DERIVED)
 
 
 def _damage(reader, conns) -> Optional[str]:
@@ -61,7 +67,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     QoS the contract gives each topic.
 
     ``wait_subscribers``: before starting, wait (up to ``wait_timeout`` s) until every
-    publisher has matched that many subscriptions and, when a fo_quad recorder is on the
+    publisher of a graph topic (not the recorder's derived ones, which only viewers read) has
+    matched that many subscriptions and, when a fo_quad recorder is on the
     graph, until it reports its readers matched (``matched`` in its status: a reader that has
     not yet seen a writer loses that writer's first samples).
     """
@@ -93,6 +100,20 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
             raise BagError(f"{path}: no topic(s) {missing} in the bag; it has {sorted(channels)}")
     wanted = set(topics) if topics else set(channels)
     channels = {t: v for t, v in channels.items() if t in wanted}
+    missing_types = {}
+    for topic, (msgtype, _is_latched) in list(channels.items()):
+        try:
+            msg_class(msgtype)
+        except (ImportError, AttributeError, ValueError):
+            missing_types[topic] = msgtype
+    if missing_types:
+        if topics:
+            raise BagError(f"--topics: the message type(s) of {sorted(missing_types)} are not installed here "
+                           f"({sorted(set(missing_types.values()))}); install their ROS message packages")
+        log(f"replay: warning: not replaying {sorted(missing_types)}: their message types "
+            f"({', '.join(sorted(set(missing_types.values())))}) are not installed here")
+        channels = {t: v for t, v in channels.items() if t not in missing_types}
+        wanted -= set(missing_types)
     if reader is not None:
         conns = [c for c in reader.connections if c.topic in wanted]
         damage = _damage(reader, conns)
@@ -132,13 +153,15 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
             t_end = time.monotonic() + wait_timeout
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.02)
-                matched = all(p.get_subscription_count() >= wait_subscribers for p in pubs.values())
+                matched = all(p.get_subscription_count() >= wait_subscribers for t, p in pubs.items()
+                              if not _derived(t))
                 recorder_ok = (rec.get("matched") or rec.get("ready", True)) if node.count_publishers(
                     "status/recorder") else True
                 if matched and recorder_ok and (rec or not node.count_publishers("status/recorder")):
                     break
             else:
-                short = sorted(t for t, p in pubs.items() if p.get_subscription_count() < wait_subscribers)
+                short = sorted(t for t, p in pubs.items()
+                               if not _derived(t) and p.get_subscription_count() < wait_subscribers)
                 what = (f"{len(short)} topic(s) still have fewer subscribers ({', '.join(short[:5])}"
                         f"{' ...' if len(short) > 5 else ''})" if short else "the recorder never reported ready")
                 raise GraphError(f"--wait-for-subscribers {wait_subscribers}: after {wait_timeout:g} s {what}; "

@@ -9,7 +9,6 @@ re-run nothing (the logs of the runs they need are returned with them).
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
@@ -399,10 +398,3 @@ def margin_summary(controller: str) -> Dict[str, Any]:
             "wall_time": round(time.perf_counter() - t0, 3)}
 
 
-def progress_bar(done: int, total: int, key: str, *, stream=sys.stderr, width: int = 30) -> None:
-    """A one-line progress bar on stderr."""
-    filled = int(width * done / total) if total else width
-    stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {key[:40]:40s}")
-    if done == total:
-        stream.write("\n")
-    stream.flush()
