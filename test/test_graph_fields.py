@@ -1,8 +1,9 @@
 """Every scenario field reaches the node graph: for each field, a scenario that differs from the
-base in that field alone runs over the graph (separate processes, DDS, the bag) and equals the
-in-process run, and the in-process run shows the field matters (it differs from the base run),
-so a graph that dropped the field would fail.  The field list is taken from the dataclass: a
-new field without a case here fails the coverage test.
+base in that field alone runs over the graph (the composed graph: the same nodes and parameters
+over DDS in one process, 1 s a run instead of 5; test_graph.py runs the separate processes with
+their parameter files) and equals the in-process run, and the in-process run shows the field
+matters (it differs from the base run), so a graph that dropped the field would fail.  The field
+list is taken from the dataclass: a new field without a case here fails the coverage test.
 """
 
 from dataclasses import fields
@@ -78,7 +79,7 @@ def test_the_field_reaches_the_graph(name, tmp_path, ros_domain):
 
     sc = Scenario(**{**BASE, **CASES[name]})
     bag = tmp_path / "bag"
-    res = run_graph(sc, bag=str(bag), domain=ros_domain)
+    res = run_graph(sc, bag=str(bag), compose=True, domain=ros_domain)
     log = simulate(sc)
     if log.stable and sc.control_dt != sc.dt:
         # the bag has a row per control step, the in-process log one per plant step
@@ -95,4 +96,4 @@ def test_the_field_reaches_the_graph(name, tmp_path, ros_domain):
     else:   # the run diverges: the graph stops at the same step, for the same reason
         ours, theirs = analyze(bag), log.summary()
         assert ours["stable"] is False and ours["steps"] == theirs["steps"], (ours, theirs)
-        assert theirs["cause"] in res.error, res.error
+        assert theirs["cause"] in ours["cause"], ours["cause"]     # the plant's own words, in the bag
