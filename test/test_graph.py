@@ -448,6 +448,8 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
 
     fl = floor(seconds=0.5, control_dt=0.001)
     assert fl["round_trips_per_s"] > 20 and fl["message_cost_us"] > 0
+    from fo_quad_sim.ros.pingpong import graph_shaped_floor
+    assert graph_shaped_floor(seconds=0.5) > 20   # five processes forwarding stamps: steps complete
     assert fl["processes_floor_steps_per_s"] == pytest.approx(fl["round_trips_per_s"] * 2 / 3, rel=1e-3)
     assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
     assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,

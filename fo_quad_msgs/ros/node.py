@@ -148,6 +148,8 @@ PLANT_LOST_S = 5.0
 #: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
 #: whole graph is to be gone within 2 s of a Ctrl-C.
 FLUSH_AT_STOP = 1.0
+#: Seconds the teardown (close, destroy, shutdown) may take before the process exits anyway.
+TEARDOWN_S = 10.0
 
 
 def take_stop_signals() -> None:
@@ -443,13 +445,21 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         rclpy.logging.get_logger("fo_quad").error(str(exc))
         code = 2
     finally:
-        if node is not None:
-            try:
-                if hasattr(node, "close"):
-                    node.close()
-            finally:
+        # The node's work is done (its bag closed, its last messages acknowledged); a DDS
+        # teardown that hangs (seen once under load: a plant alive 150 s after "done") must not
+        # keep the process, and every wait on it, alive.
+        # (The guard starts after close(): a recorder compressing a long bag takes its time.)
+        guard = threading.Timer(TEARDOWN_S, lambda: os._exit(code))
+        guard.daemon = True
+        try:
+            if node is not None and hasattr(node, "close"):
+                node.close()
+        finally:
+            guard.start()
+            if node is not None:
                 node.destroy_node()
-        rclpy.try_shutdown()
+            rclpy.try_shutdown()
+            guard.cancel()
     return code
 
 

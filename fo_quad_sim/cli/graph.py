@@ -124,9 +124,10 @@ def cmd_soak(args: argparse.Namespace) -> int:
     stop.set()
     run = read_run(f"{tmp}/bag")
     steps = int(round(sc.duration / sc.control_dt))
+    from fo_quad_msgs.contract import STREAM_TOPICS
+    per_step = {"/" + t.lstrip("/") for t in STREAM_TOPICS}   # one message a step each (not derived topics)
     out = {"duration": sc.duration, "steps_expected": steps, "steps_in_bag": int(len(run.t)),
-           "dropped": {t: steps - c for t, c in run.counts.items() if t.startswith(("/odom", "/cmd", "/clock",
-                                                                                   "/reference", "/diagnostics"))},
+           "dropped": {t: steps - c for t, c in run.counts.items() if t in per_step},
            "rss_kib": {n: {"start": v[0], "end": v[-1], "max": max(v)} for n, v in samples.items() if v},
            "wall_s": round(res.wall_time, 1), "error": res.error or None, "bag": f"{tmp}/bag"}
     if args.json:
@@ -173,12 +174,19 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     if not args.no_floor:
         # The bare rclpy floor on this machine, now, with the graph's message types, QoS and
         # executor: what the graph's plumbing could reach, and how close it comes.
-        from fo_quad_sim.ros.pingpong import floor
+        from fo_quad_sim.ros.pingpong import floor, graph_shaped_floor
 
         fl = floor(seconds=3.0, control_dt=sc.control_dt)
         out["floor"] = fl
         out["processes_of_floor"] = round(out["processes_real_time_factor"] / fl["processes_floor_real_time_factor"], 3)
         out["composed_of_floor"] = round(out["composed_real_time_factor"] / fl["composed_floor_real_time_factor"], 3)
+        # The same five processes, topics, fan-out and message bytes with nothing computed: the
+        # floor of this graph's shape (the ping-pong above has one reader per message, the graph
+        # up to four, and two more processes on the same two cores).
+        shaped = graph_shaped_floor(seconds=3.0)
+        out["shaped_floor_steps_per_s"] = round(shaped, 1)
+        out["shaped_floor_real_time_factor"] = round(shaped * sc.control_dt, 3)
+        out["processes_of_shaped_floor"] = round(out["processes_real_time_factor"] / (shaped * sc.control_dt), 3)
     if args.json:
         print(strict_json(out))
     else:
@@ -198,4 +206,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                   f"(RTF {fl['composed_floor_real_time_factor']:.2f}x)")
             print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f} "
                   "(target >= 0.7 each; targets RTF >= 1.5x processes, >= 2.5x composed)")
+            print(f"graph-shaped floor (five processes, the graph's topics, fan-out and bytes, nothing computed): "
+                  f"{out['shaped_floor_steps_per_s']:.0f} steps/s (RTF {out['shaped_floor_real_time_factor']:.2f}x); "
+                  f"processes / shaped floor {out['processes_of_shaped_floor']:.2f}")
     return 0

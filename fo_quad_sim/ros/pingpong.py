@@ -28,7 +28,7 @@ from nav_msgs.msg import Odometry
 from fo_quad_msgs.ros.node import make_executor, prepare_environment
 from fo_quad_msgs.ros.qos import profile
 
-__all__ = ["two_process_round_trips", "one_process_message_cost", "floor"]
+__all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "graph_shaped_floor", "SHAPE"]
 
 
 def _pong_node(ctx, name: str = "fo_quad_floor_pong"):
@@ -153,6 +153,180 @@ def floor(seconds: float = 3.0, control_dt: float = 0.001, executor: Optional[st
             "composed_floor_real_time_factor": round(steps_comp * control_dt, 3)}
 
 
+# --- the graph's shape with nothing computed --------------------------------------------------
+
+#: role -> (subscribes, publishes) on the graph's topics (under ``floor/``), as the five nodes do
+SHAPE = {
+    "plant": (("cmd/thrust", "cmd/torque"), ("clock", "odom")),
+    "reference": (("odom",), ("reference",)),
+    "position": (("odom", "reference"), ("cmd/thrust", "cmd/attitude", "diagnostics/position")),
+    "attitude": (("odom", "cmd/attitude"), ("cmd/torque", "diagnostics/attitude")),
+    "recorder": (("clock", "odom", "reference", "cmd/thrust", "cmd/attitude", "cmd/torque",
+                  "diagnostics/position", "diagnostics/attitude"), ()),
+}
+
+
+def _shape_types():
+    from fo_quad_msgs.contract import BY_NAME
+    from fo_quad_msgs.ros.types import msg_class
+
+    types = {name.lstrip("/"): msg_class(t.type) for name, t in BY_NAME.items()}
+    return types
+
+
+def _shape_bytes() -> Dict[str, bytes]:
+    """One message per topic, serialized as the nodes send it (their templates and layouts)."""
+    from fo_quad_control.contract import diagnostics_layout
+    from fo_quad_msgs.reference import RefSample
+    from fo_quad_msgs.ros.layout import FixedLayoutPublisher
+    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, reference_packer, stamped_packer
+
+    w, a = WrenchStamped(), __import__("geometry_msgs.msg", fromlist=["Vector3Stamped"]).Vector3Stamped()
+    ref = RefSample(pos=(1.0, 2.0, 3.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0), yaw=0.1)
+    diag = {loop: FixedLayoutPublisher(None, diagnostics_layout(loop)) for loop in ("position", "attitude")}
+    return {"clock": clock_packer(), "odom": odometry_packer(), "reference": reference_packer(),
+            "cmd/thrust": stamped_packer(w, ("wrench.force.z",)), "cmd/torque": stamped_packer(
+                w, ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z")),
+            "cmd/attitude": stamped_packer(a, ("vector.x", "vector.y", "vector.z")),
+            "diagnostics/position": diag["position"], "diagnostics/attitude": diag["attitude"], "_ref": ref}
+
+
+def _shape_node(ctx, role: str, state: Optional[dict] = None):
+    """A node of ``role`` that forwards stamps along the graph's topics and computes nothing."""
+    from fo_quad_sim.offline.bagio import cdr_stamp_ns
+
+    node = rclpy.create_node(f"fo_quad_floor_{role}", context=ctx)
+    types, pk = _shape_types(), _shape_bytes()
+    subs, pubs_ = SHAPE[role]
+    pubs = {t: node.create_publisher(types[t], f"floor/{t}", profile("clock" if t == "clock" else "control"))
+            for t in pubs_}
+    # what a step waits for (the position loop's reference of a step was sent a step ahead)
+    need = ("odom",) if role == "position" else subs
+    have: Dict[str, set] = {t: set() for t in need}
+    ref, n_pos, n_att = pk["_ref"], len(pk["diagnostics/position"].labels), len(pk["diagnostics/attitude"].labels)
+    step = 1_000_000
+
+    def send(ns: int) -> None:
+        if role == "plant":
+            pubs["clock"].publish(pk["clock"](ns))
+            pubs["odom"].publish(pk["odom"](ns, [0.0] * 12))
+        elif role == "reference":
+            pubs["reference"].publish(pk["reference"](ns + step, ref))
+        elif role == "position":
+            pubs["cmd/thrust"].publish(pk["cmd/thrust"](ns, (20.0,)))
+            pubs["cmd/attitude"].publish(pk["cmd/attitude"](ns, (0.0, 0.0, 0.0)))
+            pubs["diagnostics/position"].publish(pk["diagnostics/position"].serialize([0.0] * n_pos))
+        elif role == "attitude":
+            pubs["cmd/torque"].publish(pk["cmd/torque"](ns, (0.0, 0.0, 0.0)))
+            pubs["diagnostics/attitude"].publish(pk["diagnostics/attitude"].serialize([0.0] * n_att))
+
+    def make_cb(topic):
+        def cb(data):
+            if role == "recorder":
+                bytes(data)   # the recorder copies each message out
+                return
+            if topic not in have:
+                return
+            ns = cdr_stamp_ns(data)
+            have[topic].add(ns)
+            if all(ns in have[t] for t in need):
+                for t in need:
+                    have[t].discard(ns)
+                if role == "plant":
+                    if state is not None:
+                        state["steps"] += 1
+                        if state.get("go") and time.monotonic() < state["until"]:
+                            send(ns + step)
+                        else:
+                            state["go"] = False
+                else:
+                    send(ns)
+        return cb
+
+    subs_ = [node.create_subscription(types[t], f"floor/{t}", make_cb(t),
+                                      profile("clock" if t == "clock" else "control"), raw=True) for t in subs]
+    return node, pubs, subs_, send
+
+
+def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, timeout: float = 30.0) -> float:
+    """Lockstep steps per second of the graph's five processes when they compute nothing: the
+    same topics, fan-out, message types (sent as the nodes send them), QoS and executor.
+    """
+    prepare_environment()
+    env = dict(os.environ)
+    if executor:
+        env["FO_QUAD_EXECUTOR"] = executor
+    helpers = [subprocess.Popen([sys.executable, "-m", "fo_quad_sim.ros.pingpong", "shape", role], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+               for role in ("reference", "position", "attitude", "recorder")]
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    try:
+        state = {"steps": 0}
+        node, pubs, subs, send = _shape_node(ctx, "plant", state)
+        ex = make_executor(executor, context=ctx)
+        ex.add_node(node)
+        want = {"clock": 1, "odom": 4}   # the recorder; reference, both loops and the recorder
+        t_end = time.monotonic() + timeout
+
+        def matched():
+            return (all(p.get_subscription_count() >= want[t] for t, p in pubs.items())
+                    and all(s.get_publisher_count() >= 1 for s in subs)
+                    and node.count_subscribers("floor/reference") >= 2
+                    and node.count_subscribers("floor/cmd/attitude") >= 2
+                    and node.count_subscribers("floor/diagnostics/position") >= 1
+                    and node.count_subscribers("floor/diagnostics/attitude") >= 1)
+
+        while not matched() and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        if not matched():
+            raise RuntimeError("graph-shaped floor: the helper processes never matched")
+        time.sleep(1.0)   # let every reader finish matching its writers
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.01)
+        # warm up, then measure
+        state.update(go=True, until=time.monotonic() + 0.5, steps=0)
+        send(0)
+        while state["go"]:
+            ex.spin_once(timeout_sec=0.1)
+        time.sleep(0.2)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.01)
+        t0 = time.monotonic()
+        state.update(go=True, until=t0 + seconds, steps=0)
+        send(10_000_000_000)   # stamps apart from the warm-up's
+        limit = t0 + seconds + 10.0
+        while state["go"] and time.monotonic() < limit:
+            ex.spin_once(timeout_sec=0.1)
+        if state["go"]:
+            raise RuntimeError("graph-shaped floor: a step never completed")
+        return state["steps"] / (time.monotonic() - t0)
+    finally:
+        for h in helpers:
+            h.terminate()
+        for h in helpers:
+            try:
+                h.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                h.kill()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _serve_shape(role: str) -> None:
+    prepare_environment()
+    rclpy.init()
+    node, *_ = _shape_node(None, role)
+    ex = make_executor()
+    ex.add_node(node)
+    try:
+        while True:
+            ex.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, Exception):
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
 def _serve_pong() -> None:
     prepare_environment()
     rclpy.init()
@@ -171,3 +345,5 @@ def _serve_pong() -> None:
 if __name__ == "__main__":
     if sys.argv[1:2] == ["pong"]:
         _serve_pong()
+    elif sys.argv[1:2] == ["shape"]:
+        _serve_shape(sys.argv[2])
