@@ -312,25 +312,11 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
         rclpy.try_shutdown(context=ctx)
 
 
-def _serve_shape(role: str) -> None:
+def _serve(make_node) -> None:
+    """Spin the node ``make_node(None)`` builds until the process is stopped (a helper process)."""
     prepare_environment()
     rclpy.init()
-    node, *_ = _shape_node(None, role)
-    ex = make_executor()
-    ex.add_node(node)
-    try:
-        while True:
-            ex.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, Exception):
-        pass
-    finally:
-        rclpy.try_shutdown()
-
-
-def _serve_pong() -> None:
-    prepare_environment()
-    rclpy.init()
-    node = _pong_node(None)
+    node = make_node(None)
     ex = make_executor()
     ex.add_node(node)
     try:
@@ -344,6 +330,6 @@ def _serve_pong() -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["pong"]:
-        _serve_pong()
+        _serve(_pong_node)
     elif sys.argv[1:2] == ["shape"]:
-        _serve_shape(sys.argv[2])
+        _serve(lambda ctx: _shape_node(ctx, sys.argv[2])[0])
