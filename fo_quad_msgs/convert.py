@@ -22,7 +22,7 @@ from fo_quad_msgs.reference import RefSample
 __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
     "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
-    "diagnostics_from_msg", "odometry_tuple",
+    "diagnostics_from_msg",
 ]
 
 WORLD_FRAME = "world"
@@ -61,20 +61,13 @@ def state_to_odometry(x: Sequence[float], ns: int, msg: Any) -> Any:
     return msg
 
 
-def odometry_tuple(msg: Any) -> tuple:
-    """(position 3, orientation xyzw 4, linear 3, angular 3) of a nav_msgs/Odometry, as
-    :func:`fo_quad_msgs.cdr.odometry_values` reads them from its bytes.
-    """
+def odometry_to_state(msg: Any, prev: Optional[Sequence[float]] = None) -> list:
+    """The 12-state of a nav_msgs/Odometry (inverse of :func:`state_to_odometry`)."""
     p = msg.pose.pose
     o = p.orientation
     t = msg.twist.twist
-    return (p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w,
-            t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
-
-
-def odometry_to_state(msg: Any, prev: Optional[Sequence[float]] = None) -> list:
-    """The 12-state of a nav_msgs/Odometry (inverse of :func:`state_to_odometry`)."""
-    return decode_state(odometry_tuple(msg), prev)
+    return decode_state((p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w,
+                         t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z), prev)
 
 
 def fill_reference(ref: Any, ns: int, msg: Any, point_cls: Any, transform_cls: Any, twist_cls: Any) -> Any:

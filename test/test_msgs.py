@@ -223,35 +223,3 @@ def test_every_per_step_message_from_its_template_equals_the_filled_message():
         ns_to_stamp(ns, m.header.stamp)
         m.vector.x, m.vector.y, m.vector.z = u[1:]
         same(att(ns, u[1:]), m)
-
-
-@pytest.mark.parametrize("frame, child", [("", ""), ("w", "base_link"), ("world", "b"), ("map_0123", "x" * 13)])
-def test_inputs_read_from_their_bytes_equal_the_deserialized_messages(frame, child):
-    # The nodes read odometry and wrenches from the raw bytes; any frame ids (they move the
-    # offsets) and any values must give what rclpy's deserialization gives.
-    pytest.importorskip("rclpy")
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import serialize_message
-
-    from fo_quad_msgs.cdr import odometry_values, stamp_ns, wrench_values
-    from fo_quad_msgs.convert import ns_to_stamp, odometry_tuple, state_to_odometry
-
-    rng = np.random.default_rng(5)
-    for ns in (0, 999_999_999, 1_000_000_001, 123_456_789_012):
-        m = state_to_odometry(list(rng.normal(size=12)), ns, Odometry())
-        m.header.frame_id, m.child_frame_id = frame, child
-        m.pose.covariance = list(rng.normal(size=36))
-        raw = bytes(serialize_message(m))
-        assert odometry_values(raw) == (ns, odometry_tuple(m)) and stamp_ns(raw) == ns
-        w = WrenchStamped()
-        w.header.frame_id = frame
-        ns_to_stamp(ns, w.header.stamp)
-        f = [float(v) for v in rng.normal(size=6)]
-        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = f[:3]
-        w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = f[3:]
-        assert wrench_values(bytes(serialize_message(w))) == (ns, tuple(f))
-    with pytest.raises(ValueError):
-        odometry_values(bytes(serialize_message(w)))       # a wrench is not an odometry
-    with pytest.raises(ValueError):
-        wrench_values(b"\x00\x07\x00\x00" + bytes(60))     # not plain CDR: the caller deserializes

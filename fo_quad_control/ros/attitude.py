@@ -23,8 +23,7 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.codec import decode_state
-from fo_quad_msgs.convert import ns_to_s
+from fo_quad_msgs.convert import ns_to_s, odometry_to_state
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, run_node
@@ -74,7 +73,7 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
 
     def on_pair(self, ns, odom, sp_msg):
         """One control step: odometry and attitude setpoint of the same stamp in, torques out."""
-        x = decode_state(odom, self.prev_x)
+        x = odometry_to_state(odom, self.prev_x)
         v = sp_msg.vector
         sp = AttitudeSetpoint(v.x, v.y, v.z)
         self.prev_x = x

@@ -20,13 +20,11 @@ from typing import Any, Callable, Dict, List, Optional
 
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.serialization import deserialize_message
 
 from fo_quad_control import defaults
 from fo_quad_control.contract import REGISTRY, available, diagnostics_layout, get_spec
 from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
-from fo_quad_msgs.cdr import odometry_values
-from fo_quad_msgs.convert import odometry_tuple, stamp_to_ns
+from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
@@ -183,8 +181,6 @@ class ControllerNodeMixin(FoQuadNode):
     def pair_inputs(self, second_type, second_topic: str) -> None:
         """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
         both messages of a control step (same stamp) are in, in whichever order they came.
-        ``odom`` is the odometry's 13 values (:func:`fo_quad_msgs.convert.odometry_tuple`): the
-        subscription is raw and the values are read from the bytes.
 
         A message of a step already computed (a sample sent again while the graph starts)
         is dropped, so every step runs exactly once.  With a realtime plant the inputs keep
@@ -197,14 +193,7 @@ class ControllerNodeMixin(FoQuadNode):
 
         def make_cb(topic):
             def cb(msg):
-                if topic == "odom":   # raw: the stamp and the 13 values, read from the bytes
-                    try:
-                        ns, msg = odometry_values(msg)
-                    except ValueError:   # not plain CDR: the slow way
-                        m = deserialize_message(bytes(msg), Odometry)
-                        ns, msg = stamp_to_ns(m.header.stamp), odometry_tuple(m)
-                else:
-                    ns = stamp_to_ns(msg.header.stamp)
+                ns = stamp_to_ns(msg.header.stamp)
                 if ns <= self._last_ns:
                     return
                 mine, theirs = waiting[topic], waiting[other[topic]]
@@ -232,7 +221,7 @@ class ControllerNodeMixin(FoQuadNode):
             self.destroy_subscription(sub)
         second_type, second_topic = self._second
         self._input_subs = [
-            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos), raw=True),
+            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos)),
             self.create_subscription(second_type, second_topic, self._make_cb(second_topic), profile(qos))]
         self._watch_sub = [(t, s) for t, s in self._watch_sub if t not in ("odom", second_topic)]
         self.watch_subscription("odom", self._input_subs[0])

@@ -25,8 +25,7 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.codec import decode_state
-from fo_quad_msgs.convert import ns_to_s, reference_from_msg
+from fo_quad_msgs.convert import ns_to_s, odometry_to_state, reference_from_msg
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
@@ -101,7 +100,7 @@ class PositionControllerNode(ControllerNodeMixin, Node):
 
     def on_pair(self, ns, odom, ref_msg):
         """One control step: odometry and reference of the same stamp in, thrust and setpoint out."""
-        x = decode_state(odom, self.prev_x)
+        x = odometry_to_state(odom, self.prev_x)
         ref = reference_from_msg(ref_msg, self.prev_yaw)
         self.prev_x, self.prev_yaw = x, ref.yaw
         t = ns_to_s(ns)

@@ -37,12 +37,10 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_control.params import NOMINAL
-from fo_quad_msgs.cdr import wrench_values
 from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
@@ -113,8 +111,8 @@ class PlantNode(FoQuadNode, Node):
             self.watch_ready("diagnostics/plant", self.pub_rt)
         self.thrust: Dict[int, float] = {}
         self.torque: Dict[int, tuple] = {}
-        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"), raw=True),
-                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"), raw=True))
+        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control")),
+                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control")))
         self.watch_subscription("cmd/thrust", subs[0])
         self.watch_subscription("cmd/torque", subs[1])
         self.ready_nodes: Dict[str, bool] = {}
@@ -217,32 +215,23 @@ class PlantNode(FoQuadNode, Node):
         self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
         self.last_publish = time.monotonic()
 
-    @staticmethod
-    def _wrench(raw) -> tuple:
-        """(stamp, force 3, torque 3) of a raw WrenchStamped (read from its bytes)."""
-        try:
-            return wrench_values(raw)
-        except ValueError:   # not plain CDR: the slow way
-            m = deserialize_message(bytes(raw), WrenchStamped)
-            f, t = m.wrench.force, m.wrench.torque
-            return stamp_to_ns(m.header.stamp), (f.x, f.y, f.z, t.x, t.y, t.z)
-
-    def _on_thrust(self, raw):
-        ns, w = self._wrench(raw)
+    def _on_thrust(self, msg):
+        ns = stamp_to_ns(msg.header.stamp)
         if self.mode == "lockstep" and ns < self.plant.ns:
             return   # a step already applied
         if ns not in self.thrust:
             self._rx[0] += 1
-        self.thrust[ns] = w[2]
+        self.thrust[ns] = msg.wrench.force.z
         self._try_advance()
 
-    def _on_torque(self, raw):
-        ns, w = self._wrench(raw)
+    def _on_torque(self, msg):
+        ns = stamp_to_ns(msg.header.stamp)
         if self.mode == "lockstep" and ns < self.plant.ns:
             return
+        t = msg.wrench.torque
         if ns not in self.torque:
             self._rx[1] += 1
-        self.torque[ns] = w[3:]
+        self.torque[ns] = (t.x, t.y, t.z)
         self._try_advance()
 
     def _try_advance(self):

@@ -16,11 +16,9 @@ import time
 from typing import List, Optional
 
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fo_quad_msgs.cdr import stamp_ns
 from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_s, stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
@@ -60,7 +58,7 @@ class ReferenceNode(FoQuadNode, Node):
         self.watch_ready("reference", self.pub)
         # Step on this vehicle's own plant (its odometry), not on the global /clock, so two
         # namespaced graphs in one domain never drive each other.
-        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"), raw=True)
+        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
         self.watch_subscription("odom", sub)
         self._pack = reference_packer()   # bytes from a template: no per-step message conversion
         self.sent_first = False
@@ -88,13 +86,8 @@ class ReferenceNode(FoQuadNode, Node):
             self.pub.publish(self._pack(0, self.traj(0.0)))
             self._resent = time.monotonic()
 
-    def _on_odom(self, raw):
-        # raw: only the stamp is needed (the header leads the bytes)
-        try:
-            ns = stamp_ns(raw)
-        except ValueError:
-            ns = stamp_to_ns(deserialize_message(bytes(raw), Odometry).header.stamp)
-        self._send(ns + self.step_ns)
+    def _on_odom(self, msg):
+        self._send(stamp_to_ns(msg.header.stamp) + self.step_ns)
 
     def on_graph_grew(self, name: str) -> None:
         """A node joined before the start: send the first sample again once it is matched."""
