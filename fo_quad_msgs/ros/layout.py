@@ -61,4 +61,4 @@ class FixedLayoutPublisher:
 
     def publish(self, values: Sequence[float]) -> None:
         """Publish one message of ``values`` (floats, in label order)."""
-        self.publisher.publish(self._prefix + self._pack(*values))
+        self.publisher.publish(self.serialize(values))

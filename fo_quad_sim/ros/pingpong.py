@@ -19,10 +19,10 @@ import os
 import subprocess
 import sys
 import time
-from typing import Dict, Optional
+from typing import Any, Dict, Optional
 
 import rclpy
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from fo_quad_msgs.ros.node import make_executor, prepare_environment
@@ -170,18 +170,17 @@ def _shape_types():
     from fo_quad_msgs.contract import BY_NAME
     from fo_quad_msgs.ros.types import msg_class
 
-    types = {name.lstrip("/"): msg_class(t.type) for name, t in BY_NAME.items()}
-    return types
+    return {name.lstrip("/"): msg_class(t.type) for name, t in BY_NAME.items()}
 
 
-def _shape_bytes() -> Dict[str, bytes]:
+def _shape_bytes() -> Dict[str, Any]:
     """One message per topic, serialized as the nodes send it (their templates and layouts)."""
     from fo_quad_control.contract import diagnostics_layout
     from fo_quad_msgs.reference import RefSample
     from fo_quad_msgs.ros.layout import FixedLayoutPublisher
     from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, reference_packer, stamped_packer
 
-    w, a = WrenchStamped(), __import__("geometry_msgs.msg", fromlist=["Vector3Stamped"]).Vector3Stamped()
+    w, a = WrenchStamped(), Vector3Stamped()
     ref = RefSample(pos=(1.0, 2.0, 3.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0), yaw=0.1)
     diag = {loop: FixedLayoutPublisher(None, diagnostics_layout(loop)) for loop in ("position", "attitude")}
     return {"clock": clock_packer(), "odom": odometry_packer(), "reference": reference_packer(),

@@ -134,10 +134,10 @@ class RecorderNode(FoQuadNode, Node):
         diag_ns = _DiagStamp()
 
         def cb(data):
+            raw = bytes(data)
             if stamped:
                 # A stamped message repeated byte for byte (the reference sends step 0 again
                 # until the run starts) is the same message: recorded once.
-                raw = bytes(data)
                 if raw == last[0]:
                     return
                 last[0] = raw
@@ -147,10 +147,10 @@ class RecorderNode(FoQuadNode, Node):
             elif ns > self.last_ns:
                 self.last_ns = ns
             if not self.closed:
-                self.writer.write(conn, ns, bytes(data))
+                self.writer.write(conn, ns, raw)
                 self.counts[topic] += 1
                 if topic == "odom":
-                    self._write_derived(self.deriver.odom(ns, bytes(data)))
+                    self._write_derived(self.deriver.odom(ns, raw))
                 self.last_rx = time.monotonic()
                 if topic == "reference" and ns == 0:
                     self._have_first_reference = True

@@ -33,17 +33,19 @@ def _latched(conn) -> bool:
                for q in getattr(conn.ext, "offered_qos_profiles", []) or [])
 
 
+def _is(topic: str, name: str) -> bool:
+    """``topic`` is the contract's ``name``, in the root or any namespace (``/uav1/status/plant``)."""
+    return topic == name or topic.endswith("/" + name.lstrip("/"))
+
+
 def _contract_latched(topic: str) -> bool:
-    """Latched by the contract (for a bag without its metadata): matched on the topic's end,
-    so a namespaced ``/uav1/status/plant`` counts too.
-    """
-    return any(spec.qos == "latched" and (topic == spec.name or topic.endswith("/" + spec.name.lstrip("/")))
-               for spec in TOPICS)
+    """Latched by the contract (for a bag without its metadata)."""
+    return any(spec.qos == "latched" and _is(topic, spec.name) for spec in TOPICS)
 
 
 def _derived(topic: str) -> bool:
     """A topic the recorder derived for viewers (nobody on the graph subscribes to it)."""
-    return any(topic == name or topic.endswith("/" + name.lstrip("/")) for name in DERIVED)
+    return any(_is(topic, name) for name in DERIVED)
 
 
 def _damage(reader, conns) -> Optional[str]:
