@@ -22,13 +22,13 @@ setup(
     python_requires=">=3.10",
     # Every entry has its rosdep key in package.xml (test_layers checks the pairing).
     install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "rosbags>=0.10", "mcap", "zstandard", "lz4",
-                      "matplotlib", "dask[distributed]", "tqdm"],
+                      "matplotlib", "dask[distributed]", "tqdm", "foxglove-sdk"],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",
                 "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
                 "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python", "ros-jazzy-visualization-msgs"],
-        "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support"],
+        "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support", "websockets"],
     },
     zip_safe=True,
     maintainer="fo_quad maintainers",
@@ -44,6 +44,7 @@ setup(
             "fo-quad-position-controller = fo_quad_control.ros.position:main",
             "fo-quad-attitude-controller = fo_quad_control.ros.attitude:main",
             "fo-quad-recorder = fo_quad_sim.ros.recorder:main",
+            "fo-quad-foxglove = fo_quad_sim.ros.foxglove_bridge:main",
         ],
     },
 )

@@ -121,6 +121,45 @@ def test_track_plot_spans_the_helix(tmp_path):
     assert np.allclose(np.hypot(track[0] - xs, track[1] - ys), 0.5)
 
 
+def _swapped_run():
+    """3 s at 1 kHz: the position loop swaps lqr -> fopid at 1 s, the attitude loop at 2 s; the
+    error is 0.1, 0.2, 0.3 m (along x) in the three intervals."""
+    from fo_quad_sim.offline.analysis import RunData
+
+    n = 3000
+    t = np.arange(n) * 1e-3
+    x = np.zeros((n, 12))
+    x[:, 0] = np.where(t < 1.0 - 1e-9, 0.1, np.where(t < 2.0 - 1e-9, 0.2, 0.3))
+    ref = np.zeros((n, 4))
+
+    def diag(at):
+        lqr = (t < at - 1e-9).astype(float)
+        return {"t": t, "active.fopid": 1.0 - lqr, "active.lqr": lqr, "active.rbf_adfobc": np.zeros(n),
+                "swap": 1.0 - lqr}
+
+    return RunData(path="mem", t=t, x=x, ref=ref, u=np.zeros((n, 4)),
+                   diagnostics={"position": diag(1.0), "attitude": diag(2.0)})
+
+
+def test_error_figure_per_law_segment():
+    from fo_quad_sim.offline.plots import law_intervals, plot_segments
+
+    run = _swapped_run()
+    parts = law_intervals(run)
+    assert [(p["t_start"], p["position"], p["attitude"]) for p in parts] == [
+        (0.0, "lqr", "lqr"), (1.0, "fopid", "lqr"), (2.0, "fopid", "fopid")]
+    fig = plot_segments("swapped", run)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["position loop lqr, attitude loop lqr: t = 0 to 1 s, RMSE 0.1000 m",
+                      "position loop fopid, attitude loop lqr: t = 1 to 2 s, RMSE 0.2000 m",
+                      "position loop fopid, attitude loop fopid: t = 2 to 2.999 s, RMSE 0.3000 m"]
+    # each panel holds its own steps only: |e| is the interval's constant
+    for ax, (lo, e) in zip(fig.axes, ((0.0, 0.1), (1.0, 0.2), (2.0, 0.3))):
+        tt, norm = ax.get_lines()[-1].get_data()
+        assert tt[0] == pytest.approx(lo) and np.allclose(norm, e)
+        assert len(tt) == 1000
+
+
 def test_export_csv(tmp_path):
     bag = _write_known_bag(tmp_path / "a", n=50)
     files = export_csv(bag, tmp_path / "csv")

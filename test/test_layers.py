@@ -63,7 +63,8 @@ def test_package_xml_lists_every_run_time_dependency():
             "scipy": ("python3-scipy",), "PyYAML": ("python3-yaml",), "rosbags": ("python3-rosbags-pip",),
             "mcap": ("python3-mcap-ros2-support-pip",), "zstandard": ("python3-zstandard",),
             "lz4": ("python3-lz4",), "matplotlib": ("python3-matplotlib",),
-            "dask": ("python3-dask", "python3-distributed"), "tqdm": ("python3-tqdm",)}
+            "dask": ("python3-dask", "python3-distributed"), "tqdm": ("python3-tqdm",),
+            "foxglove-sdk": ("python3-foxglove-sdk-pip",)}
     tree = ast.parse((ROOT / "setup.py").read_text())
     call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
     reqs = next(ast.literal_eval(k.value) for k in call.keywords if k.arg == "install_requires")

@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
     run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
     run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")
+    run.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                     help="serve the run live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
+                          "(default 8765); connect from Foxglove or Lichtblick")
     an = sub.add_parser("analyze", help="metrics (and plots) of recorded bags, read with rosbags alone")
     an.add_argument("bags", nargs="+", metavar="BAG")
     an.add_argument("--window", default=None, help="metrics window T0:T1 in s (default the bag's, 0:30)")
@@ -90,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
     bench.add_argument("--no-floor", action="store_true", help="skip the bare rclpy floor (ping-pong) and its ratios")
+    bench.add_argument("--foxglove", type=int, default=0, metavar="PAIRS",
+                       help="instead: PAIRS runs over processes without and with the live view (run --foxglove) "
+                            "and a client subscribed to every topic, alternating; prints the slowdown")
     bench.add_argument("--json", action="store_true")
     pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
     pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")

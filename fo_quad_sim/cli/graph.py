@@ -18,6 +18,90 @@ def _default_bag(sc) -> str:
     return os.path.join("bags", time.strftime("%Y%m%d-%H%M%S") + f"-{sc.controller}")
 
 
+def _stepping_rtf(sc, live: bool) -> tuple:
+    """One lockstep run over processes: its real-time factor (plant's first to last step) and,
+    with ``live``, the share of the odometry a client subscribed to every topic received.
+    """
+    import shutil
+    import socket
+    import tempfile
+
+    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.offline.analysis import read_run
+
+    tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
+    client = None
+    try:
+        port = None
+        if live:
+            from fo_quad_sim.offline.foxglove_client import LiveClient
+
+            with socket.socket() as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+            client = LiveClient(f"ws://127.0.0.1:{port}", keep=False).start()
+        res = run_graph(sc, bag=f"{tmp}/bag", foxglove=port)
+        if res.error:
+            raise RuntimeError(res.error)
+        run = read_run(f"{tmp}/bag")
+        rtf = sc.duration / float(run.plant_status.get("wall_s") or res.wall_time)
+        got = None
+        if client is not None:
+            client.wait_closed(10.0)
+            got = client.counts.get("/odom", 0) / max(1, len(run.t))
+        return rtf, got
+    finally:
+        if client is not None:
+            client.stop()
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _bench_live(args, sc, out) -> int:
+    """``bench-graph --foxglove PAIRS``: the live view's cost on lockstep (target: at most 10 %)."""
+    import statistics
+
+    pairs = []
+    with Bar(2 * args.foxglove, "live view on/off", unit="run", enabled=wanted(args)) as bar:
+        for i in range(args.foxglove):
+            # Alternate which goes first: a machine that gets busier during the bench loads both.
+            order = (False, True) if i % 2 == 0 else (True, False)
+            r = {}
+            for live in order:
+                r[live] = _stepping_rtf(sc, live)
+                bar.to(2 * i + len(r))
+            pairs.append({"off_rtf": round(r[False][0], 3), "on_rtf": round(r[True][0], 3),
+                          "client_got": round(r[True][1], 4)})
+    ratios = [p["on_rtf"] / p["off_rtf"] for p in pairs]
+    out.update(pairs=pairs, median_on_over_off=round(statistics.median(ratios), 3),
+               slowdown=round(1.0 - statistics.median(ratios), 3))
+    if args.json:
+        print(strict_json(out))
+    else:
+        print(f"lockstep at {out['control_rate_hz']} Hz over separate processes, {args.duration:g} s simulated, "
+              "recorder on; live view on = fo-quad run --foxglove with a client subscribed to every topic")
+        for i, p in enumerate(pairs):
+            print(f"  pair {i + 1}: off {p['off_rtf']:.3f}x  on {p['on_rtf']:.3f}x  "
+                  f"(client received {100 * p['client_got']:.1f} % of the odometry)")
+        print(f"on / off (median of {len(pairs)}): {out['median_on_over_off']:.3f} -> slowdown "
+              f"{100 * out['slowdown']:.1f} % (target <= 10 %)")
+    return 0
+
+
+def _check_free_port(port: int) -> None:
+    """``--foxglove PORT``: a port in 1..65535 that nothing listens on, else ConfigError."""
+    import socket
+
+    if not 1 <= port <= 65535:
+        raise ConfigError(f"--foxglove must be a port in 1..65535, got {port}")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # as servers bind: TIME_WAIT is no obstacle
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ConfigError(f"--foxglove {port}: cannot listen on 127.0.0.1:{port} ({exc.strerror}); "
+                              "choose another port") from exc
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run ``fo-quad run``: graph, bag, analysis.  Exit 0 done, 1 graph error, 3 unstable."""
     from fo_quad_sim.launch.bringup import run_graph
@@ -34,12 +118,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
     check_output(bag, "--bag", folder=True)
     check_output(args.logs, "--logs", folder=True)
+    if args.foxglove is not None:
+        _check_free_port(args.foxglove)
     if not args.json:
         print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
               f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
+        if args.foxglove is not None:
+            print(f"live view: ws://127.0.0.1:{args.foxglove} (Foxglove or Lichtblick: Open connection -> "
+                  "Foxglove WebSocket; layout config/foxglove/fo_quad.json)", file=sys.stderr, flush=True)
     with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
         res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
-                        log_dir=args.logs, progress=bar.to if bar.enabled else False)
+                        log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove)
         if not res.error:
             bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:
@@ -156,6 +245,8 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     sc = Scenario(controller=args.controller, duration=args.duration,
                   divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
+    if args.foxglove:
+        return _bench_live(args, sc, out)
     for label, compose in (("processes", False), ("composed", True)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
         try:

@@ -156,8 +156,11 @@ def _inf(v: Optional[float], sign: float) -> float:
 
 
 def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
-                    timeout: float = 5.0) -> Dict[str, Dict[str, object]]:
-    """The ROS parameters of each node for scenario ``sc``."""
+                    timeout: float = 5.0, foxglove: Optional[int] = None) -> Dict[str, Dict[str, object]]:
+    """The ROS parameters of each node for scenario ``sc``.
+
+    ``foxglove``: a port on which the recorder also serves the graph live (Foxglove WebSocket).
+    """
     graph = [n for n in START_ORDER if n != "recorder" or bag]
     from fo_quad_control.contract import get_spec
 
@@ -190,6 +193,10 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
     }
     if bag:
         params["recorder"] = {"bag": str(bag), "graph_nodes": graph}
+        if foxglove is not None:
+            params["recorder"]["foxglove_port"] = int(foxglove)
+    elif foxglove is not None:
+        raise GraphError("the live view is served by the recorder: it needs a bag")
     return params
 
 
@@ -232,7 +239,8 @@ def _describe(code: Optional[int]) -> str:
 def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: str = "lockstep",
               timeout: float = 5.0, domain: Optional[int] = None, log_dir: Optional[str] = None,
               progress: Union[bool, Callable[[float], None]] = False,
-              on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None) -> GraphResult:
+              on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
+              foxglove: Optional[int] = None) -> GraphResult:
     """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
 
     ``progress``: a callable gets the simulated time [s] the plant has reached, four times a
@@ -241,11 +249,12 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
 
     ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it); by default one is
     leased for the run.  ``on_start`` is called with the child processes once started.
+    ``foxglove``: serve the run live on this port (the recorder does, see :mod:`fo_quad_sim.ros.live`).
     """
     lease = DomainLease() if domain is None else None
     try:
         env = graph_env(lease.domain if lease else domain)
-        params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout)
+        params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout, foxglove=foxglove)
         if compose:
             return _run_composed(params, env, bag)
         # The children hold the domain's lock too (the same open lock file): if this process is

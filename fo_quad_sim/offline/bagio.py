@@ -6,12 +6,14 @@ Timestamps are integer nanoseconds of simulated time.
 
 from __future__ import annotations
 
-import struct
+import functools
 import os
+import struct
 from pathlib import Path
 from typing import Optional
 
-__all__ = ["finalize_bag", "finalize_mcap", "rosbags_qos", "cdr_stamp_ns", "open_writer", "CUSTOM_SCENARIO_KEY",
+__all__ = ["finalize_bag", "finalize_mcap", "rosbags_qos", "cdr_stamp_ns", "open_writer", "typestore",
+           "CUSTOM_SCENARIO_KEY",
            "STAMPED_TYPES"]
 
 CUSTOM_SCENARIO_KEY = "fo_quad.scenario"
@@ -94,11 +96,18 @@ def finalize_bag(bag_dir, compression: str = "zstd") -> None:
         finalize_mcap(f, compression)
 
 
+@functools.lru_cache(maxsize=None)
+def typestore():
+    """The rosbags typestore of ROS 2 Jazzy (message classes, CDR, message definitions)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
 def open_writer(path: str | Path):
     """An opened rosbags rosbag2 writer (version 9, MCAP storage) and the Jazzy typestore."""
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
 
     writer = Writer(Path(path), version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
-    return writer, get_typestore(Stores.ROS2_JAZZY)
+    return writer, typestore()

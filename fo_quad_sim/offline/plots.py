@@ -13,7 +13,8 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["plot_track", "plot_error", "plot_controls", "plot_internals", "plot_all", "run_label"]
+__all__ = ["plot_track", "plot_error", "plot_controls", "plot_internals", "plot_segments", "law_intervals",
+           "plot_all", "run_label"]
 
 
 def _plt():
@@ -137,15 +138,75 @@ def plot_internals(runs):
     return fig if drawn else None
 
 
+def law_intervals(run) -> List[dict]:
+    """The run cut where either loop's law (or gains) changed: ``{"t_start", "t_end",
+    "position", "attitude"}`` per interval, the law of each loop in it ("?" where a loop
+    recorded nothing); ``t_end`` is the first step of the next interval (the run's last step
+    for the last one).  Empty for a run without controller diagnostics.
+    """
+    segs = run.segments()
+    if not segs or not len(run.t):
+        return []
+    cuts = sorted({s["t_start"] for s in segs} | {float(run.t[0])})
+    out = []
+    for i, t0 in enumerate(cuts):
+        t1 = cuts[i + 1] if i + 1 < len(cuts) else float(run.t[-1])
+        laws = {}
+        for loop in ("position", "attitude"):
+            on = [s for s in segs if s["loop"] == loop and s["t_start"] <= t0 + 1e-9 <= s["t_end"] + 1e-9]
+            laws[loop] = on[0]["law"] if on else "?"
+        out.append({"t_start": float(t0), "t_end": float(t1), **laws})
+    return out
+
+
+def plot_segments(label: str, run):
+    """Position error over time, one panel per law segment (an interval where neither loop's
+    law changed), titled with the laws and the segment's RMSE.  None without segments.
+    """
+    from fo_quad_sim.run.metrics import rmse
+
+    parts = law_intervals(run)
+    if not parts:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(len(parts), 1, figsize=(8, 2.2 + 2.0 * len(parts)), squeeze=False)
+    err = run.x[:, [0, 2, 4]] - run.ref[:, :3]
+    last = len(parts) - 1
+    for i, (ax, part) in enumerate(zip(axes[:, 0], parts)):
+        # each segment's own steps: from its first step to the step before the next one
+        sel = (run.t >= part["t_start"] - 1e-9) & ((run.t < part["t_end"] - 1e-9) if i < last
+                                                    else (run.t <= part["t_end"] + 1e-9))
+        t = run.t[sel]
+        for k, n in enumerate(("x", "y", "z")):
+            ax.plot(t, err[sel, k], lw=0.8, label=f"e_{n}")
+        ax.plot(t, np.linalg.norm(err[sel], axis=1), "k", lw=1.0, label="|e|")
+        e = rmse(run.t, run.x[:, [0, 2, 4]], run.ref[:, :3], (part["t_start"], t[-1] + 1e-6)) if len(t) else None
+        ax.set_title(f"position loop {part['position']}, attitude loop {part['attitude']}: "
+                     f"t = {part['t_start']:g} to {part['t_end']:g} s"
+                     + (f", RMSE {e:.4f} m" if e is not None and np.isfinite(e) else ""), fontsize=9)
+        ax.set_ylabel("error [m]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=4, loc="upper right")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(f"position error by law segment: {label}", fontsize=10)
+    return fig
+
+
 def plot_all(runs, out_dir: str | Path, fmt: str = "png") -> List[Path]:
-    """Write every figure for ``runs`` into ``out_dir``; return the files written."""
+    """Write every figure for ``runs`` into ``out_dir``; return the files written.
+
+    The overlays (``track3d``, ``error``, ``controls``, ``internals``) hold every run; the
+    per-segment error figure is one per run (``segments``, or ``segments_<i>`` for several).
+    """
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    figs = [(name, fn(runs)) for name, fn in (("track3d", plot_track), ("error", plot_error),
+                                               ("controls", plot_controls), ("internals", plot_internals))]
+    for i, (label, run) in enumerate(runs):
+        figs.append(("segments" if len(runs) == 1 else f"segments_{i + 1}", plot_segments(label, run)))
     files = []
-    for name, fn in (("track3d", plot_track), ("error", plot_error), ("controls", plot_controls),
-                     ("internals", plot_internals)):
-        fig = fn(runs)
+    for name, fig in figs:
         if fig is None:
             continue
         path = out / f"{name}.{fmt}"

@@ -23,21 +23,22 @@ import signal
 import struct
 import sys
 import time
-from typing import List, Optional
+from typing import Any, Callable, List, Optional, Sequence
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, String
 
-from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS
+from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS, TopicSpec
 from fo_quad_msgs.convert import diagnostics_from_msg
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag, open_writer,
-                                       rosbags_qos)
+                                       rosbags_qos, typestore)
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
+from fo_quad_sim.ros.live import LiveView, check_port
 
 __all__ = ["RecorderNode", "main"]
 
@@ -68,6 +69,67 @@ class _DiagStamp:
             self.prefix, self.offset = raw[:start], start + 8 * labels.index("t")
         return None if t is None else int(round(t * 1e9))
 
+
+class SimClock:
+    """The simulated time of a stream of raw messages: each message's own stamp (its header
+    stamp, a diagnostics message's ``t``), else the latest stamp seen on any topic.
+    """
+
+    def __init__(self):  # noqa: D107
+        self.last_ns = 0
+
+    def tap(self, typ: str, sink: Callable[[int, bytes], None]) -> Callable[[Any], None]:
+        """A raw-subscription callback for type ``typ`` that calls ``sink(ns, bytes)``.
+
+        A stamped message repeated byte for byte (the reference sends step 0 again until the
+        run starts) is the same message: passed on once.
+        """
+        stamped = typ in STAMPED_TYPES
+        diag_ns = _DiagStamp() if typ == "std_msgs/msg/Float64MultiArray" else None
+        last = [None]
+
+        def cb(data):
+            raw = bytes(data)
+            if stamped:
+                if raw == last[0]:
+                    return
+                last[0] = raw
+                ns = cdr_stamp_ns(data)
+            else:
+                ns = diag_ns(data) if diag_ns is not None else None
+            if ns is None:
+                ns = self.last_ns
+            elif ns > self.last_ns:
+                self.last_ns = ns
+            sink(ns, raw)
+        return cb
+
+
+def tapped_topics(node, graph: Sequence[str], *, record_clock: bool, own: str = "recorder") -> List[TopicSpec]:
+    """The contract's topics a tap of node ``node`` subscribes to: those published by a node
+    of ``graph`` (not by ``own``), the global ``/clock`` only with ``record_clock``.
+    """
+    return [spec for spec in TOPICS if spec.publisher != own and spec.publisher in graph
+            and (spec.name != "/clock" or record_clock)]
+
+
+def serve_live(node, typestore, topics) -> Optional[LiveView]:
+    """The node's live view from its ``foxglove_port`` / ``foxglove_host`` parameters (port
+    ``-1``: none), advertising ``topics`` (``(resolved name, type, latched)``) and the
+    derived topics; None when off.
+    """
+    port = node.get_parameter("foxglove_port").value
+    if port == -1:
+        return None
+    live = LiveView(typestore, host=node.get_parameter("foxglove_host").value, port=check_port(port))
+    for name, typ, latched in topics:
+        live.add_topic(name, typ, latched=latched)
+    for topic, (typ, latched, _what) in DERIVED.items():
+        live.add_topic(node.resolve_topic_name(topic), typ, latched=latched)
+    node.get_logger().info(f"live view on {live.url} (Foxglove: Open connection -> Foxglove WebSocket)")
+    return live
+
+
 class RecorderNode(FoQuadNode, Node):
     """The ``recorder`` node (see the module docstring)."""
 
@@ -83,35 +145,40 @@ class RecorderNode(FoQuadNode, Node):
         self.setup_common("recorder", graph)
         if os.path.exists(self.bag):
             raise ConfigError(f"recorder: bag directory {self.bag!r} already exists")
-        os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
-        self.writer, ts = open_writer(self.bag)
-        self.closed = False
-        self.last_ns = 0
-        self.counts = {}
-        self.stream = []
-        self._have_first_reference = False
         root = self.get_namespace() == "/"
         record_clock = declare(self, "record_clock", root,
                                "record the global /clock (default: only a recorder in the root namespace)")
-        for spec in TOPICS:
-            if spec.publisher == "recorder" or spec.publisher not in graph:
-                continue
-            if spec.name == "/clock" and not record_clock:
-                continue
+        declare(self, "foxglove_port", -1, "also serve every recorded topic live over the Foxglove WebSocket "
+                "protocol on this port (-1: off, 0: any free port)")
+        declare(self, "foxglove_host", "127.0.0.1", "address the live view binds to")
+        specs = tapped_topics(self, graph, record_clock=record_clock)
+        self.live = None   # (close() may run if the bag cannot be opened)
+        self.closed = True
+        # The live view first: a port in use fails the start before the bag directory exists.
+        self.live = serve_live(self, typestore(), [(self.resolve_topic_name(s.name), s.type, s.qos == "latched")
+                                                   for s in specs])
+        os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
+        self.writer, ts = open_writer(self.bag)
+        self.closed = False
+        self.clock = SimClock()
+        self.counts = {}
+        self.stream = []
+        self._have_first_reference = False
+        for spec in specs:
             name = self.resolve_topic_name(spec.name)
             conn = self.writer.add_connection(name, spec.type, typestore=ts,
                                               offered_qos_profiles=[rosbags_qos(spec.qos)])
-            stamped = spec.type in STAMPED_TYPES
             self.counts[spec.name] = 0
             if spec.per_step:
                 self.stream.append(spec.name)
-            diag = spec.type == "std_msgs/msg/Float64MultiArray"
             sub = self.create_subscription(msg_class(spec.type), spec.name,
-                                           self._make_cb(spec.name, conn, stamped, diag), profile(spec.qos), raw=True)
+                                           self.clock.tap(spec.type, self._sink(spec.name, name, conn)),
+                                           profile(spec.qos), raw=True)
             self.watch_subscription(spec.name, sub)
         # Derived topics (bag only): reference path and markers, pose, tf, flown path.
         self.deriver = Deriver(ts)
         self.derived_conns = {}
+        self.derived_names = {t: self.resolve_topic_name(t) for t in DERIVED}
         for topic, (typ, latched, _what) in DERIVED.items():
             self.derived_conns[topic] = self.writer.add_connection(
                 self.resolve_topic_name(topic), typ, typestore=ts,
@@ -126,39 +193,32 @@ class RecorderNode(FoQuadNode, Node):
         self.done_at = None
         self._niced = False
         self.last_rx = time.monotonic()
-        self.publish_status(ready=False, bag=os.path.abspath(self.bag))
+        self.publish_status(ready=False, bag=os.path.abspath(self.bag),
+                            **({"foxglove": self.live.url} if self.live else {}))
         self.wall_timer(0.05, self._tick)
 
-    def _make_cb(self, topic, conn, stamped, diag):
-        last = [None]
-        diag_ns = _DiagStamp()
+    def _sink(self, topic, name, conn):
+        live = self.live
 
-        def cb(data):
-            raw = bytes(data)
-            if stamped:
-                # A stamped message repeated byte for byte (the reference sends step 0 again
-                # until the run starts) is the same message: recorded once.
-                if raw == last[0]:
-                    return
-                last[0] = raw
-            ns = cdr_stamp_ns(data) if stamped else (diag_ns(data) if diag else None)
-            if ns is None:
-                ns = self.last_ns
-            elif ns > self.last_ns:
-                self.last_ns = ns
-            if not self.closed:
-                self.writer.write(conn, ns, raw)
-                self.counts[topic] += 1
-                if topic == "odom":
-                    self._write_derived(self.deriver.odom(ns, raw))
-                self.last_rx = time.monotonic()
-                if topic == "reference" and ns == 0:
-                    self._have_first_reference = True
-        return cb
+        def sink(ns, raw):
+            if self.closed:
+                return
+            self.writer.write(conn, ns, raw)
+            self.counts[topic] += 1
+            if live is not None:
+                live.log(name, ns, raw)
+            if topic == "odom":
+                self._write_derived(self.deriver.odom(ns, raw))
+            self.last_rx = time.monotonic()
+            if topic == "reference" and ns == 0:
+                self._have_first_reference = True
+        return sink
 
     def _write_derived(self, items) -> None:
         for topic, ns, raw in items:
             self.writer.write(self.derived_conns[topic], ns, raw)
+            if self.live is not None:
+                self.live.log(self.derived_names[topic], ns, raw)
 
     def _on_scenario(self, msg):
         if not self.closed:
@@ -191,6 +251,8 @@ class RecorderNode(FoQuadNode, Node):
             self.done_at = time.monotonic()
 
     def _tick(self):
+        if self.live is not None:
+            self.live.tick(self.clock.last_ns)
         if not self._status.get("matched") and self.publishers_matched():
             # Its readers have matched their writers (a replay waits for this: nothing sent
             # from now on is lost), before "ready", which also wants the reference of step 0.
@@ -247,6 +309,8 @@ class RecorderNode(FoQuadNode, Node):
         if not self.closed:
             self._write_derived(self.deriver.final())
             self.closed = True
+            if self.live is not None:
+                self.live.close()
             self.writer.close()
             if self.compression != "none":
                 try:
@@ -255,6 +319,10 @@ class RecorderNode(FoQuadNode, Node):
                     self.get_logger().warning(f"bag left uncompressed: {exc!r}")
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages, "
                                    f"{self.compression} chunks with CRCs)")
+        if self.live is not None:
+            self.live.close()
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad recorder``."""
     return run_node(RecorderNode, args, name="recorder")
