@@ -21,11 +21,14 @@ def test_compiled_plant_observation_inversion_equal_the_scalar_code():
     n = 500
     x = rng.normal(0, 2, (12, n))
     u = rng.normal(0, 5, (4, n))
-    d3 = rng.normal(0, 3, n)
+    d = rng.normal(0, 3, (6, n))
+    # every run its own plant: each Table 1 parameter the dynamics use, within +-30 %
+    par = {k: getattr(P, k) * rng.uniform(0.7, 1.3, n) for k in ("m", "g", "Ix", "Iy", "Iz")}
     out = np.empty_like(x)
-    rk4_many(x, u, d3, P.m, P.g, P.Ix, P.Iy, P.Iz, 1e-3, out)
+    rk4_many(x, u, d, par["m"], par["g"], par["Ix"], par["Iy"], par["Iz"], 1e-3, out)
     for r in range(n):
-        ref = rk4_step(x[:, r].tolist(), u[:, r].tolist(), [0.0, 0.0, d3[r], 0.0, 0.0, 0.0], P, 1e-3)
+        pr = P.with_mismatch(**{k: float(v[r]) for k, v in par.items()})
+        ref = rk4_step(x[:, r].tolist(), u[:, r].tolist(), d[:, r].tolist(), pr, 1e-3)
         assert out[:, r].tolist() == ref
     prev = x + rng.normal(0, 0.1, x.shape)
     obs = observe_state_batch(x, prev)
@@ -42,6 +45,34 @@ def test_compiled_plant_observation_inversion_equal_the_scalar_code():
             ref = invert(ux[r], uy[r], uz[r], phi[r], th[r], psi[r], cfg)
             got = (u1[r], pd[r], td[r], bool(clip[r]))
             assert np.array_equal(np.array(got[:3]), np.array(ref[:3]), equal_nan=True) and got[3] == ref.clipped
+
+
+def test_compiled_disturbances_equal_each_runs_own_sum():
+    from fo_quad_sim.model.disturbances import DisturbanceSet, DisturbanceTable, make_disturbance
+
+    rng = np.random.default_rng(5)
+    sets = []
+    for _ in range(40):
+        items = []
+        for _k in range(int(rng.integers(0, 5))):
+            kind = ["constant", "step", "sine", "gust"][int(rng.integers(0, 4))]
+            ch = int(rng.integers(1, 7))
+            d = {"constant": {"value": rng.normal()},
+                 "step": {"value": rng.normal(), "t0": rng.uniform(0, 2), "t1": rng.uniform(2, 4)},
+                 "sine": {"amplitude": rng.normal(), "freq": rng.uniform(0, 3), "phase": rng.normal(),
+                          "offset": rng.normal()},
+                 "gust": {"rms": rng.uniform(0, 2), "seed": int(rng.integers(0, 99)), "n": int(rng.integers(1, 12))},
+                 }[kind]
+            items.append(make_disturbance({"kind": kind, "channel": ch, **{k: float(v) if k not in ("seed", "n")
+                                                                            else v for k, v in d.items()}}))
+        sets.append(DisturbanceSet(items))
+    table = DisturbanceTable(sets)
+    assert table.varies
+    out = np.empty((6, len(sets)))
+    for t in np.concatenate(([0.0, 2.0, 4.0], rng.uniform(0, 5, 200))):
+        table(t, out)
+        for r, ds in enumerate(sets):
+            assert out[:, r].tolist() == ds(float(t)), (r, t)
 
 
 def test_numba_is_loaded_only_by_processes_that_compile():
@@ -145,6 +176,46 @@ def test_simulate_many_batches_what_it_can_and_runs_the_rest_alone():
     for m, sc in zip(many, scs):
         assert m.scenario is sc
         assert m.summary() == simulate(sc).summary()
+
+
+MIXED = [  # controller, gains, plant mismatch, disturbances, initial position, initial yaw, seed
+    ("lqr", {}, {"m": 0.53 * 1.3, "Iz": 1.121e-2 * 0.7}, ({"kind": "gust", "channel": 1, "rms": 0.5},),
+     (0.3, -0.2, 0.0), 0.0, 4),
+    ("lqr", {}, {}, ({"kind": "step", "channel": 3, "value": -1.5, "t0": 0.4, "t1": 1.1},), (0.0, 0.0, 0.0), 0.3, 0),
+    ("fopid", {}, {"Ix": 6.228e-3 * 1.2, "Iy": 6.228e-3 * 0.8},
+     ({"kind": "sine", "channel": 2, "amplitude": 0.8, "freq": 0.7, "phase": 0.2, "offset": 0.1},),
+     (0.0, 0.0, 0.0), math.pi, 0),
+    ("fopid", {}, {"g": 9.81}, ({"kind": "constant", "channel": 4, "value": 0.3},
+                                {"kind": "gust", "channel": 6, "rms": 0.2, "n": 3}), (0.1, 0.1, 0.1), math.pi, 9),
+    ("rbf_adfobc", {}, {"m": 0.53 * 0.8}, ({"kind": "gust", "channel": 3, "rms": 1.0, "seed": 11},),
+     (0.0, 0.2, 0.0), 0.0, 0),
+    ("rbf_adfobc", {}, {}, (), (0.0, 0.0, 0.0), 0.0, 0),
+    ("rbf_adfobc", {"variant": "stable"}, {"Iz": 1.121e-2 * 1.3},
+     ({"kind": "sine", "channel": 5, "amplitude": 0.5, "freq": 1.5},), (0.0, 0.0, 0.0), 0.0, 0),
+    ("rbf_adfobc", {"variant": "stable"}, {"m": 0.53 * 1.3, "Ix": 6.228e-3 * 0.7, "Iy": 6.228e-3 * 0.7},
+     ({"kind": "gust", "channel": 1, "rms": 0.8}, {"kind": "gust", "channel": 2, "rms": 0.8}), (0.2, 0.0, 0.1),
+     0.0, 21),
+]
+
+
+def test_mismatch_disturbances_and_initial_states_batch_bit_for_bit():
+    # Every law, every disturbance kind (seeded gusts with and without their own seed),
+    # per-run plant parameters and initial states, all in one batch.
+    scs = [Scenario(controller=c, gains=g, plant=pl, disturbances=d, initial_position=p0, initial_yaw=y,
+                    seed=seed, payload=2.0, tau=0.05, duration=1.5, window=(0.0, 1.5))
+           for c, g, pl, d, p0, y, seed in MIXED]
+    batched = simulate_batch(scs)
+    for b, sc in zip(batched, scs):
+        s = simulate(sc)
+        assert b.stable == s.stable and b.cause == s.cause, sc.controller
+        for name in ("t", "x", "ref", "u", "setpoint"):
+            assert np.array_equal(getattr(b, name), getattr(s, name)), (sc.controller, sc.plant, name)
+        assert b.summary() == s.summary()
+    # The runs differ from their nominal, undisturbed twins: the mismatch and disturbances act.
+    nominal = simulate_batch([sc.with_(plant={}, disturbances=()) for sc in scs])
+    for b, n in zip(batched, nominal):
+        if b.scenario.plant or b.scenario.disturbances:
+            assert not np.array_equal(b.x, n.x)
 
 
 def test_batch_refuses_runs_that_cannot_share_a_time_grid():

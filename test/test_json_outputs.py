@@ -34,6 +34,9 @@ PURE = {
     "bench": ["bench", "--steps", "20", "--no-graph", "--no-paper", "--batch-seconds", "0.05"],
     "paper": ["paper", "--grids", "A", "--duration", "0.1", "--no-margins", "--ensemble", "0",
               "--out", "{tmp}/report"],
+    "tune": ["tune", "--config", "{tune}", "--out", "{tmp}/gains.yaml", "--jobs", "1"],
+    "montecarlo": ["montecarlo", "--samples", "3", "--duration", "0.2", "--laws", "lqr,fopid", "--jobs", "1",
+                   "--out", "{tmp}/mc"],
 }
 ROS = {
     "run": ["run", "--controller", "lqr", "--duration", "0.3", "--bag", "{tmp}/bag"],
@@ -60,6 +63,11 @@ def _check(argv, tmp_path, env=None):
     subs = {"tmp": str(tmp_path)}
     if any("{bag}" in a for a in argv):
         subs["bag"] = str(_write_known_bag(tmp_path / "known", n=200))
+    if any("{tune}" in a for a in argv):
+        subs["tune"] = str(tmp_path / "tune.yaml")
+        (tmp_path / "tune.yaml").write_text(json.dumps({"tune": {
+            "law": "lqr", "params": {"r": [0.5, 20.0, "log"]}, "scenarios": [{"payload": 2.0}],
+            "generations": 1, "population": 5, "duration": 0.2}}))
     argv = [a.format(**subs) for a in argv] + ["--json"]
     out = subprocess.run([str(EXE), *argv], capture_output=True, text=True, timeout=600,
                          env=env, stdin=subprocess.DEVNULL)

@@ -430,7 +430,11 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         print(_usage(factory, name))
         return 0
     take_stop_signals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy._rclpy_pybind11.RCLError as exc:   # a bad --ros-args (say, a params file it cannot read)
+        print(f"{name or 'node'}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:

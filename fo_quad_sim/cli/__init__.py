@@ -17,7 +17,7 @@ from fo_quad_sim.cli.common import sigterm_as_interrupt
 from fo_quad_sim.cli.graph import cmd_bench_graph, cmd_run, cmd_soak
 from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay, cmd_swap
 from fo_quad_sim.cli.sim import cmd_controllers, cmd_sim
-from fo_quad_sim.cli.study import cmd_margin, cmd_paper
+from fo_quad_sim.cli.study import cmd_margin, cmd_montecarlo, cmd_paper, cmd_tune
 
 __all__ = ["main", "build_parser"]
 
@@ -108,6 +108,35 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--ensemble", type=int, default=8, metavar="N",
                     help="round-off sensitivity: grid D N times, starts 1e-9 m apart (0: skip; default 8)")
     pp.add_argument("--json", action="store_true", help="print results.json to stdout")
+    mc = sub.add_parser("montecarlo", help="the laws on the same seeded samples of mismatch, payload, delay and "
+                                           "gusts: success rate, RMSE quantiles, plots, worst cases")
+    mc.add_argument("--config", metavar="FILE", help="YAML with a montecarlo: mapping (keys as the flags; "
+                                                     "see config/montecarlo.yaml)")
+    mc.add_argument("--samples", type=int, default=None, help="samples (default 200); every law flies each")
+    mc.add_argument("--seed", type=int, default=None, help="seed of the samples (default 0)")
+    mc.add_argument("--laws", default=None, help="comma-separated: lqr,fopid,rbf_adfobc[,rbf_adfobc_stable]")
+    mc.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 30)")
+    mc.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
+    mc.add_argument("--executor", choices=("local", "dask"), default="local")
+    mc.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    mc.add_argument("--out", default="montecarlo", help="report folder (report.md, results.json, runs.csv, "
+                                                        "figures, worst/*.yaml)")
+    mc.add_argument("--json", action="store_true", help="print the summary as JSON")
+    tu = sub.add_parser("tune", help="tune a law's gains on scenarios (differential evolution or PSO); "
+                                     "writes a gains file the controller nodes and sim --config load")
+    tu.add_argument("--config", required=True, metavar="FILE", help="YAML with a tune: mapping "
+                                                                    "(see config/tune_fopid.yaml)")
+    tu.add_argument("--optimizer", choices=("de", "pso"), default=None, help="override the file's optimizer")
+    tu.add_argument("--generations", type=int, default=None)
+    tu.add_argument("--population", type=int, default=None, help="candidates per generation")
+    tu.add_argument("--seed", type=int, default=None)
+    tu.add_argument("--duration", type=float, default=None, help="override every scenario's duration [s]")
+    tu.add_argument("--checkpoint", metavar="FILE", help="JSON written every generation; resumed from if present")
+    tu.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
+    tu.add_argument("--executor", choices=("local", "dask"), default="local")
+    tu.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    tu.add_argument("--out", metavar="FILE", help="gains file to write (default <law>_tuned.yaml)")
+    tu.add_argument("--json", action="store_true")
     mg = sub.add_parser("margin", help="delay margin on the thrust-path delay, to 1 ms (batched multisection)")
     mg.add_argument("--controller", required=True,
                     help="lqr | fopid | rbf_adfobc (our variant) | rbf_adfobc_stable")
@@ -134,11 +163,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``fo-quad``."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command in ("run", "soak", "replay", "paper", "bench-graph", "swap"):
+    if args.command in ("run", "soak", "replay", "paper", "bench-graph", "swap", "montecarlo", "tune"):
         sigterm_as_interrupt()
     commands = {"sim": cmd_sim, "run": cmd_run, "bench-graph": cmd_bench_graph, "bench": cmd_bench,
                 "soak": cmd_soak, "paper": cmd_paper, "margin": cmd_margin, "analyze": cmd_analyze,
-                "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers, "swap": cmd_swap}
+                "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers, "swap": cmd_swap,
+                "montecarlo": cmd_montecarlo, "tune": cmd_tune}
     try:
         if args.command in commands:
             return commands[args.command](args)

@@ -150,3 +150,108 @@ def cmd_margin(args: argparse.Namespace) -> int:
             print(f"failing delays on the {1e3 * args.scan:g} ms scan: {spans} s"
                   + (" (not monotone: it recovers between them)" if len(failing) > 1 else ""))
     return 0
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """``fo-quad montecarlo``: the study, its report and worst cases."""
+    from fo_quad_msgs.yamlio import load_yaml
+    from fo_quad_sim.study.montecarlo import MonteCarloConfig, run_montecarlo, write_report
+
+    data = {}
+    if args.config:
+        path = Path(args.config)
+        if not path.is_file():
+            raise ConfigError(f"--config {args.config!r}: no such file")
+        data = load_yaml(path.read_text(encoding="utf-8"), f"montecarlo file {args.config!r}") or {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"montecarlo file {args.config!r} must hold a mapping")
+    cfg = MonteCarloConfig.from_mapping(data, samples=args.samples, seed=args.seed, laws=args.laws,
+                                        duration=args.duration)
+    if args.executor == "dask":
+        _check_scheduler(args.scheduler)
+    elif args.scheduler:
+        raise ConfigError("--scheduler applies to --executor dask")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    check_output(args.out, "--out", folder=True)
+    runs = cfg.samples * len(cfg.laws)
+    if not args.json:
+        print(f"fo-quad montecarlo: {cfg.samples} samples x {len(cfg.laws)} laws ({', '.join(cfg.laws)}) = {runs} "
+              f"runs of {cfg.duration:g} s, seed {cfg.seed}", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    with Bar(1, "montecarlo", unit="steps simulated", enabled=wanted(args)) as bar:
+        def on_progress(done, total, label):
+            if done >= total:
+                bar.finish(label)
+            else:
+                bar.set_total(total)
+                bar.to(done, label)
+        summary, rows, by_name = run_montecarlo(cfg, jobs=args.jobs, executor=args.executor,
+                                                scheduler=args.scheduler,
+                                                progress=on_progress if bar.enabled else None)
+    wall = time.perf_counter() - t0
+    obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall)
+    if args.json:
+        print(strict_json(obj))
+        return 0
+    print(f"report: {Path(args.out) / 'report.md'} ({runs} runs in {wall:.1f} s)")
+    for law, s in obj["laws"].items():
+        q = s["rmse"] or {}
+        med = f"RMSE median {q['q50']:.4f} m, 95 % {q['q95']:.4f} m" if q else "no stable run"
+        print(f"  {law:18s} stable {s['stable']}/{s['runs']} ({100 * (s['success_rate'] or 0):.1f} %), {med}")
+    for law, picked in obj["worst"].items():
+        if picked:
+            print(f"  worst {law}: fo-quad sim --config {picked[0]['file']}")
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``fo-quad tune``: tune a law's gains on scenarios; write a gains file (ROS parameter file)."""
+    import functools
+
+    from fo_quad_msgs.yamlio import load_yaml
+    from fo_quad_sim.study.sweep import run_scenarios
+    from fo_quad_sim.study.tune import TuneConfig, gains_file, tune
+
+    path = Path(args.config)
+    if not path.is_file():
+        raise ConfigError(f"--config {args.config!r}: no such file")
+    data = load_yaml(path.read_text(encoding="utf-8"), f"tune file {args.config!r}") or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"tune file {args.config!r} must hold a mapping")
+    cfg = TuneConfig.from_mapping(data, generations=args.generations, population=args.population,
+                                  optimizer=args.optimizer, seed=args.seed, duration=args.duration)
+    if args.executor == "dask":
+        _check_scheduler(args.scheduler)
+    elif args.scheduler:
+        raise ConfigError("--scheduler applies to --executor dask")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    out = args.out or f"{cfg.law}_tuned.yaml"
+    check_output(out, "--out", folder=False)
+    if args.checkpoint:
+        check_output(args.checkpoint, "--checkpoint", folder=False)
+    n = len(cfg.scenario_list())
+    if not args.json:
+        print(f"fo-quad tune: {cfg.law}, {len(cfg.params)} gains ({', '.join(p.name for p in cfg.params)}), "
+              f"{cfg.optimizer.upper()} {cfg.generations} generations x {cfg.population} candidates on {n} "
+              f"scenario(s)", file=sys.stderr, flush=True)
+    run = functools.partial(run_scenarios, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler)
+    t0 = time.perf_counter()
+    with Bar(cfg.generations, f"tune {cfg.law}", unit="generations", enabled=wanted(args)) as bar:
+        res = tune(cfg, checkpoint=args.checkpoint, run=run,
+                   progress=lambda g, total, best: bar.to(g, f"best cost {best:.4g}"))
+    wall = time.perf_counter() - t0
+    note = (f"fo-quad tune --config {args.config}: {cfg.optimizer} {cfg.generations} x {cfg.population}, "
+            f"seed {cfg.seed}; cost {res['cost']:.6g} (mean over {n} scenario(s)); RMSE per scenario "
+            f"{[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller --ros-args --params-file "
+            f"{Path(out).name}   |   fo-quad sim --config {Path(out).name}")
+    Path(out).write_text(gains_file(cfg.law, res["gains"], comment=note))
+    res.update(file=str(out), wall_time=round(wall, 2))
+    if args.json:
+        print(strict_json(res))
+        return 0
+    print(f"gains: {out} (cost {res['cost']:.6g} in {wall:.1f} s)")
+    for k, v in res["gains"].items():
+        print(f"  {cfg.law}.{k} = {v}")
+    return 0

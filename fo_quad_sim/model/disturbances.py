@@ -14,7 +14,8 @@ from typing import List, Sequence
 
 import numpy as np
 
-__all__ = ["Constant", "Step", "Sinusoid", "Gust", "DisturbanceSet", "make_disturbance", "KINDS"]
+__all__ = ["Constant", "Step", "Sinusoid", "Gust", "DisturbanceSet", "DisturbanceTable", "make_disturbance",
+           "KINDS"]
 
 
 #: Sinusoids a gust may sum (each costs a sine per plant step).
@@ -137,9 +138,93 @@ class DisturbanceSet:
             else:
                 self._varying.append(it)
 
+    @property
+    def constant(self) -> list:
+        """d1..d6 of the constant disturbances alone (all of d(t) when nothing varies)."""
+        return list(self._const)
+
+    @property
+    def varies(self) -> bool:
+        """Whether any disturbance depends on time."""
+        return bool(self._varying)
+
     def __call__(self, t: float) -> list:
         """d1..d6 at time ``t`` [s]: the sum of every disturbance on each channel."""
         d = list(self._const)
         for it in self._varying:
             d[it.channel - 1] += it(t)
         return d
+
+
+# ---------------------------------------------------------------------------
+# Many runs at once (the batched runner): every time-varying disturbance of every run in flat
+# arrays, evaluated by one compiled loop with the same operations, in the same order, as the
+# objects above (``test_batch`` checks the bits).
+
+_STEP, _SINE, _GUST = 1, 2, 3
+
+
+def _evaluate_python(t, const, kind, run, chan, par, first, count, freqs, phases, out):
+    """``out`` (6, runs) = d1..d6 of every run at ``t``: each run's constants, then each varying
+    disturbance added in the order its run lists them.
+    """
+    two_pi = 2 * math.pi
+    for i in range(const.shape[0]):
+        for r in range(const.shape[1]):
+            out[i, r] = const[i, r]
+    for j in range(kind.shape[0]):
+        k = kind[j]
+        if k == _STEP:
+            v = par[j, 0] if par[j, 1] <= t < par[j, 2] else 0.0
+        elif k == _SINE:
+            v = par[j, 0] * math.sin(two_pi * par[j, 1] * t + par[j, 2]) + par[j, 3]
+        else:
+            acc = 0.0
+            for q in range(first[j], first[j] + count[j]):
+                acc += math.sin(two_pi * freqs[q] * t + phases[q])
+            v = par[j, 0] * acc
+        out[chan[j], run[j]] += v
+
+
+from fo_quad_control.ops.jit import jit  # noqa: E402  (after the plain-Python definition it compiles)
+
+_evaluate = jit(_evaluate_python)
+
+
+class DisturbanceTable:
+    """The disturbances of many runs (one :class:`DisturbanceSet` each), for the batched runner.
+
+    ``table(t, out)`` fills ``out`` (6, runs) with what each set's ``__call__`` returns at ``t``,
+    bit for bit.
+    """
+
+    def __init__(self, sets: Sequence[DisturbanceSet]):  # noqa: D107
+        self.const = np.array([s.constant for s in sets], dtype=float).T.copy()
+        rows, freqs, phases = [], [], []
+        for r, s in enumerate(sets):
+            for it in s._varying:
+                if isinstance(it, Step):
+                    rows.append((_STEP, r, it.channel - 1, (it.value, it.t0, it.t1, 0.0), 0, 0))
+                elif isinstance(it, Sinusoid):
+                    rows.append((_SINE, r, it.channel - 1, (it.amplitude, it.freq, it.phase, it.offset), 0, 0))
+                elif isinstance(it, Gust):
+                    amp = it.rms * math.sqrt(2.0 / it.n)
+                    rows.append((_GUST, r, it.channel - 1, (amp, 0.0, 0.0, 0.0), len(freqs), it.n))
+                    freqs += [float(f) for f in it._freqs]
+                    phases += [float(p) for p in it._phases]
+                else:  # pragma: no cover - every kind is listed above
+                    raise TypeError(f"no batched form of {type(it).__name__}")
+        self.varies = bool(rows)
+        self.kind = np.array([r[0] for r in rows], dtype=np.int64)
+        self.run = np.array([r[1] for r in rows], dtype=np.int64)
+        self.chan = np.array([r[2] for r in rows], dtype=np.int64)
+        self.par = np.array([r[3] for r in rows], dtype=float).reshape(len(rows), 4)
+        self.first = np.array([r[4] for r in rows], dtype=np.int64)
+        self.count = np.array([r[5] for r in rows], dtype=np.int64)
+        self.freqs = np.array(freqs, dtype=float)
+        self.phases = np.array(phases, dtype=float)
+
+    def __call__(self, t: float, out: np.ndarray) -> None:
+        """Fill ``out`` (6, runs) with d1..d6 of every run at time ``t`` [s]."""
+        _evaluate(float(t), self.const, self.kind, self.run, self.chan, self.par, self.first, self.count,
+                  self.freqs, self.phases, out)

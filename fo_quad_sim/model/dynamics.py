@@ -86,19 +86,19 @@ def rk4_step(x: Sequence[Any], u: Sequence[Any], d: Sequence[Any], p: QuadParams
 # Many runs at once, compiled: the same operations as derivatives/rk4_step above, in the
 # same order, element by element (the batched runner; test_batch checks the bits).
 
-def _f(s, u1, u2, u3, u4, d2, m, g, ix, iy, iz):
-    """:func:`derivatives` of one state tuple ``s`` with d3 = ``d2`` and the other d's zero."""
+def _f(s, u1, u2, u3, u4, d0, d1, d2, d3, d4, d5, m, g, ix, iy, iz):
+    """:func:`derivatives` of one state tuple ``s`` with disturbances ``d0..d5`` (d1..d6)."""
     x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11 = s
     sphi, cphi = math.sin(x6), math.cos(x6)
     sth, cth = math.sin(x8), math.cos(x8)
     spsi, cpsi = math.sin(x10), math.cos(x10)
     a = u1 / m
-    return (x1, (sth * cphi * cpsi + sphi * spsi) * a + 0.0,
-            x3, (sth * cphi * spsi - sphi * cpsi) * a + 0.0,
+    return (x1, (sth * cphi * cpsi + sphi * spsi) * a + d0,
+            x3, (sth * cphi * spsi - sphi * cpsi) * a + d1,
             x5, (cth * cphi) * a - g + d2,
-            x7, (iy - iz) / ix * x9 * x11 + u2 / ix + 0.0,
-            x9, (iz - ix) / iy * x7 * x11 + u3 / iy + 0.0,
-            x11, (ix - iy) / iz * x7 * x9 + u4 / iz + 0.0)
+            x7, (iy - iz) / ix * x9 * x11 + u2 / ix + d3,
+            x9, (iz - ix) / iy * x7 * x11 + u3 / iy + d4,
+            x11, (ix - iy) / iz * x7 * x9 + u4 / iz + d5)
 
 
 def _stage(s, a, k):
@@ -108,14 +108,17 @@ def _stage(s, a, k):
             s[10] + a * k[10], s[11] + a * k[11])
 
 
-def rk4_many_python(x, u, d2, m, g, ix, iy, iz, h, out):
-    """RK4 step of every column of ``x`` (12, runs) with inputs ``u`` (4, runs) and d3 = ``d2``."""
+def rk4_many_python(x, u, d, m, g, ix, iy, iz, h, out):
+    """RK4 step of every column of ``x`` (12, runs) with inputs ``u`` (4, runs), disturbances
+    ``d`` (6, runs) and each run's own parameters ``m, g, ix, iy, iz`` (arrays of ``runs``).
+    """
     hh = 0.5 * h
     h6 = h / 6.0
     for r in range(x.shape[1]):
         s = (x[0, r], x[1, r], x[2, r], x[3, r], x[4, r], x[5, r], x[6, r], x[7, r], x[8, r], x[9, r],
              x[10, r], x[11, r])
-        p = (u[0, r], u[1, r], u[2, r], u[3, r], d2[r], m, g, ix, iy, iz)
+        p = (u[0, r], u[1, r], u[2, r], u[3, r], d[0, r], d[1, r], d[2, r], d[3, r], d[4, r], d[5, r],
+             m[r], g[r], ix[r], iy[r], iz[r])
         k1 = _f(s, *p)
         k2 = _f(_stage(s, hh, k1), *p)
         k3 = _f(_stage(s, hh, k2), *p)

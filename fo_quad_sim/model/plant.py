@@ -17,7 +17,7 @@ from fo_quad_sim.model.disturbances import DisturbanceSet, make_disturbance
 from fo_quad_sim.model.dynamics import rk4_step
 from fo_quad_sim.model.scenario import Scenario
 
-__all__ = ["Plant", "RATE_BOUND", "dt_ns", "seeded_disturbances"]
+__all__ = ["Plant", "RATE_BOUND", "dt_ns", "seeded_disturbances", "plant_params", "disturbance_set"]
 
 
 def dt_ns(dt: float) -> int:
@@ -40,6 +40,17 @@ def seeded_disturbances(disturbances, seed: int) -> list:
             for i, d in enumerate(disturbances)]
 
 
+def plant_params(sc: Scenario) -> QuadParams:
+    """The vehicle's parameters: Table 1 with the scenario's ``plant`` overrides (mismatch)."""
+    return NOMINAL.with_mismatch(**sc.plant) if sc.plant else NOMINAL
+
+
+def disturbance_set(sc: Scenario) -> DisturbanceSet:
+    """d1..d6 of the scenario: the payload (``d3 = payload``), then its disturbances in order."""
+    return DisturbanceSet([make_disturbance({"kind": "constant", "channel": 3, "value": sc.payload})]
+                          + [make_disturbance(d) for d in seeded_disturbances(sc.disturbances, sc.seed)])
+
+
 class Plant:
     """Vehicle of a scenario: ``step(u)`` advances one plant step with command ``u``.
 
@@ -56,10 +67,8 @@ class Plant:
 
     def __init__(self, sc: Scenario):  # noqa: D107
         self.sc = sc
-        self.params: QuadParams = NOMINAL.with_mismatch(**sc.plant) if sc.plant else NOMINAL
-        self.dist = DisturbanceSet(
-            [make_disturbance({"kind": "constant", "channel": 3, "value": sc.payload})]
-            + [make_disturbance(d) for d in seeded_disturbances(sc.disturbances, sc.seed)])
+        self.params: QuadParams = plant_params(sc)
+        self.dist = disturbance_set(sc)
         taus = [sc.tau if (i + 1) in sc.delay_channels else 0.0 for i in range(4)]
         self.delay = DelayLine(taus, sc.dt, initial=(self.params.m * self.params.g, 0.0, 0.0, 0.0))
         self.dt = sc.dt

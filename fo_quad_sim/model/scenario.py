@@ -285,6 +285,8 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Scenario | None = None)
         raise ConfigError(f"a scenario must be a mapping of keys to values, got {type(data).__name__}")
     if "scenario" in data and len(data) == 1 and isinstance(data["scenario"], Mapping):
         data = data["scenario"]
+    if data and all(isinstance(v, Mapping) and "ros__parameters" in v for v in data.values()):
+        data = _from_ros_parameters(data)
     allowed = {f.name for f in fields(Scenario)}
     unknown = sorted(k for k in data if k not in allowed)
     if unknown:
@@ -293,6 +295,41 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Scenario | None = None)
         return replace(base or Scenario(), **dict(data))
     except TypeError as exc:  # pragma: no cover - guarded by the key check
         raise ConfigError(str(exc)) from None
+
+
+#: Controller nodes whose parameters a ROS parameter file may give a scenario.
+_CONTROLLER_NODES = ("position_controller", "attitude_controller")
+
+
+def _from_ros_parameters(doc: Mapping[str, Any]) -> Dict[str, Any]:
+    """A scenario's law and gains from a ROS 2 parameter file of the controller nodes (the file
+    ``fo-quad tune`` writes): ``controller``, ``beta`` and ``<law>.<gain>`` of each node, which
+    must agree.
+    """
+    out: Dict[str, Any] = {}
+    for node, entry in doc.items():
+        name = node.rsplit("/", 1)[-1]
+        if name not in _CONTROLLER_NODES:
+            raise ConfigError(f"parameter file: {node!r} is not a controller node ({', '.join(_CONTROLLER_NODES)})")
+        params = entry["ros__parameters"] or {}
+        law = params.get("controller")
+        if not isinstance(law, str):
+            raise ConfigError(f"parameter file: {node} sets no controller")
+        mine: Dict[str, Any] = {"controller": law, "gains": {}}
+        for k, v in params.items():
+            if k == "controller":
+                continue
+            if k == "beta":
+                mine["beta"] = v
+            elif k.startswith(law + "."):
+                mine["gains"][k[len(law) + 1:]] = tuple(v) if isinstance(v, list) else v
+            else:
+                raise ConfigError(f"parameter file: {node}.{k} is not {law}'s (a scenario takes controller, beta "
+                                  f"and {law}.<gain> from it)")
+        if out and mine != out:
+            raise ConfigError("parameter file: the controller nodes set different laws or gains")
+        out = mine
+    return out
 
 
 def load_scenario(path: str | os.PathLike, **overrides: Any) -> Scenario:

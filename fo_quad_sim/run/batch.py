@@ -2,10 +2,12 @@
 
 :func:`simulate_batch` runs scenarios that share the time grid, trajectory and
 inversion limits (they may differ in controller, gains, beta, payload, delay,
-initial position and yaw) with the state of all runs in one ``(12, runs)`` array.
+initial position and yaw, plant parameters (mismatch) and disturbances) with the state of
+all runs in one ``(12, runs)`` array.
 Every step is the per-run loop of :mod:`fo_quad_sim.run.runner`, written on arrays:
 
-* the plant is the same :func:`~fo_quad_sim.model.dynamics.derivatives` with ``xp = numpy``;
+* the plant is :func:`~fo_quad_sim.model.dynamics.derivatives`, compiled, on each column with
+  that run's own parameters and its d1..d6 (the same disturbance objects the plant sums);
 * the delay line is one ring buffer for every run and channel;
 * the observation and the Eq. 15 inversion are the array forms in
   :mod:`fo_quad_sim.run.observation` and :mod:`fo_quad_control.ops.inversion`;
@@ -16,7 +18,7 @@ Every step is the per-run loop of :mod:`fo_quad_sim.run.runner`, written on arra
 Every operation repeats the scalar one on each element, so each run's log, and so its
 metrics, is bit-identical to :func:`~fo_quad_sim.run.runner.simulate` of that scenario
 (``test_batch`` checks it).  :func:`simulate_many` groups any list of scenarios into
-batches and runs what cannot be batched (extra disturbances, plant mismatch) one by one.
+batches (runs alone only what differs in a shared field, such as the time step).
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ from fo_quad_control.ops.inversion import InversionConfig, invert_batch
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.codec import observe_reference
 from fo_quad_sim.model.delay import delay_steps
+from fo_quad_sim.model.disturbances import DisturbanceTable
 from fo_quad_sim.model.dynamics import rk4_many
-from fo_quad_sim.model.plant import RATE_BOUND
+from fo_quad_sim.model.plant import RATE_BOUND, disturbance_set, plant_params
 from fo_quad_sim.model.plant import dt_ns as to_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -56,9 +59,7 @@ def _freeze(v):
 
 
 def batch_key(sc: Scenario):
-    """Hashable key of the runs ``sc`` can share a batch with, or None if it must run alone."""
-    if sc.disturbances or sc.plant:
-        return None
+    """Hashable key of the runs ``sc`` can share a batch with."""
     return tuple(_freeze(getattr(sc, f)) for f in SHARED)
 
 
@@ -92,13 +93,11 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     if not scs:
         return []
     keys = {batch_key(sc) for sc in scs}
-    if None in keys or len(keys) != 1:
+    if len(keys) != 1:
         raise BatchError("these scenarios cannot share a batch (they differ in " +
-                         ", ".join(f for f in SHARED if len({_freeze(getattr(s, f)) for s in scs}) > 1) +
-                         " or carry extra disturbances / plant overrides)")
+                         ", ".join(f for f in SHARED if len({_freeze(getattr(s, f)) for s in scs}) > 1) + ")")
     sc0 = scs[0]
     R = len(scs)
-    p = NOMINAL
     inv = InversionConfig(max_tilt=sc0.max_tilt, u1_max=sc0.u1_max, yaw_source=sc0.yaw_source, u1_min=sc0.u1_min)
     groups: Dict[tuple, List[int]] = {}
     for i, sc in enumerate(scs):
@@ -119,10 +118,14 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     N = np.array([[delay_steps(sc.tau if (i + 1) in sc.delay_channels else 0.0, dt) for sc in scs]
                   for i in range(4)])
     L = int(N.max()) + 1
-    buf = np.empty((L, 4, R))
-    buf[:] = np.array([p.m * p.g, 0.0, 0.0, 0.0])[None, :, None]
+    # Each run's vehicle (mismatch) and disturbances, as its Plant would have them.
+    pars = [plant_params(sc) for sc in scs]
+    P = {k: np.array([getattr(q, k) for q in pars], dtype=float) for k in ("m", "g", "Ix", "Iy", "Iz")}
+    buf = np.zeros((L, 4, R))
+    buf[:, 0, :] = np.array([q.m * q.g for q in pars])[None, :]   # the delay line's initial history
     ci, ri = np.arange(4)[:, None], np.arange(R)[None, :]
-    payload = np.array([float(sc.payload) for sc in scs])
+    dist = DisturbanceTable([disturbance_set(sc) for sc in scs])
+    D = dist.const.copy()
 
     x = np.array([sc.initial_state() for sc in scs], dtype=float).T.copy()
     x_next = np.empty_like(x)
@@ -188,7 +191,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
             slot = k % L
             buf[slot] = U
             applied = buf[(k - N) % L, ci, ri]
-            rk4_many(x, applied, payload, p.m, p.g, p.Ix, p.Iy, p.Iz, dt, x_next)
+            if dist.varies:
+                dist(t, D)
+            rk4_many(x, applied, D, P["m"], P["g"], P["Ix"], P["Iy"], P["Iz"], dt, x_next)
             x, x_next = x_next, x
             finite = np.isfinite(x).all(axis=0)
             out = (np.abs(x[0]) > bound) | (np.abs(x[2]) > bound) | (np.abs(x[4]) > bound)
@@ -224,12 +229,12 @@ def simulate_many(scenarios: Sequence[Scenario], *, max_batch: Optional[int] = N
     groups: Dict[object, List[int]] = {}
     for i, sc in enumerate(scs):
         key = batch_key(sc)
-        groups.setdefault(("alone", i) if key is None else key, []).append(i)
-    for key, idx in groups.items():
+        groups.setdefault(key, []).append(i)
+    for idx in groups.values():
         size = max_batch or len(idx)
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
-            if key[0] == "alone" or len(part) == 1:   # one run: the scalar loop is faster, same numbers
+            if len(part) == 1:   # one run: the scalar loop is faster, same numbers
                 logs = [simulate(scs[part[0]])]
             else:
                 logs = simulate_batch([scs[i] for i in part], progress=progress)

@@ -15,8 +15,8 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 
 from fo_quad_sim.model.scenario import Scenario
 
-__all__ = ["RunSpec", "grid_runs", "run_specs", "delay_margin", "scan_margin", "controller_margin", "START_YAW",
-           "BETAS", "ensemble_specs", "ensemble_summary", "LAWS", "RBF_LAWS"]
+__all__ = ["RunSpec", "grid_runs", "run_specs", "run_scenarios", "delay_margin", "scan_margin", "controller_margin",
+           "START_YAW", "BETAS", "ensemble_specs", "ensemble_summary", "LAWS", "RBF_LAWS"]
 
 BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
 CELLS_CD = ((2.0, 0.05), (2.0, 0.10), (4.0, 0.05), (4.0, 0.10))
@@ -107,6 +107,56 @@ def _batch(specs, overrides, keep_log, queue, tag) -> List[Tuple[str, Dict[str, 
     return out
 
 
+def _scenario_batch(dicts, queue, tag) -> List[Dict[str, Any]]:
+    """Run scenarios (as plain dicts, cheap to ship to a worker) as one batch; their summaries."""
+    from fo_quad_sim.model.scenario import scenario_from_mapping
+    from fo_quad_sim.run.batch import simulate_many
+
+    progress = None
+    if queue is not None:
+        def progress(k, n):
+            queue.put((tag, k, n))
+    logs = simulate_many([scenario_from_mapping(d) for d in dicts], progress=progress)
+    return [log.summary() for log in logs]
+
+
+#: Runs of 30 s one batch holds at most (its logs take about 5 MB a run).
+MAX_BATCH_RUNS = 100
+
+
+def run_scenarios(scs: Sequence[Scenario], *, jobs: int = 2, executor: str = "local", scheduler=None,
+                  batch: int = MAX_BATCH_RUNS, progress: Optional[Callable[[int, int, str], None]] = None
+                  ) -> List[Dict[str, Any]]:
+    """The summaries of ``scs`` (in order), stepped as batches of up to ``batch`` runs on the local
+    process pool (``jobs`` workers) or on Dask (``scheduler``); each task is one batch.
+    ``progress(done, total, label)`` sees simulated steps summed over the batches.
+    """
+    idx = list(range(len(scs)))
+    parts = _chunks(idx, max(jobs if executor == "local" else 2, math.ceil(len(idx) / max(1, batch))))
+    tasks = [(_scenario_batch, ([scs[i].to_dict() for i in part],)) for part in parts]
+    out: List[Optional[Dict[str, Any]]] = [None] * len(scs)
+    steps: Dict[int, Tuple[int, int]] = {}
+    per_run = int(round(scs[0].duration / scs[0].dt)) if scs else 0
+    total = per_run * len(parts)
+    finished = [0]
+
+    def on_steps(tag, k, n):
+        steps[tag] = (k, n)
+        if progress:
+            done = sum(v[0] for v in steps.values())
+            progress(min(done, total - 1), total, f"{finished[0]}/{len(scs)} runs done")
+
+    for i, res in _run_tasks(tasks, jobs=jobs, executor=executor, scheduler=scheduler,
+                             progress_steps=on_steps if progress else None):
+        for j, s in zip(parts[i], res):
+            out[j] = s
+        finished[0] += len(parts[i])
+        steps[i] = (per_run, per_run)
+        if progress:
+            progress(min(sum(v[0] for v in steps.values()), total), total, f"{finished[0]}/{len(scs)} runs done")
+    return out  # type: ignore[return-value]
+
+
 def _chunks(items: Sequence[Any], n: int) -> List[List[Any]]:
     """``items`` in ``n`` nearly equal interleaved parts (each mixes every kind of run)."""
     n = max(1, min(n, len(items)))
@@ -117,11 +167,11 @@ def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=Non
     """Run ``tasks`` (pairs ``(fn, args)``); yield ``(index, result)`` as they end.
 
     A batch task (``fn is _batch``) gets a progress queue and its index appended to its
-    arguments.  Local: one process pool for every task (forked before any helper thread
-    starts); dask: ``client.submit`` of each.
+    arguments.  Local: one process pool for every task (workers from a fork server); dask:
+    ``client.submit`` of each.
     """
     def full(i, fn, args, q):
-        return args + (q, i) if fn is _batch else args
+        return args + (q, i) if fn in (_batch, _scenario_batch) else args
 
     if executor == "local":
         if jobs <= 1 or len(tasks) == 1:
@@ -134,12 +184,17 @@ def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=Non
         import threading
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with mp.Manager() as mgr:
+        # Workers come from a fork server (a clean process with the runner imported), never from
+        # this process: a fork of a process with threads running (an rclpy context, a pool's own
+        # manager thread mid-import) can hand a worker a lock no thread will release.
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["fo_quad_sim.run.batch", "fo_quad_sim.study.sweep"])
+        with ctx.Manager() as mgr:
             q = mgr.Queue() if progress_steps else None
             stop = threading.Event()
             th = None
             try:
-                with ProcessPoolExecutor(min(jobs, len(tasks))) as ex:
+                with ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=ctx) as ex:
                     futs = {ex.submit(fn, *full(i, fn, args, q)): i for i, (fn, args) in enumerate(tasks)}
                     if q is not None:   # after the workers are forked
                         def pump():

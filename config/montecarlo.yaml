@@ -1,0 +1,16 @@
+# fo-quad montecarlo --config config/montecarlo.yaml
+# Every law flies the same seeded samples of an uncertain vehicle (the controllers keep Table 1).
+# Every key is optional; the values below are the built-in defaults, except samples (1000 here).
+montecarlo:
+  samples: 1000            # samples; every law flies each (3 laws: 3000 runs)
+  seed: 0                  # same seed, same samples, same results
+  laws: [lqr, fopid, rbf_adfobc]   # also rbf_adfobc_stable (the paper's structure)
+  mass: 0.30               # plant mass factor uniform in 1 +- 0.30
+  inertia: 0.30            # each of Ix, Iy, Iz: factor uniform in 1 +- 0.30
+  payload: [0.0, 6.0]      # d3 [m/s^2], uniform
+  tau: [0.0, 0.15]         # delay on the thrust [s], uniform, rounded to dt
+  gust: 0.5                # seeded gusts on d1, d2, d3, each of RMS uniform in [0, 0.5] m/s^2
+  duration: 30.0           # simulated seconds per run
+  dt: 0.001                # plant and control step [s]
+  worst: 3                 # worst cases written per law (worst/<law>_<k>.yaml)
+  extra: {}                # any other scenario field for every run, e.g. {trajectory: figure8}

@@ -1,0 +1,322 @@
+"""Monte Carlo robustness: the laws flown on the same seeded samples of an uncertain vehicle.
+
+Each sample draws, from the distributions of a :class:`MonteCarloConfig` (seeded, so a
+study is reproducible from its seed):
+
+* plant mismatch: mass and each moment of inertia scaled by a factor uniform in
+  ``1 +- mass`` / ``1 +- inertia`` (the controllers keep Table 1's nominal values);
+* payload ``d3`` uniform in ``payload``, delay ``tau`` uniform in ``tau`` (rounded to the
+  plant step), on the thrust channel as in the paper's runs;
+* a seeded gust on each of d1, d2, d3 with an RMS uniform in ``[0, gust]``.
+
+Every law runs on every sample (same vehicle, same gusts).  The runs are stepped together by
+the batched runner, in chunks that go to the local process pool or to Dask
+(:func:`fo_quad_sim.study.sweep.run_scenarios`).  The result holds, per law, the success rate
+and quantiles of RMSE and control RMS, and each run's factors; :func:`worst_cases` picks the
+runs to replay (unstable first, then the largest RMSE), each a complete scenario.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from fo_quad_control.params import NOMINAL
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.study.sweep import LAWS, START_YAW
+
+__all__ = ["MonteCarloConfig", "sample_factors", "scenario_of", "scenarios", "summarize", "worst_cases",
+           "run_montecarlo", "write_report", "FACTORS", "QUANTILES"]
+
+#: The sampled factors, in the order of the scatter plots.
+FACTORS = ("m_scale", "Ix_scale", "Iy_scale", "Iz_scale", "payload", "tau", "gust_x", "gust_y", "gust_z")
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+def _range(name: str, v: Any) -> Tuple[float, float]:
+    try:
+        lo, hi = (float(v[0]), float(v[1]))
+    except (TypeError, ValueError, IndexError):
+        raise ConfigError(f"montecarlo {name} must be a range [low, high], got {v!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+        raise ConfigError(f"montecarlo {name} must be a range 0 <= low <= high, got {v!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class MonteCarloConfig:
+    """What a Monte Carlo study samples and flies (see the module docstring)."""
+
+    samples: int = 200
+    seed: int = 0
+    laws: Tuple[str, ...] = ("lqr", "fopid", "rbf_adfobc")
+    mass: float = 0.30              # mass factor uniform in 1 +- mass
+    inertia: float = 0.30           # each of Ix, Iy, Iz: factor uniform in 1 +- inertia
+    payload: Tuple[float, float] = (0.0, 6.0)    # d3 [m/s^2]
+    tau: Tuple[float, float] = (0.0, 0.15)       # delay on the thrust [s]
+    gust: float = 0.5               # RMS of each of the d1..d3 gusts, uniform in [0, gust] [m/s^2]
+    duration: float = 30.0
+    dt: float = 1e-3
+    worst: int = 3                  # worst cases kept per law
+    extra: Dict[str, Any] = field(default_factory=dict)   # any other Scenario fields, for every run
+
+    def __post_init__(self) -> None:
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 1 <= self.samples <= 1_000_000:
+            raise ConfigError(f"montecarlo samples must be a whole number in 1..1000000, got {self.samples!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"montecarlo seed must be a whole number >= 0, got {self.seed!r}")
+        laws = tuple(self.laws)
+        bad = [law for law in laws if law not in LAWS]
+        if not laws or bad or len(set(laws)) != len(laws):
+            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(LAWS)}, got {list(laws)!r}")
+        object.__setattr__(self, "laws", laws)
+        for name in ("mass", "inertia"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v < 1.0:
+                raise ConfigError(f"montecarlo {name} must be a fraction in [0, 1), got {v!r}")
+        object.__setattr__(self, "payload", _range("payload", self.payload))
+        object.__setattr__(self, "tau", _range("tau", self.tau))
+        if isinstance(self.gust, bool) or not isinstance(self.gust, (int, float)) or not 0.0 <= self.gust < 1e3:
+            raise ConfigError(f"montecarlo gust must be an RMS in [0, 1000) m/s^2, got {self.gust!r}")
+        if isinstance(self.worst, bool) or not isinstance(self.worst, int) or self.worst < 0:
+            raise ConfigError(f"montecarlo worst must be a whole number >= 0, got {self.worst!r}")
+        Scenario(duration=self.duration, dt=self.dt, control_dt=self.dt, window=(0.0, min(30.0, self.duration)),
+                 **dict(self.extra))   # the fixed fields must make a valid scenario
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], **overrides: Any) -> "MonteCarloConfig":
+        """From a YAML mapping (``montecarlo:`` or top level), then ``overrides`` (CLI flags)."""
+        if "montecarlo" in data and len(data) == 1:
+            data = data["montecarlo"]
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown montecarlo key(s) {unknown}; allowed: {sorted(known)}")
+        merged = dict(data, **{k: v for k, v in overrides.items() if v is not None})
+        if "laws" in merged and isinstance(merged["laws"], str):
+            merged["laws"] = [s.strip() for s in merged["laws"].split(",") if s.strip()]
+        return cls(**merged)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain data (JSON/YAML)."""
+        d = asdict(self)
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def sample_factors(cfg: MonteCarloConfig) -> List[Dict[str, float]]:
+    """The samples' factors, drawn from one generator seeded with ``cfg.seed`` (so sample ``i``
+    depends on the seed and ``i`` only, never on the laws).
+    """
+    # One row of uniforms per sample, drawn in order: sample i is the same in a larger study.
+    u = np.random.default_rng(cfg.seed).random((cfg.samples, len(FACTORS)))
+    lo = {"m_scale": 1.0 - cfg.mass, "Ix_scale": 1.0 - cfg.inertia, "Iy_scale": 1.0 - cfg.inertia,
+          "Iz_scale": 1.0 - cfg.inertia, "payload": cfg.payload[0], "tau": cfg.tau[0], "gust_x": 0.0,
+          "gust_y": 0.0, "gust_z": 0.0}
+    hi = {"m_scale": 1.0 + cfg.mass, "Ix_scale": 1.0 + cfg.inertia, "Iy_scale": 1.0 + cfg.inertia,
+          "Iz_scale": 1.0 + cfg.inertia, "payload": cfg.payload[1], "tau": cfg.tau[1], "gust_x": cfg.gust,
+          "gust_y": cfg.gust, "gust_z": cfg.gust}
+    out = []
+    for row in u:
+        f = {k: float(lo[k] + (hi[k] - lo[k]) * v) for k, v in zip(FACTORS, row)}
+        f["tau"] = round(round(f["tau"] / cfg.dt) * cfg.dt, 12)   # a whole number of plant steps
+        out.append(f)
+    return out
+
+
+def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float]) -> Scenario:
+    """The scenario of law ``law`` on sample ``i`` with factors ``f``."""
+    controller, gains = LAWS[law]
+    plant = {"m": NOMINAL.m * f["m_scale"], "Ix": NOMINAL.Ix * f["Ix_scale"], "Iy": NOMINAL.Iy * f["Iy_scale"],
+             "Iz": NOMINAL.Iz * f["Iz_scale"]}
+    gusts = tuple({"kind": "gust", "channel": ch, "rms": f[key], "seed": cfg.seed * 1_000_003 + 3 * i + ch}
+                  for ch, key in ((1, "gust_x"), (2, "gust_y"), (3, "gust_z")) if f[key] > 0.0)
+    extra = dict(cfg.extra)
+    return Scenario(controller=controller, gains=dict(gains, **extra.pop("gains", {})), payload=f["payload"],
+                    tau=round(f["tau"], 12), plant=plant, disturbances=gusts, duration=cfg.duration, dt=cfg.dt,
+                    control_dt=cfg.dt, window=extra.pop("window", (0.0, min(30.0, cfg.duration))),
+                    initial_yaw=extra.pop("initial_yaw", START_YAW.get(law, 0.0)), seed=cfg.seed, **extra)
+
+
+def scenarios(cfg: MonteCarloConfig) -> List[Tuple[str, int, Scenario]]:
+    """Every run of the study: ``(law, sample index, scenario)``, law-major."""
+    fs = sample_factors(cfg)
+    return [(law, i, scenario_of(cfg, law, i, f)) for law in cfg.laws for i, f in enumerate(fs)]
+
+
+def _quantiles(v: Sequence[float]) -> Optional[Dict[str, float]]:
+    if not len(v):
+        return None
+    a = np.asarray(v, dtype=float)
+    out = {f"q{int(round(q * 100)):02d}": float(np.quantile(a, q)) for q in QUANTILES}
+    out.update(mean=float(a.mean()), max=float(a.max()))
+    return out
+
+
+def summarize(cfg: MonteCarloConfig, results: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
+    """Per law: runs, stable count and rate, quantiles of RMSE and of each control RMS (stable runs)."""
+    laws: Dict[str, Any] = {}
+    for law in cfg.laws:
+        rows = [r for r in results if r["law"] == law]
+        ok = [r for r in rows if r["stable"]]
+        laws[law] = {"runs": len(rows), "stable": len(ok), "success_rate": len(ok) / len(rows) if rows else None,
+                     "rmse": _quantiles([r["rmse"] for r in ok]),
+                     "u_rms": [_quantiles([r["u_rms"][j] for r in ok]) for j in range(4)]}
+    return {"config": cfg.to_dict(), "laws": laws}
+
+
+def worst_cases(cfg: MonteCarloConfig, results: Sequence[Dict[str, Any]]) -> Dict[str, List[Dict[str, Any]]]:
+    """Per law, the ``cfg.worst`` worst runs: the unstable ones first (earliest failure first), then
+    the largest RMSE; each row as in ``results``.
+    """
+    out = {}
+    for law in cfg.laws:
+        rows = [r for r in results if r["law"] == law]
+        rows.sort(key=lambda r: (0, r["fail_step"] if r["fail_step"] is not None else 0) if not r["stable"]
+                  else (1, -r["rmse"]))
+        out[law] = rows[:cfg.worst]
+    return out
+
+
+def run_montecarlo(cfg: MonteCarloConfig, *, jobs: int = 2, executor: str = "local", scheduler=None,
+                   progress=None) -> Tuple[Dict[str, Any], List[Dict[str, Any]], Dict[str, Scenario]]:
+    """Fly the study: ``(summary, rows, scenarios by run name)``; one row per run with its law,
+    sample, factors and metrics (``stable``, ``rmse``, ``u_rms``, ``fail_step``, ``cause``).
+    """
+    from fo_quad_sim.study.sweep import run_scenarios
+
+    runs = scenarios(cfg)
+    fs = sample_factors(cfg)
+    res = run_scenarios([sc for _, _, sc in runs], jobs=jobs, executor=executor, scheduler=scheduler,
+                        progress=progress)
+    rows, by_name = [], {}
+    for (law, i, sc), s in zip(runs, res):
+        name = f"{law}/{i}"
+        by_name[name] = sc
+        rows.append({"run": name, "law": law, "sample": i, **fs[i], "stable": s["stable"], "rmse": s["rmse"],
+                     "u_rms": s["u_rms"], "fail_step": s["fail_step"], "cause": s["cause"]})
+    return summarize(cfg, rows), rows, by_name
+
+
+def _figures(cfg: MonteCarloConfig, rows: Sequence[Dict[str, Any]], out) -> List[str]:
+    """``cdf_rmse.png`` (RMSE of the stable runs, per law) and ``scatter.png`` (RMSE against each
+    sampled factor; an unstable run is a cross at the top of its panel).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {law: f"C{i}" for i, law in enumerate(cfg.laws)}
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for law in cfg.laws:
+        v = np.sort([r["rmse"] for r in rows if r["law"] == law and r["stable"]])
+        n = sum(1 for r in rows if r["law"] == law)
+        if len(v):
+            # the curve ends at the success rate: the unstable runs never reach any RMSE
+            ax.step(v, np.arange(1, len(v) + 1) / n, where="post", color=colors[law],
+                    label=f"{law} ({len(v)}/{n} stable)")
+    ax.set_xscale("log")
+    ax.set_xlabel("RMSE [m]")
+    ax.set_ylabel("fraction of samples with RMSE <= x")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(f"RMSE distribution, {cfg.samples} samples")
+    fig.tight_layout()
+    fig.savefig(out / "cdf_rmse.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 3, figsize=(11, 9), sharey=True)
+    ok = [r["rmse"] for r in rows if r["stable"]]
+    top = (max(ok) * 2.0) if ok else 1.0
+    for ax, factor in zip(axes.flat, FACTORS):
+        for j, law in enumerate(cfg.laws):
+            st = [r for r in rows if r["law"] == law and r["stable"]]
+            un = [r for r in rows if r["law"] == law and not r["stable"]]
+            ax.scatter([r[factor] for r in st], [r["rmse"] for r in st], s=8, color=colors[law], alpha=0.6,
+                       label=law)
+            if un:   # each law's unstable runs on a line of its own above the stable ones
+                ax.scatter([r[factor] for r in un], [top * 1.5 ** j] * len(un), s=18, marker="x",
+                           color=colors[law])
+        ax.set_xlabel(factor)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("RMSE [m] (x, top: unstable)")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("RMSE against each sampled factor")
+    fig.tight_layout()
+    fig.savefig(out / "scatter.png", dpi=100)
+    plt.close(fig)
+    return ["cdf_rmse.png", "scatter.png"]
+
+
+def _fmt(v: Optional[float]) -> str:
+    return "—" if v is None else f"{v:.4g}"
+
+
+def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[Dict[str, Any]],
+                 by_name: Mapping[str, Scenario], out_dir, *, wall_time: Optional[float] = None) -> Dict[str, Any]:
+    """Write ``report.md``, ``results.json``, ``runs.csv``, the figures and ``worst/<law>_<k>.yaml``
+    (scenario files ``fo-quad sim --config`` replays exactly) into ``out_dir``; return the
+    summary with the files written.
+    """
+    import csv
+    from pathlib import Path
+
+    import yaml
+
+    from fo_quad_msgs.jsonio import strict_json
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "worst").mkdir(exist_ok=True)
+    for f in (out / "worst").glob("*.yaml"):
+        f.unlink()
+    worst = worst_cases(cfg, rows)
+    files = {}
+    for law, picked in worst.items():
+        files[law] = []
+        for k, r in enumerate(picked, 1):
+            path = out / "worst" / f"{law}_{k}.yaml"
+            sc = by_name[r["run"]].to_dict()
+            head = (f"# fo-quad montecarlo seed {cfg.seed}: {r['run']} "
+                    + (f"unstable ({r['cause']})" if not r["stable"] else f"RMSE {r['rmse']:.6g} m")
+                    + f"\n# replay: fo-quad sim --config {path.name}\n")
+            path.write_text(head + yaml.safe_dump({"scenario": sc}, sort_keys=False))
+            files[law].append({"file": str(path), "run": r["run"], "stable": r["stable"], "rmse": r["rmse"]})
+    figs = _figures(cfg, rows, out)
+    with open(out / "runs.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "law", "sample", *FACTORS, "stable", "rmse", "u1_rms", "u2_rms", "u3_rms", "u4_rms",
+                    "fail_step"])
+        for r in rows:
+            w.writerow([r["run"], r["law"], r["sample"], *(r[f] for f in FACTORS), r["stable"], r["rmse"],
+                        *r["u_rms"], r["fail_step"]])
+    obj = dict(summary, worst=files, figures=figs, wall_time=None if wall_time is None else round(wall_time, 2))
+    (out / "results.json").write_text(strict_json(dict(obj, runs=list(rows)), indent=1))
+    lines = [f"# Monte Carlo: {cfg.samples} samples, seed {cfg.seed}", "",
+             f"Mass factor 1 ± {cfg.mass:g}, each inertia factor 1 ± {cfg.inertia:g}, payload "
+             f"{cfg.payload[0]:g}–{cfg.payload[1]:g} m/s², τ {cfg.tau[0]:g}–{cfg.tau[1]:g} s on the thrust, "
+             f"gusts on d1–d3 of RMS 0–{cfg.gust:g} m/s²; {cfg.duration:g} s runs at {cfg.dt:g} s"
+             + (f"; {wall_time:.1f} s wall" if wall_time is not None else "") + ".", "",
+             "| law | stable | RMSE p50 [m] | p95 | max | u1 RMS p50 [N] | u2 RMS p50 [N m] |",
+             "|---|---|---|---|---|---|---|"]
+    for law, s in summary["laws"].items():
+        q = s["rmse"] or {}
+        u1, u2 = s["u_rms"][0] or {}, s["u_rms"][1] or {}
+        lines.append(f"| {law} | {s['stable']}/{s['runs']} ({100 * (s['success_rate'] or 0):.1f} %) | "
+                     f"{_fmt(q.get('q50'))} | {_fmt(q.get('q95'))} | {_fmt(q.get('max'))} | {_fmt(u1.get('q50'))} | "
+                     f"{_fmt(u2.get('q50'))} |")
+    lines += ["", "![RMSE distribution](cdf_rmse.png)", "", "![RMSE against each factor](scatter.png)", "",
+              "Worst cases (replay each with `fo-quad sim --config FILE`):", ""]
+    for law, picked in files.items():
+        for f in picked:
+            what = "unstable" if not f["stable"] else f"RMSE {f['rmse']:.4g} m"
+            lines.append(f"- {law}: `worst/{Path(f['file']).name}` ({f['run']}, {what})")
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return obj

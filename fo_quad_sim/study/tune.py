@@ -1,0 +1,366 @@
+"""Gain tuning: a law's gains chosen by an optimizer on a set of scenarios.
+
+A :class:`TuneConfig` names the law, the scenarios (each a scenario mapping over the defaults),
+the parameters with their bounds and scale (``linear`` or ``log``; ``q[1]`` is the second
+entry of a vector gain) and the cost of a candidate: the mean over the scenarios of
+
+    RMSE + u_weight * mean(u1..u4 RMS)        (stable)
+    unstable_penalty * (2 - fraction of the run flown)   (unstable: worse than any stable cost
+                                                          below the penalty, the earlier the worse)
+
+Two optimizers work on the unit cube (each parameter mapped to [0, 1] on its scale):
+:func:`pso` (particle swarm, as the paper tuned its FOPID) and differential evolution
+(``scipy.optimize.differential_evolution``, vectorized: a generation is one call of the
+objective).  Every generation is one batch of candidates x scenarios for the batched runner
+(:func:`fo_quad_sim.study.sweep.run_scenarios`, local pool or Dask).  Both are seeded and
+write a checkpoint after each generation; a run given the checkpoint goes on from it (PSO
+exactly; DE from the checkpointed population, re-evaluated once).  The best candidate is
+returned only if it flew every scenario stably.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
+
+__all__ = ["Param", "TuneConfig", "pso", "de", "tune", "gains_file", "Evaluation"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One tuned parameter: ``name`` (a field of the law's config, ``name[i]`` for entry i of a
+    vector), bounds and scale.
+    """
+
+    name: str
+    low: float
+    high: float
+    scale: str = "linear"
+
+    def __post_init__(self) -> None:
+        if self.scale not in ("linear", "log"):
+            raise ConfigError(f"tune parameter {self.name}: scale must be linear or log, got {self.scale!r}")
+        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                 for v in (self.low, self.high))
+        if not ok or not self.low < self.high or (self.scale == "log" and self.low <= 0):
+            raise ConfigError(f"tune parameter {self.name}: need finite low < high (> 0 on a log scale), "
+                              f"got [{self.low!r}, {self.high!r}]")
+
+    def value(self, u: float) -> float:
+        """The parameter at unit coordinate ``u`` in [0, 1]."""
+        u = min(1.0, max(0.0, float(u)))
+        if self.scale == "log":
+            return float(math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low))))
+        return float(self.low + u * (self.high - self.low))
+
+    def unit(self, v: float) -> float:
+        """The unit coordinate of value ``v``."""
+        if self.scale == "log":
+            return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
+        return (v - self.low) / (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """What to tune, on what, and how (see the module docstring and config/tune_*.yaml)."""
+
+    law: str
+    params: Tuple[Param, ...]
+    scenarios: Tuple[Mapping[str, Any], ...] = ({},)
+    u_weight: float = 0.0
+    unstable_penalty: float = 100.0
+    optimizer: str = "de"
+    generations: int = 20
+    population: int = 32
+    seed: int = 0
+    duration: Optional[float] = None     # overrides every scenario's duration (and window)
+    base_gains: Mapping[str, Any] = field(default_factory=dict)   # fixed gains beside the tuned ones
+
+    def __post_init__(self) -> None:
+        from fo_quad_control.contract import get_spec
+
+        try:
+            spec = get_spec(self.law)
+        except Exception as exc:
+            raise ConfigError(f"tune law: {exc}") from None
+        if not self.params:
+            raise ConfigError("tune needs at least one parameter")
+        if self.optimizer not in ("de", "pso"):
+            raise ConfigError(f"tune optimizer must be de or pso, got {self.optimizer!r}")
+        for name, lo in (("generations", 1), ("population", 5)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ConfigError(f"tune {name} must be a whole number >= {lo}, got {v!r}")
+        if not (isinstance(self.u_weight, (int, float)) and self.u_weight >= 0):
+            raise ConfigError(f"tune u_weight must be >= 0, got {self.u_weight!r}")
+        if not (isinstance(self.unstable_penalty, (int, float)) and self.unstable_penalty > 0):
+            raise ConfigError(f"tune unstable_penalty must be > 0, got {self.unstable_penalty!r}")
+        if not self.scenarios:
+            raise ConfigError("tune needs at least one scenario")
+        # every parameter names a field of the law, and the scenarios and gains build
+        fields_ = set(spec.config_type.__dataclass_fields__)
+        for p in self.params:
+            base = p.name.split("[", 1)[0]
+            if base not in fields_:
+                raise ConfigError(f"tune parameter {p.name!r}: {self.law} has no gain {base!r} "
+                                  f"(its gains: {sorted(f for f in fields_ if not f.startswith('_'))})")
+        self.scenario_list()
+        self.gains_of([0.5] * len(self.params))
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], **overrides: Any) -> "TuneConfig":
+        """From a YAML mapping (``tune:`` or top level); ``overrides`` (CLI flags) win when not None."""
+        if "tune" in data and len(data) == 1:
+            data = data["tune"]
+        data = dict(data, **{k: v for k, v in overrides.items() if v is not None})
+        known = {"law", "params", "scenarios", "u_weight", "unstable_penalty", "optimizer", "generations",
+                 "population", "seed", "duration", "base_gains"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown tune key(s) {unknown}; allowed: {sorted(known)}")
+        if "law" not in data or "params" not in data:
+            raise ConfigError("tune needs law and params")
+        raw = data["params"]
+        if not isinstance(raw, Mapping):
+            raise ConfigError("tune params must map each name to [low, high] or [low, high, log]")
+        params = []
+        for name, spec in raw.items():
+            if isinstance(spec, Mapping):
+                params.append(Param(str(name), spec.get("low"), spec.get("high"), spec.get("scale", "linear")))
+            elif isinstance(spec, (list, tuple)) and len(spec) in (2, 3):
+                params.append(Param(str(name), spec[0], spec[1], spec[2] if len(spec) == 3 else "linear"))
+            else:
+                raise ConfigError(f"tune parameter {name}: give [low, high] or [low, high, log], got {spec!r}")
+        scs = data.get("scenarios", [{}])
+        if not isinstance(scs, (list, tuple)) or not all(isinstance(s, Mapping) for s in scs):
+            raise ConfigError("tune scenarios must be a list of scenario mappings")
+        kw = {k: v for k, v in data.items() if k not in ("params", "scenarios")}
+        return cls(params=tuple(params), scenarios=tuple(dict(s) for s in scs), **kw)
+
+    def gains_of(self, u: Sequence[float]) -> Dict[str, Any]:
+        """The law's gains for unit coordinates ``u`` (fixed gains first, then the tuned ones)."""
+        from fo_quad_control.contract import get_spec
+
+        cfg = get_spec(self.law).config_type()
+        gains: Dict[str, Any] = dict(self.base_gains)
+        for p, x in zip(self.params, u):
+            v = p.value(x)
+            if "[" in p.name:
+                base, idx = p.name[:-1].split("[", 1)
+                cur = list(gains.get(base, getattr(cfg, base)))
+                cur[int(idx)] = v
+                gains[base] = tuple(cur)
+            else:
+                gains[p.name] = v
+        return gains
+
+    def scenario_list(self) -> List[Scenario]:
+        """The scenarios (the law set on each; ``duration`` applied)."""
+        out = []
+        for i, m in enumerate(self.scenarios):
+            m = dict(m)
+            if self.duration is not None:
+                m["duration"] = self.duration
+                m.setdefault("window", (0.0, min(30.0, self.duration)))
+            try:
+                out.append(scenario_from_mapping(dict(m, controller=self.law)))
+            except (ConfigError, ValueError) as exc:
+                raise ConfigError(f"tune scenario {i + 1}: {exc}") from None
+        return out
+
+
+@dataclass
+class Evaluation:
+    """What one generation's runs gave: per candidate its cost, whether every scenario flew
+    stably, and the per-scenario RMSE.
+    """
+
+    cost: np.ndarray
+    stable: np.ndarray
+    rmse: List[List[Optional[float]]]
+
+
+def evaluate(cfg: TuneConfig, U: np.ndarray, *, run=None) -> Evaluation:
+    """Costs of the candidates ``U`` (candidates x parameters, unit coordinates): every candidate
+    on every scenario, one call of ``run`` (default :func:`run_scenarios` on the local pool).
+    """
+    from fo_quad_sim.study.sweep import run_scenarios
+
+    base = cfg.scenario_list()
+    scs = [sc.with_(gains=cfg.gains_of(u)) for u in U for sc in base]
+    res = (run or run_scenarios)(scs)
+    k = len(base)
+    cost, stable, rmse = np.empty(len(U)), np.zeros(len(U), dtype=bool), []
+    for i in range(len(U)):
+        part = res[i * k:(i + 1) * k]
+        c = []
+        for s in part:
+            if s["stable"]:
+                u = [v for v in s["u_rms"] if v is not None]
+                c.append(s["rmse"] + cfg.u_weight * (sum(u) / len(u) if u else 0.0))
+            else:
+                flown = s["steps"] / max(1, int(round(s["duration"] / base[0].dt)))
+                c.append(cfg.unstable_penalty * (2.0 - min(1.0, flown)))
+        cost[i] = float(np.mean(c))
+        stable[i] = all(s["stable"] for s in part)
+        rmse.append([s["rmse"] for s in part])
+    return Evaluation(cost, stable, rmse)
+
+
+# ---------------------------------------------------------------------------
+# Optimizers on the unit cube.  ``objective(U) -> costs`` takes a whole generation.
+
+def pso(objective: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int = 32, generations: int = 20,
+        seed: int = 0, state: Optional[dict] = None, on_generation: Optional[Callable[[dict], None]] = None,
+        w: float = 0.72, c1: float = 1.49, c2: float = 1.49) -> dict:
+    """Particle swarm (global best, inertia ``w``, clamped to the cube); returns the final state
+    ``{"generation", "x", "v", "best_x", "best_cost", "g_x", "g_cost", "rng"}``.  ``state`` (a
+    checkpoint) resumes exactly where it was taken.
+    """
+    if state is None:
+        rng = np.random.default_rng(seed)
+        x = rng.random((population, dim))
+        v = (rng.random((population, dim)) - 0.5) * 0.2
+        cost = np.asarray(objective(x), dtype=float)
+        st = {"generation": 0, "x": x, "v": v, "best_x": x.copy(), "best_cost": cost.copy()}
+        g = int(np.argmin(cost))
+        st.update(g_x=x[g].copy(), g_cost=float(cost[g]), rng=rng.bit_generator.state)
+        if on_generation:
+            on_generation(st)
+    else:
+        st = {k: (np.array(v) if k in ("x", "v", "best_x", "best_cost", "g_x") else v) for k, v in state.items()}
+    rng = np.random.default_rng()
+    rng.bit_generator.state = st["rng"]
+    while st["generation"] < generations:
+        r1, r2 = rng.random(st["x"].shape), rng.random(st["x"].shape)
+        st["v"] = w * st["v"] + c1 * r1 * (st["best_x"] - st["x"]) + c2 * r2 * (st["g_x"] - st["x"])
+        st["x"] = np.clip(st["x"] + st["v"], 0.0, 1.0)
+        cost = np.asarray(objective(st["x"]), dtype=float)
+        better = cost < st["best_cost"]
+        st["best_x"][better], st["best_cost"][better] = st["x"][better], cost[better]
+        g = int(np.argmin(st["best_cost"]))
+        if st["best_cost"][g] < st["g_cost"]:
+            st["g_x"], st["g_cost"] = st["best_x"][g].copy(), float(st["best_cost"][g])
+        st["generation"] += 1
+        st["rng"] = rng.bit_generator.state
+        if on_generation:
+            on_generation(st)
+    return st
+
+
+def de(objective: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int = 32, generations: int = 20,
+       seed: int = 0, state: Optional[dict] = None, on_generation: Optional[Callable[[dict], None]] = None) -> dict:
+    """Differential evolution (scipy, vectorized, no polishing) from a seeded Latin hypercube, or
+    from a checkpoint's population; returns ``{"generation", "population", "costs", "g_x", "g_cost"}``.
+    """
+    from scipy.optimize import differential_evolution
+    from scipy.stats import qmc
+
+    if state is None:
+        init = qmc.LatinHypercube(d=dim, seed=seed).random(population)
+        done = 0
+    else:
+        init, done = np.array(state["population"]), int(state["generation"])
+    st: Dict[str, Any] = {"generation": done}
+    left = generations - done
+    if left <= 0:
+        return dict(state)
+
+    def vec(xT):   # scipy hands a generation as (dim, S)
+        return np.asarray(objective(np.ascontiguousarray(xT.T)), dtype=float)
+
+    def cb(intermediate_result):
+        st["generation"] += 1
+        st["population"] = np.array(intermediate_result.population)
+        st["costs"] = np.array(intermediate_result.population_energies)
+        st["g_x"], st["g_cost"] = np.array(intermediate_result.x), float(intermediate_result.fun)
+        if on_generation:
+            on_generation(st)
+
+    differential_evolution(vec, [(0.0, 1.0)] * dim, maxiter=left, init=init, rng=np.random.default_rng(seed + done),
+                           polish=False, vectorized=True, updating="deferred", tol=0.0, atol=0.0, callback=cb)
+    return st
+
+
+def _jsonable(st: Mapping[str, Any]) -> dict:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+
+
+def tune(cfg: TuneConfig, *, checkpoint: Optional[str] = None, run=None,
+         progress: Optional[Callable[[int, int, float], None]] = None) -> Dict[str, Any]:
+    """Tune (see the module docstring): ``{"gains", "cost", "rmse", "stable", "generations",
+    "history"}``.  ``checkpoint``: a JSON file written after every generation and, if present,
+    resumed from.  Raises :class:`ConfigError` when no candidate flew every scenario stably.
+    """
+    dim = len(cfg.params)
+    best: Dict[str, Any] = {"cost": math.inf, "u": None, "rmse": None}
+    history: List[float] = []
+    state = None
+    if checkpoint and os.path.exists(checkpoint):
+        saved = json.loads(Path(checkpoint).read_text())
+        if saved.get("config") != _config_key(cfg):
+            raise ConfigError(f"checkpoint {checkpoint!r} was written for another tune configuration")
+        state, history = saved["state"], saved["history"]
+        if saved.get("best_u") is not None:
+            best.update(cost=saved["best_cost"], u=saved["best_u"], rmse=saved["best_rmse"])
+
+    def objective(U):
+        ev = evaluate(cfg, U, run=run)
+        for i in np.flatnonzero(ev.stable):
+            if ev.cost[i] < best["cost"]:
+                best.update(cost=float(ev.cost[i]), u=[float(x) for x in U[i]], rmse=ev.rmse[i])
+        return ev.cost
+
+    def on_generation(st):
+        history.append(best["cost"])
+        if checkpoint:
+            Path(checkpoint).write_text(json.dumps({"config": _config_key(cfg), "state": _jsonable(st),
+                                                    "history": history, "best_u": best["u"],
+                                                    "best_cost": best["cost"], "best_rmse": best["rmse"]}))
+        if progress:
+            progress(int(st["generation"]), cfg.generations, best["cost"])
+
+    opt = pso if cfg.optimizer == "pso" else de
+    opt(objective, dim, population=cfg.population, generations=cfg.generations, seed=cfg.seed, state=state,
+        on_generation=on_generation)
+    if best["u"] is None:
+        raise ConfigError("tune: no candidate flew every scenario stably; widen or move the bounds")
+    gains = cfg.gains_of(best["u"])
+    return {"law": cfg.law, "gains": {k: (list(v) if isinstance(v, tuple) else v) for k, v in gains.items()},
+            "cost": best["cost"], "rmse": best["rmse"], "stable": True, "generations": cfg.generations,
+            "history": history}
+
+
+def _config_key(cfg: TuneConfig) -> str:
+    return json.dumps({"law": cfg.law, "params": [(p.name, p.low, p.high, p.scale) for p in cfg.params],
+                       "scenarios": [dict(s) for s in cfg.scenarios], "u_weight": cfg.u_weight,
+                       "penalty": cfg.unstable_penalty, "optimizer": cfg.optimizer, "population": cfg.population,
+                       "seed": cfg.seed, "duration": cfg.duration, "base": dict(cfg.base_gains)},
+                      sort_keys=True, default=list)
+
+
+def gains_file(law: str, gains: Mapping[str, Any], *, comment: str = "") -> str:
+    """A ROS 2 parameter file setting ``law`` and its gains on both controller nodes; ``fo-quad
+    sim/run --config`` read the same file (its ``controller`` and ``<law>.<gain>`` entries).
+    """
+    import yaml
+
+    params: Dict[str, Any] = {"controller": law}
+    for k, v in gains.items():
+        params[f"{law}.{k}"] = list(v) if isinstance(v, (list, tuple)) else v
+    doc = {node: {"ros__parameters": dict(params)} for node in ("position_controller", "attitude_controller")}
+    class _NoAlias(yaml.SafeDumper):   # ROS parameter files refuse YAML aliases
+        def ignore_aliases(self, data):
+            return True
+
+    head = "".join(f"# {line}\n" for line in comment.splitlines()) if comment else ""
+    return head + yaml.dump(doc, Dumper=_NoAlias, sort_keys=False)

@@ -1,0 +1,142 @@
+"""Monte Carlo: seeded samples, the same vehicle for every law, worst cases that replay exactly."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.model.scenario import load_scenario
+from fo_quad_sim.run.runner import simulate
+from fo_quad_sim.study.montecarlo import (FACTORS, MonteCarloConfig, run_montecarlo, sample_factors, scenarios,
+                                          summarize, write_report)
+
+FO_QUAD = Path(sys.prefix) / "bin" / "fo-quad"
+SMALL = dict(samples=5, duration=1.5, laws=("lqr", "fopid"), payload=(0.0, 6.0), tau=(0.0, 0.15), gust=1.0)
+
+
+def test_samples_follow_the_seed_and_their_ranges_and_not_the_laws():
+    a = sample_factors(MonteCarloConfig(samples=400, seed=3))
+    assert a == sample_factors(MonteCarloConfig(samples=400, seed=3, laws=("fopid",)))
+    assert a != sample_factors(MonteCarloConfig(samples=400, seed=4))
+    # the first samples of a larger study are the same samples
+    assert sample_factors(MonteCarloConfig(samples=10, seed=3)) == a[:10]
+    m = np.array([[f[k] for k in FACTORS] for f in a])
+    lo = np.array([0.7, 0.7, 0.7, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0])
+    hi = np.array([1.3, 1.3, 1.3, 1.3, 6.0, 0.15, 0.5, 0.5, 0.5])
+    assert (m >= lo).all() and (m <= hi).all()
+    # they fill their ranges (400 uniform draws: each within 5 % of both ends)
+    assert ((m.min(axis=0) - lo) < 0.05 * (hi - lo)).all() and ((hi - m.max(axis=0)) < 0.05 * (hi - lo)).all()
+    assert all(abs(f["tau"] / 1e-3 - round(f["tau"] / 1e-3)) < 1e-9 for f in a)    # a whole number of steps
+    assert len({f["tau"] for f in a}) > 100
+
+
+def test_every_law_flies_the_same_vehicle():
+    cfg = MonteCarloConfig(**SMALL)
+    runs = scenarios(cfg)
+    by = {}
+    for _law, i, sc in runs:
+        by.setdefault(i, []).append(sc)
+    for scs in by.values():
+        assert len({(sc.payload, sc.tau, tuple(sorted(sc.plant.items())), json.dumps(sc.disturbances))
+                    for sc in scs}) == 1
+        assert [sc.controller for sc in scs] == ["lqr", "fopid"]
+        assert scs[1].initial_yaw == pytest.approx(np.pi)   # FOPID's Table 19 convention
+    assert scs[0].plant["m"] != 0.53 and len(scs[0].disturbances) == 3
+
+
+def test_results_are_the_per_run_simulations_and_reproducible(tmp_path):
+    cfg = MonteCarloConfig(**SMALL)
+    summary, rows, by_name = run_montecarlo(cfg, jobs=2)
+    again = run_montecarlo(cfg, jobs=1)
+    assert again[1] == rows and again[0] == summary
+    for r in rows:
+        s = simulate(by_name[r["run"]]).summary()
+        assert (r["stable"], r["rmse"], r["u_rms"], r["fail_step"]) == (s["stable"], s["rmse"], s["u_rms"],
+                                                                        s["fail_step"])
+    law = summary["laws"]["lqr"]
+    ok = [r["rmse"] for r in rows if r["law"] == "lqr" and r["stable"]]
+    assert law["stable"] == len(ok) and law["success_rate"] == len(ok) / 5
+    assert law["rmse"]["q50"] == float(np.median(ok)) and law["rmse"]["max"] == max(ok)
+    # the wide ranges make some runs fail: the study is not a trivial one
+    assert 0 < sum(r["stable"] for r in rows) < len(rows)
+
+
+def test_worst_cases_replay_exactly_with_sim_config(tmp_path):
+    cfg = MonteCarloConfig(**SMALL, worst=2)
+    summary, rows, by_name = run_montecarlo(cfg, jobs=1)
+    obj = write_report(cfg, summary, rows, by_name, tmp_path)
+    assert sorted(p.name for p in (tmp_path / "worst").iterdir()) == ["fopid_1.yaml", "fopid_2.yaml",
+                                                                      "lqr_1.yaml", "lqr_2.yaml"]
+    for law in ("lqr", "fopid"):
+        runs = [r for r in rows if r["law"] == law]
+        picked = [next(r for r in runs if r["run"] == p["run"]) for p in obj["worst"][law]]
+        left = [r for r in runs if r not in picked]
+        # unstable first (earliest failure first), then the largest RMSE
+        assert [r["stable"] for r in picked] == sorted(r["stable"] for r in picked)
+        bad = [r["fail_step"] for r in picked if not r["stable"]]
+        assert bad == sorted(bad)
+        good = [r["rmse"] for r in picked if r["stable"]]
+        assert good == sorted(good, reverse=True)
+        if good:
+            assert all(r["stable"] for r in left) and all(r["rmse"] <= min(good) for r in left)
+        picked = obj["worst"][law]
+        for p in picked:
+            row = next(r for r in rows if r["run"] == p["run"])
+            out = subprocess.run([str(FO_QUAD), "sim", "--config", p["file"], "--json"], capture_output=True,
+                                 text=True, timeout=120)
+            got = json.loads(out.stdout)
+            assert (got["stable"], got["rmse"], got["u_rms"]) == (row["stable"], row["rmse"], row["u_rms"])
+            assert load_scenario(p["file"]) == by_name[p["run"]]
+    assert (tmp_path / "cdf_rmse.png").stat().st_size > 10_000 and (tmp_path / "scatter.png").stat().st_size > 10_000
+    csv = (tmp_path / "runs.csv").read_text().splitlines()
+    assert len(csv) == 11 and csv[0].startswith("run,law,sample,m_scale")
+    assert json.loads((tmp_path / "results.json").read_text())["runs"] == json.loads(json.dumps(rows))
+
+
+def test_quantiles_and_success_rate_of_a_hand_made_set():
+    cfg = MonteCarloConfig(samples=4, laws=("lqr",))
+    rows = [{"law": "lqr", "stable": s, "rmse": e, "u_rms": [e, 2 * e, 0.0, 1.0] if s else [None] * 4}
+            for s, e in ((True, 1.0), (True, 2.0), (False, None), (True, 4.0))]
+    law = summarize(cfg, rows)["laws"]["lqr"]
+    assert law["success_rate"] == 0.75 and law["stable"] == 3
+    assert law["rmse"]["q50"] == 2.0 and law["rmse"]["mean"] == pytest.approx(7 / 3) and law["rmse"]["max"] == 4.0
+    assert law["rmse"]["q25"] == 1.5 and law["u_rms"][1]["q50"] == 4.0
+
+
+@pytest.mark.parametrize("bad, needle", [
+    ({"samples": 0}, "samples must be a whole number"),
+    ({"laws": ("lqr", "pid")}, "laws must be distinct names"),
+    ({"mass": 1.2}, "mass must be a fraction"),
+    ({"tau": (0.2, 0.1)}, "tau must be a range"),
+    ({"payload": "heavy"}, "payload must be a range"),
+    ({"duration": -1.0}, "duration"),
+])
+def test_bad_settings_are_refused_by_name(bad, needle):
+    with pytest.raises(ConfigError, match=needle):
+        MonteCarloConfig(**bad)
+
+
+def test_config_file_keys_are_checked_and_the_shipped_one_loads(tmp_path):
+    import yaml
+
+    shipped = yaml.safe_load((Path(__file__).parent.parent / "config" / "montecarlo.yaml").read_text())
+    cfg = MonteCarloConfig.from_mapping(shipped, samples=7)
+    assert cfg.samples == 7 and cfg.laws == ("lqr", "fopid", "rbf_adfobc") and cfg.tau == (0.0, 0.15)
+    with pytest.raises(ConfigError, match=r"unknown montecarlo key\(s\) \['sample'\]"):
+        MonteCarloConfig.from_mapping({"sample": 3})
+
+
+@pytest.mark.slow
+def test_dask_gives_the_local_results():
+    from distributed import Client, LocalCluster
+
+    cfg = MonteCarloConfig(**SMALL)
+    local = run_montecarlo(cfg, jobs=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        remote = run_montecarlo(cfg, executor="dask", scheduler=client)
+    assert remote[1] == local[1] and remote[0] == local[0]

@@ -1,0 +1,197 @@
+"""Gain tuning: the optimizers on planted minima, resumable, never an unstable result, and a
+gains file that sim --config and the controller nodes load."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fo_quad_msgs.errors import ConfigError
+from fo_quad_sim.model.scenario import load_scenario
+from fo_quad_sim.run.runner import simulate
+from fo_quad_sim.study.tune import Param, TuneConfig, _jsonable, de, evaluate, pso, tune
+
+FO_QUAD = Path(sys.prefix) / "bin" / "fo-quad"
+LIB = Path(sys.prefix) / "lib" / "fo_quad"
+PLANTED = np.array([0.3, 0.7, 0.55])
+
+
+def _bowl(U):
+    return np.sum((np.asarray(U) - PLANTED) ** 2, axis=1) + 1.0
+
+
+@pytest.mark.parametrize("opt", [pso, de])
+def test_optimizers_find_a_planted_minimum(opt):
+    calls = []
+
+    def f(U):
+        calls.append(len(U))
+        return _bowl(U)
+
+    st = opt(f, 3, population=16, generations=40, seed=1)
+    assert np.max(np.abs(np.asarray(st["g_x"]) - PLANTED)) < 0.02
+    assert st["g_cost"] == pytest.approx(1.0, abs=1e-3)
+    assert set(calls) == {16}          # a whole generation per call: one batch each
+
+
+def test_pso_resumes_exactly_from_a_checkpoint():
+    saved = {}
+
+    def keep(st):
+        if st["generation"] == 3:
+            saved.update(json.loads(json.dumps(_jsonable(st))))   # as a checkpoint file holds it
+
+    full = pso(_bowl, 3, population=8, generations=6, seed=4, on_generation=keep)
+    resumed = pso(_bowl, 3, population=8, generations=6, seed=4, state=saved)
+    assert np.array_equal(full["g_x"], resumed["g_x"]) and full["g_cost"] == resumed["g_cost"]
+    assert np.array_equal(full["x"], resumed["x"])
+
+
+def _fake_run(stable_if):
+    """A stand-in for the batched runner: RMSE falls with the gain r, and a run is stable only
+    where ``stable_if(r)``."""
+    def run(scs):
+        out = []
+        for sc in scs:
+            r = sc.gains["r"]
+            ok = stable_if(r)
+            out.append({"stable": ok, "rmse": 1.0 / r if ok else None, "u_rms": [1.0, 1.0, 1.0, 1.0] if ok else
+                        [None] * 4, "steps": 1000 if ok else 10, "duration": 1.0})
+        return out
+    return run
+
+
+def _cfg(**kw):
+    base = dict(law="lqr", params=(Param("r", 0.5, 20.0, "log"),), scenarios=({"duration": 1.0},), population=8,
+                generations=4)
+    base.update(kw)
+    return TuneConfig(**base)
+
+
+def test_tune_returns_the_best_stable_candidate_even_when_unstable_ones_cost_less():
+    # A tiny penalty makes the unstable candidates (r > 5) the cheapest; the result is still the
+    # best stable one, close to r = 5.
+    cfg = _cfg(unstable_penalty=1e-6, generations=15, population=12)
+    res = tune(cfg, run=_fake_run(lambda r: r <= 5.0))
+    assert res["stable"] and res["gains"]["r"] <= 5.0
+    assert res["gains"]["r"] > 4.0 and res["cost"] == pytest.approx(1.0 / res["gains"]["r"])
+    assert res["history"] == sorted(res["history"], reverse=True)      # the best so far never gets worse
+    with pytest.raises(ConfigError, match="no candidate flew every scenario stably"):
+        tune(_cfg(), run=_fake_run(lambda r: False))
+
+
+def test_unstable_cost_grows_the_earlier_a_run_fails():
+    cfg = _cfg()
+
+    def run(scs):
+        return [{"stable": False, "rmse": None, "u_rms": [None] * 4, "steps": s, "duration": 1.0}
+                for s in (900, 100)]
+    ev = evaluate(cfg, np.array([[0.2], [0.8]]), run=run)
+    assert 100.0 < ev.cost[0] < ev.cost[1] < 200.0 and not ev.stable.any()
+
+
+def test_parameters_map_the_unit_cube_on_their_scale_and_vector_entries():
+    p = Param("q[1]", 1.0, 1000.0, "log")
+    assert p.value(0.0) == pytest.approx(1.0) and p.value(0.5) == pytest.approx(31.6227766) \
+        and p.value(1.0) == pytest.approx(1000.0)
+    assert p.unit(p.value(0.37)) == pytest.approx(0.37)
+    cfg = TuneConfig(law="lqr", params=(p, Param("r", 1.0, 5.0)))
+    g = cfg.gains_of([0.5, 0.25])
+    assert g["q"][0] == 1000.0 and g["q"][2] == 100.0 and g["q"][1] == pytest.approx(31.6227766)  # Table 18 kept
+    assert g["r"] == 2.0
+
+
+@pytest.mark.parametrize("bad, needle", [
+    (dict(law="pid"), "tune law"),
+    (dict(params=(Param("kz", 0.1, 1.0),)), "lqr has no gain 'kz'"),
+    (dict(optimizer="ga"), "optimizer must be de or pso"),
+    (dict(population=2), "population must be a whole number >= 5"),
+    (dict(scenarios=({"payload": "heavy"},)), "tune scenario 1"),
+])
+def test_bad_tune_settings_are_refused_by_name(bad, needle):
+    with pytest.raises(ConfigError, match=needle):
+        _cfg(**bad)
+    with pytest.raises(ConfigError, match="scale must be linear or log"):
+        Param("r", 1.0, 2.0, "exp")
+    with pytest.raises(ConfigError, match="low < high"):
+        Param("r", 0.0, 2.0, "log")
+
+
+def test_shipped_tune_files_load():
+    root = Path(__file__).parent.parent / "config"
+    for name, law, n in (("tune_fopid.yaml", "fopid", 5), ("tune_lqr.yaml", "lqr", 4)):
+        cfg = TuneConfig.from_mapping(yaml.safe_load((root / name).read_text()))
+        assert cfg.law == law and len(cfg.params) == n and len(cfg.scenario_list()) == 4
+        assert cfg.optimizer == "de" and cfg.generations == 20 and cfg.population == 32
+
+
+def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
+    conf = tmp_path / "t.yaml"
+    conf.write_text(yaml.safe_dump({"tune": {
+        "law": "lqr", "params": {"r": [0.5, 20.0, "log"]},
+        "scenarios": [{"payload": 2.0, "tau": 0.05}, {"payload": 4.0, "tau": 0.0}],
+        "optimizer": "de", "generations": 2, "population": 6, "duration": 2.0}}))
+    out = tmp_path / "gains.yaml"
+    ck = tmp_path / "ck.json"
+    p = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(out), "--checkpoint", str(ck),
+                        "--json"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    doc = yaml.safe_load(out.read_text())
+    assert set(doc) == {"position_controller", "attitude_controller"}
+    params = doc["position_controller"]["ros__parameters"]
+    assert params["controller"] == "lqr" and params["lqr.r"] == res["gains"]["r"]
+    sc = load_scenario(out)
+    assert sc.controller == "lqr" and sc.gains["r"] == res["gains"]["r"]
+    # the file's gains fly the tuned cost: each scenario's RMSE again
+    for i, cell in enumerate(({"payload": 2.0, "tau": 0.05}, {"payload": 4.0, "tau": 0.0})):
+        log = simulate(sc.with_(duration=2.0, window=(0.0, 2.0), **cell))
+        assert log.summary()["rmse"] == res["rmse"][i]
+    assert json.loads(ck.read_text())["state"]["generation"] == 2
+    # a second call with the finished checkpoint runs nothing more and gives the same gains
+    p2 = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(tmp_path / "g2.yaml"),
+                         "--checkpoint", str(ck), "--json"], capture_output=True, text=True, timeout=600)
+    assert p2.returncode == 0, p2.stderr
+    assert json.loads(p2.stdout)["gains"] == res["gains"]
+
+
+@pytest.mark.ros
+def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from fo_quad_sim.study.tune import gains_file
+
+    f = tmp_path / "gains.yaml"
+    f.write_text(gains_file("lqr", {"r": 7.25, "q": [500.0, 10.0, 50.0]}))
+    node = subprocess.Popen([str(LIB / "position_controller"), "--ros-args", "--params-file", str(f),
+                             "-p", "startup_timeout:=30.0"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=dict(os.environ))
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    try:
+        me = rclpy.create_node("gains_reader", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(me)
+        cli = AsyncParameterClient(me, "position_controller")
+        assert cli.wait_for_services(timeout_sec=30.0)
+        fut = cli.get_parameters(["controller", "lqr.r", "lqr.q"])
+        end = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+        vals = fut.result().values
+        assert vals[0].string_value == "lqr" and vals[1].double_value == 7.25
+        assert list(vals[2].double_array_value) == [500.0, 10.0, 50.0]
+        ex.shutdown()
+        me.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        node.terminate()
+        node.wait(10)
