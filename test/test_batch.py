@@ -218,6 +218,36 @@ def test_mismatch_disturbances_and_initial_states_batch_bit_for_bit():
             assert not np.array_equal(b.x, n.x)
 
 
+def test_fopid_runs_with_their_own_gains_and_orders_share_one_group_bit_for_bit():
+    from fo_quad_sim.run.batch import _law_key
+
+    gains = [{}, {"kp": 6.0, "ki": 1.0}, {"lam": 1.0}, {"lam": 1.4, "mu": 1.0}, {"kd": 4.0, "mu": 0.7},
+             {"kp": 2.0, "lam": 0.3, "mu": 1.5}]
+    scs = [Scenario(controller="fopid", gains=g, payload=2.0, tau=0.05, initial_yaw=math.pi, duration=1.5,
+                    window=(0.0, 1.5)) for g in gains]
+    assert len({_law_key(sc) for sc in scs}) == 1        # one group: one law step for all of them
+    for b, sc in zip(simulate_batch(scs), scs):
+        s = simulate(sc)
+        for name in ("x", "u", "setpoint"):
+            assert np.array_equal(getattr(b, name), getattr(s, name)), (sc.gains, name)
+    # a shared setting still splits the group
+    assert _law_key(scs[0]) != _law_key(scs[0].with_(gains={"n": 4}))
+
+
+def test_lqr_runs_with_their_own_weights_share_one_group_bit_for_bit():
+    from fo_quad_sim.run.batch import _law_key
+
+    gains = [{}, {"r": 1.0}, {"q": (500.0, 50.0, 10.0)}, {"q": (3000.0, 5.0, 300.0), "r": 10.0}]
+    scs = [Scenario(controller="lqr", gains=g, payload=4.0, tau=0.05, duration=1.5, window=(0.0, 1.5),
+                    plant={"Ix": 6.228e-3 * (1 + 0.1 * i)}) for i, g in enumerate(gains)]
+    assert len({_law_key(sc) for sc in scs}) == 1
+    for b, sc in zip(simulate_batch(scs), scs):
+        s = simulate(sc)
+        for name in ("x", "u", "setpoint"):
+            assert np.array_equal(getattr(b, name), getattr(s, name)), (sc.gains, name)
+    assert _law_key(scs[0]) != _law_key(scs[0].with_(gains={"gravity_ff": False}))
+
+
 def test_batch_refuses_runs_that_cannot_share_a_time_grid():
     scs = [Scenario(controller="lqr", duration=0.1), Scenario(controller="lqr", duration=0.2)]
     with pytest.raises(BatchError, match="duration"):

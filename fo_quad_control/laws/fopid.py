@@ -27,7 +27,7 @@ from fo_quad_control.laws.cascade import CascadePosition, SetpointRate
 from fo_quad_control.ops.fractional import Oustaloup
 from fo_quad_msgs.params import check_fields, param
 
-__all__ = ["FOPIDConfig", "FOPIDPosition", "FOPIDAttitude"]
+__all__ = ["FOPIDConfig", "FOPIDPosition", "FOPIDAttitude", "PER_RUN"]
 
 
 @dataclass(frozen=True)
@@ -75,22 +75,40 @@ class FOPIDConfig:
         return from_mapping(cls, data)
 
 
+#: The fields that may differ between the runs of one batch (one value per run); the others
+#: (Oustaloup order and band, feed-forward, setpoint rate) are shared.
+PER_RUN = ("kp", "ki", "kd", "lam", "mu")
+
+
 class _FOPIDChannels:
     """Three FOPID channels sharing vectorized Oustaloup operators.
 
-    With ``batch`` they filter that many runs at once (inputs of shape ``(3, batch)``).
+    With ``batch`` they filter that many runs at once (inputs of shape ``(3, batch)``); with
+    ``cfgs`` (one config per run) each run has its own gains and orders (:data:`PER_RUN`).
     """
 
-    def __init__(self, cfg: FOPIDConfig, dt: float, batch=None):
+    def __init__(self, cfg: FOPIDConfig, dt: float, batch=None, cfgs=None):
         self.cfg = cfg
         kw = dict(channels=3, n=cfg.n, wb=cfg.wb, wh=cfg.wh, batch=batch)
+        if cfgs is None:
+            lam, mu = cfg.lam, cfg.mu
+            self.kp, self.ki, self.kd = cfg.kp, cfg.ki, cfg.kd
+        else:
+            lam, mu = (np.array([getattr(c, k) for c in cfgs]) for k in ("lam", "mu"))
+            self.kp, self.ki, self.kd = (np.array([getattr(c, k) for c in cfgs]) for k in ("kp", "ki", "kd"))
         # Integral s^-lam: orders in (-1, 0) use the floor rule directly; lam in [1, 2)
         # integrates once more by hand.
-        self._extra_int = cfg.lam >= 1.0
-        int_order = -(cfg.lam - 1.0) if self._extra_int else -cfg.lam
-        self.integ = None if int_order == 0 else Oustaloup(int_order, dt, **kw)
-        der_order = cfg.mu - 1.0
-        self.deriv = None if der_order == 0 else Oustaloup(der_order, dt, **kw)
+        extra = np.asarray(lam) >= 1.0
+        int_order = np.where(extra, -(np.asarray(lam) - 1.0), -np.asarray(lam))
+        der_order = np.asarray(mu) - 1.0
+        if cfgs is None:
+            self._extra_int = bool(extra)
+            self.integ = None if int_order == 0 else Oustaloup(float(int_order), dt, **kw)
+            self.deriv = None if der_order == 0 else Oustaloup(float(der_order), dt, **kw)
+        else:   # per run; an order of 0 passes its input through unchanged, as the single run does
+            self._extra_int = extra if extra.any() else False
+            self.integ = None if not int_order.any() else Oustaloup(np.tile(int_order, (3, 1)), dt, **kw)
+            self.deriv = None if not der_order.any() else Oustaloup(np.tile(der_order, (3, 1)), dt, **kw)
         self.dt = dt
         self.reset()
 
@@ -105,14 +123,16 @@ class _FOPIDChannels:
         e = np.asarray(e, dtype=float)
         ed = np.asarray(edot, dtype=float)
         src = e
-        if self._extra_int:
+        if self._extra_int is True:
             self._acc = self._acc + self.dt * e
             src = self._acc
+        elif self._extra_int is not False:   # some runs of a batch integrate once more
+            self._acc = self._acc + self.dt * e
+            src = np.where(self._extra_int, self._acc, e)
         i_term = src if self.integ is None else self.integ.step(src)
         d_term = ed if self.deriv is None else self.deriv.step(ed)
         self.last_i, self.last_d = i_term, d_term
-        c = self.cfg
-        return c.kp * e + c.ki * i_term + c.kd * d_term
+        return self.kp * e + self.ki * i_term + self.kd * d_term
 
 
 def _rows(u: np.ndarray):
@@ -123,10 +143,10 @@ def _rows(u: np.ndarray):
 class FOPIDPosition(CascadePosition):
     """FOPID position loop on x, y, z with ``m g`` feed-forward on z."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None, cfgs=None):  # noqa: D107
         super().__init__(params, dt, inversion)
         self.cfg = cfg
-        self._ch = _FOPIDChannels(cfg, self.dt, batch)
+        self._ch = _FOPIDChannels(cfg, self.dt, batch, cfgs)
 
     def _reset(self) -> None:
         self._ch.reset()
@@ -143,9 +163,9 @@ class FOPIDPosition(CascadePosition):
 class FOPIDAttitude:
     """FOPID attitude loop on roll, pitch and yaw."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None, cfgs=None):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
-        self._ch = _FOPIDChannels(cfg, self.dt, batch)
+        self._ch = _FOPIDChannels(cfg, self.dt, batch, cfgs)
         self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)
         self._last: Dict[str, float] = {}
 

@@ -81,11 +81,20 @@ def lqr_gain(inertia: float, q: Sequence[float] = (1000.0, 20.0, 100.0), r: floa
     return (b.T @ p / r).ravel()
 
 
-class _Channels:
-    """Three decoupled LQR channels with their integrators."""
+#: Gains that may differ between the runs of one batch (one value per run).
+PER_RUN = ("q", "r")
 
-    def __init__(self, gains: Sequence[np.ndarray], dt: float):
-        self.k = [tuple(float(v) for v in g) for g in gains]
+
+def _per_run(gains_of_runs: Sequence[Sequence[np.ndarray]]) -> list:
+    """Channel gains of many runs as arrays: ``[(k1[runs], k2[runs], k3[runs]) per channel]``."""
+    return [tuple(np.array([float(g[i][j]) for g in gains_of_runs]) for j in range(3)) for i in range(3)]
+
+
+class _Channels:
+    """Three decoupled LQR channels with their integrators (gains floats, or arrays of runs)."""
+
+    def __init__(self, gains: Sequence[np.ndarray], dt: float, per_run: bool = False):
+        self.k = list(gains) if per_run else [tuple(float(v) for v in g) for g in gains]
         self.dt = dt
         self.xi = [0.0, 0.0, 0.0]
 
@@ -110,13 +119,18 @@ class _Channels:
 class LQRPosition(CascadePosition):
     """LQR position loop: ``u_i = -K [e, edot, xi]`` per axis, plus ``m g`` on z."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float, inversion, batch=None):  # noqa: D107
-        # ``batch``: the law is plain arithmetic, so it runs on arrays of runs unchanged.
+    def __init__(self, cfg: LQRConfig, params, dt: float, inversion, batch=None, cfgs=None):  # noqa: D107
+        # ``batch``: the law is plain arithmetic, so it runs on arrays of runs unchanged;
+        # ``cfgs``: one config per run, each with its own weights (:data:`PER_RUN`).
         super().__init__(params, dt, inversion)
         self.cfg = cfg
         g = lqr_gain(params.m, cfg.q, cfg.r)
         self.gains = (g, g, g)
-        self._ch = _Channels(self.gains, self.dt)
+        if cfgs is None:
+            self._ch = _Channels(self.gains, self.dt)
+        else:
+            runs = [(lqr_gain(params.m, c.q, c.r),) * 3 for c in cfgs]
+            self._ch = _Channels(_per_run(runs), self.dt, per_run=True)
 
     def _reset(self) -> None:
         self._ch.reset()
@@ -144,10 +158,14 @@ class LQRPosition(CascadePosition):
 class LQRAttitude:
     """LQR attitude loop on roll, pitch and yaw (setpoint rate per ``cfg.setpoint_rate``)."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float, batch=None):  # noqa: D107
+    def __init__(self, cfg: LQRConfig, params, dt: float, batch=None, cfgs=None):  # noqa: D107
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self.gains = tuple(lqr_gain(j, cfg.q, cfg.r) for j in (params.Ix, params.Iy, params.Iz))
-        self._ch = _Channels(self.gains, self.dt)
+        if cfgs is None:
+            self._ch = _Channels(self.gains, self.dt)
+        else:
+            runs = [tuple(lqr_gain(j, c.q, c.r) for j in (params.Ix, params.Iy, params.Iz)) for c in cfgs]
+            self._ch = _Channels(_per_run(runs), self.dt, per_run=True)
         self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)
         self._last: Dict[str, float] = {}
 

@@ -28,6 +28,8 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from fo_quad_control.contract import get_spec
+from fo_quad_control.laws.fopid import PER_RUN as FOPID_PER_RUN
+from fo_quad_control.laws.lqr import PER_RUN as LQR_PER_RUN
 from fo_quad_control.laws.rbf_adfobc import BatchError, RBFAttitudeBatch, RBFPositionBatch
 from fo_quad_control.laws.rbf_adfobc.predictor import PredictorAttitudeBatch, PredictorPositionBatch
 from fo_quad_control.ops.inversion import InversionConfig, invert_batch
@@ -63,10 +65,16 @@ def batch_key(sc: Scenario):
     return tuple(_freeze(getattr(sc, f)) for f in SHARED)
 
 
+#: Gains that may differ between the runs of one group, per law (the law takes one value per run).
+PER_RUN_GAINS = {"fopid": FOPID_PER_RUN, "lqr": LQR_PER_RUN}
+
+
 def _law_key(sc: Scenario):
     gains = dict(sc.gains)
     if get_spec(sc.controller).takes_beta():
         gains.pop("beta", None)   # beta may differ inside a batch
+    for k in PER_RUN_GAINS.get(sc.controller, ()):
+        gains.pop(k, None)
     return sc.controller, _freeze(gains)
 
 
@@ -82,6 +90,10 @@ def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
                     PredictorAttitudeBatch(cfgs, NOMINAL, sc0.control_dt))
         return RBFPositionBatch(cfgs, NOMINAL, sc0.control_dt), RBFAttitudeBatch(cfgs, NOMINAL, sc0.control_dt)
     cfg = spec.config_type.from_dict(dict(sc0.gains))
+    if sc0.controller in PER_RUN_GAINS:
+        cfgs = [spec.config_type.from_dict(dict(sc.gains)) for sc in scs]
+        return (spec.position(cfg, NOMINAL, sc0.control_dt, inv, batch=runs, cfgs=cfgs),
+                spec.attitude(cfg, NOMINAL, sc0.control_dt, batch=runs, cfgs=cfgs))
     return (spec.position(cfg, NOMINAL, sc0.control_dt, inv, batch=runs),
             spec.attitude(cfg, NOMINAL, sc0.control_dt, batch=runs))
 
