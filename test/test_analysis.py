@@ -418,3 +418,22 @@ def test_the_derived_topics_follow_the_odometry_at_their_rates():
     assert by["flown_path"] == [1_000_000_000, 2_000_000_000, 2_499_000_000]   # each second, and the end
     last = ts.deserialize_cdr(out[-1][2], "nav_msgs/msg/Path")
     assert [round(p.pose.position.x, 9) for p in last.poses] == [round(0.1 * i, 9) for i in range(25)]
+
+
+def test_layout_preview_draws_the_layout_paths_from_the_bag(tmp_path):
+    from fo_quad_sim.offline.layout_preview import preview, series
+
+    bag = _write_known_bag(tmp_path / "known", n=400)
+    run = read_run(bag)
+    data, _last = series(bag)
+    pos = {label: (t, v) for label, t, v in data["Plot!position"]}
+    t, x = pos["x"]
+    assert np.array_equal(t, run.t) and np.array_equal(x, run.x[:, 0])    # header stamps, every message
+    assert np.array_equal(pos["y ref"][1], run.ref[:, 1])
+    thrust = dict((label, v) for label, _t, v in data["Plot!thrust"])
+    assert np.array_equal(thrust["u1"], run.u[:, 0])
+    axes = preview(bag, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 20_000
+    assert axes["Plot!position"].get_title() == "position against reference [m]"
+    # the bag has no diagnostics: those panels say so instead of drawing nothing silently
+    assert any("no data" in txt.get_text() for txt in axes["Plot!delay"].texts)

@@ -94,8 +94,8 @@ def test_a_client_that_subscribes_late_gets_the_latched_topics():
         client = LiveClient(live.url).start()
         assert client.subscribed.wait(10)
         end = time.monotonic() + 10
-        while not client.counts.get("/scenario") and time.monotonic() < end:
-            live.tick(7)
+        while not (client.counts.get("/scenario") and 7 in client.times) and time.monotonic() < end:
+            live.tick(7)   # (the time frame and the resent message may arrive in either order)
             time.sleep(0.02)
         assert client.messages[0][:2] == ("/scenario", 0)
         assert ts.deserialize_cdr(client.messages[0][2], "std_msgs/msg/String").data == '{"a": 1}'

@@ -58,3 +58,16 @@ def test_run_shows_simulated_time_on_a_terminal(tmp_path, ros_domain):
                                env=env)
     assert code == 0, out
     assert "run lqr: 100%|" in out and "3.0/3 s simulated" in out and "wall, ETA" in out, out
+
+
+def test_montecarlo_and_tune_show_bars_on_a_terminal(tmp_path):
+    code, out = _on_a_terminal(["montecarlo", "--samples", "2", "--duration", "0.3", "--laws", "lqr", "--jobs", "1",
+                                "--out", str(tmp_path / "mc")])
+    assert code == 0, out
+    assert "montecarlo: 100%|" in out and "300/300 steps simulated" in out, out   # 2 runs of 300 steps, one batch
+    conf = tmp_path / "t.yaml"
+    conf.write_text('{"tune": {"law": "lqr", "params": {"r": [1.0, 5.0]}, "scenarios": [{}], "generations": 2, '
+                    '"population": 5, "duration": 0.3}}')
+    code, out = _on_a_terminal(["tune", "--config", str(conf), "--jobs", "1", "--out", str(tmp_path / "g.yaml")])
+    assert code == 0, out
+    assert "tune lqr: 100%|" in out and "2/2 generations" in out and "best cost" in out, out
