@@ -54,6 +54,21 @@ class Bar:
             self._bar.total = total
             self._bar.refresh()
 
+    def sweep_callback(self):
+        """A ``progress(done, total, label)`` callback for a sweep whose total grows as its
+        batches start (None when the bar is off).
+        """
+        if self._bar is None:
+            return None
+
+        def on_progress(done, total, label):
+            if done >= total:
+                self.finish(label)
+            else:
+                self.set_total(total)
+                self.to(done, label)
+        return on_progress
+
     def finish(self, note: Optional[str] = None) -> None:
         """Fill the bar: the work is done."""
         if self._bar is not None:

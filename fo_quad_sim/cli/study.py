@@ -30,6 +30,16 @@ def report_dir(out: str) -> Path:
     return path
 
 
+def _check_executor(args: argparse.Namespace) -> None:
+    """``--executor`` / ``--scheduler`` / ``--jobs`` of a sweep, checked before any run."""
+    if args.executor == "dask":
+        _check_scheduler(args.scheduler)
+    elif args.scheduler:
+        raise ConfigError("--scheduler applies to --executor dask")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+
+
 def _check_scheduler(address) -> None:
     """A dask scheduler we can reach, before any run (5 s to connect)."""
     if not address:
@@ -55,13 +65,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
     if bad or not grids:
         raise ConfigError(f"--grids must list some of A, B, C, D (comma-separated); got {args.grids!r}")
-    if args.executor == "dask":
-        _check_scheduler(args.scheduler)
-    elif args.scheduler:
-        raise ConfigError("--scheduler applies to --executor dask")
+    _check_executor(args)
     report_dir(args.out)   # before the sweep: a bad --out must not cost the runs
-    if args.jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
     specs = grid_runs(grids)
     overrides = {} if args.duration is None else {"duration": args.duration,
                                                   "window": (0.0, min(30.0, args.duration))}
@@ -75,14 +80,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
         print("grids" + (", round-off ensemble" if extra else "") + " and delay margins, on the same workers ...",
               file=sys.stderr, flush=True)
     with Bar(1, "paper", unit="steps simulated", enabled=wanted(args)) as bar:
-        def on_progress(done, total, label):
-            if done >= total:
-                bar.finish(label)
-            else:
-                bar.set_total(total)
-                bar.to(done, label)
         out = run_specs(specs + extra, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                        overrides=overrides, keep_logs=True, progress=on_progress if bar.enabled else None,
+                        overrides=overrides, keep_logs=True, progress=bar.sweep_callback(),
                         margin_controllers=mcs)
     res, traces = out[0], out[1]
     found = out[2] if mcs else {}
@@ -167,12 +166,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
             raise ConfigError(f"montecarlo file {args.config!r} must hold a mapping")
     cfg = MonteCarloConfig.from_mapping(data, samples=args.samples, seed=args.seed, laws=args.laws,
                                         duration=args.duration)
-    if args.executor == "dask":
-        _check_scheduler(args.scheduler)
-    elif args.scheduler:
-        raise ConfigError("--scheduler applies to --executor dask")
-    if args.jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    _check_executor(args)
     check_output(args.out, "--out", folder=True)
     runs = cfg.samples * len(cfg.laws)
     if not args.json:
@@ -180,15 +174,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
               f"runs of {cfg.duration:g} s, seed {cfg.seed}", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     with Bar(1, "montecarlo", unit="steps simulated", enabled=wanted(args)) as bar:
-        def on_progress(done, total, label):
-            if done >= total:
-                bar.finish(label)
-            else:
-                bar.set_total(total)
-                bar.to(done, label)
         summary, rows, by_name = run_montecarlo(cfg, jobs=args.jobs, executor=args.executor,
                                                 scheduler=args.scheduler,
-                                                progress=on_progress if bar.enabled else None)
+                                                progress=bar.sweep_callback())
     wall = time.perf_counter() - t0
     obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall)
     if args.json:
@@ -221,12 +209,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f"tune file {args.config!r} must hold a mapping")
     cfg = TuneConfig.from_mapping(data, generations=args.generations, population=args.population,
                                   optimizer=args.optimizer, seed=args.seed, duration=args.duration)
-    if args.executor == "dask":
-        _check_scheduler(args.scheduler)
-    elif args.scheduler:
-        raise ConfigError("--scheduler applies to --executor dask")
-    if args.jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
+    _check_executor(args)
     out = args.out or f"{cfg.law}_tuned.yaml"
     check_output(out, "--out", folder=False)
     if args.checkpoint:
