@@ -30,6 +30,18 @@ def report_dir(out: str) -> Path:
     return path
 
 
+def _config_mapping(path: str, what: str) -> dict:
+    """The mapping a ``--config`` YAML file of a study holds (``what``: montecarlo, tune)."""
+    from fo_quad_msgs.yamlio import load_yaml
+
+    if not Path(path).is_file():
+        raise ConfigError(f"--config {path!r}: no such file")
+    data = load_yaml(Path(path).read_text(encoding="utf-8"), f"{what} file {path!r}") or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{what} file {path!r} must hold a mapping")
+    return data
+
+
 def _check_executor(args: argparse.Namespace) -> None:
     """``--executor`` / ``--scheduler`` / ``--jobs`` of a sweep, checked before any run."""
     if args.executor == "dask":
@@ -153,17 +165,9 @@ def cmd_margin(args: argparse.Namespace) -> int:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """``fo-quad montecarlo``: the study, its report and worst cases."""
-    from fo_quad_msgs.yamlio import load_yaml
     from fo_quad_sim.study.montecarlo import MonteCarloConfig, run_montecarlo, write_report
 
-    data = {}
-    if args.config:
-        path = Path(args.config)
-        if not path.is_file():
-            raise ConfigError(f"--config {args.config!r}: no such file")
-        data = load_yaml(path.read_text(encoding="utf-8"), f"montecarlo file {args.config!r}") or {}
-        if not isinstance(data, dict):
-            raise ConfigError(f"montecarlo file {args.config!r} must hold a mapping")
+    data = _config_mapping(args.config, "montecarlo") if args.config else {}
     cfg = MonteCarloConfig.from_mapping(data, samples=args.samples, seed=args.seed, laws=args.laws,
                                         duration=args.duration)
     _check_executor(args)
@@ -197,16 +201,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """``fo-quad tune``: tune a law's gains on scenarios; write a gains file (ROS parameter file)."""
     import functools
 
-    from fo_quad_msgs.yamlio import load_yaml
     from fo_quad_sim.study.sweep import run_scenarios
     from fo_quad_sim.study.tune import TuneConfig, gains_file, tune
 
-    path = Path(args.config)
-    if not path.is_file():
-        raise ConfigError(f"--config {args.config!r}: no such file")
-    data = load_yaml(path.read_text(encoding="utf-8"), f"tune file {args.config!r}") or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"tune file {args.config!r} must hold a mapping")
+    data = _config_mapping(args.config, "tune")
     cfg = TuneConfig.from_mapping(data, generations=args.generations, population=args.population,
                                   optimizer=args.optimizer, seed=args.seed, duration=args.duration)
     _check_executor(args)

@@ -32,7 +32,7 @@ from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import typestore
-from fo_quad_sim.offline.derived import Deriver
+from fo_quad_sim.offline.derived import DERIVED, Deriver
 from fo_quad_sim.ros.live import DEFAULT_PORT, check_port
 from fo_quad_sim.ros.recorder import SimClock, serve_live, tapped_topics
 
@@ -59,7 +59,7 @@ class FoxgloveNode(FoQuadNode, Node):
         self.live = serve_live(self, ts, [(names[s.name], s.type, s.qos == "latched") for s in specs])
         self.clock = SimClock()
         self.deriver = Deriver(ts)
-        self.derived_names = {}
+        self.derived_names = {t: self.resolve_topic_name(t) for t in DERIVED}
         for spec in specs:
             qos = profile(spec.qos) if spec.qos == "latched" else VIEWER_QOS
             self.create_subscription(msg_class(spec.type), spec.name,
@@ -80,8 +80,7 @@ class FoxgloveNode(FoQuadNode, Node):
 
     def _derived(self, items) -> None:
         for topic, ns, raw in items:
-            name = self.derived_names.get(topic) or self.derived_names.setdefault(topic, self.resolve_topic_name(topic))
-            self.live.log(name, ns, raw)
+            self.live.log(self.derived_names[topic], ns, raw)
 
     def _on_scenario(self, msg) -> None:
         try:
