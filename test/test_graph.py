@@ -388,9 +388,11 @@ def test_ros2_run_resolves_every_executable():
 def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path, ros_domain):
     # Realtime at 250 Hz, which these 2-core machines hold (1 kHz they do not: docs/node_graph.md):
     # simulated time follows the wall clock and the plant records, per step, the commands it
-    # applied, their age and its lateness; analyze turns them into the effective delay, and a
-    # lockstep run at that delay flies the same (RMSE within 5 %).
-    sc = Scenario(controller="lqr", duration=5.0, tau=0.05, payload=2.0, initial_yaw=np.pi, control_dt=0.004)
+    # applied, their age and its lateness; analyze turns them into the effective delay.  The law
+    # is ours: it holds up to 5 control periods of torque latency at 250 Hz, where LQR with
+    # Table 18's gains diverges at one (docs/node_graph.md), and a loaded machine delays some
+    # steps by one or more.
+    sc = Scenario(controller="rbf_adfobc", duration=5.0, tau=0.05, payload=2.0, initial_yaw=np.pi, control_dt=0.004)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     res = run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
     assert res.ok, res.error
@@ -435,10 +437,23 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     # The analysis runs on the commands the plant applied, step by step.
     np.testing.assert_array_equal(run.u[:, 0], d["u1"][:len(run.t)])
     np.testing.assert_array_equal(run.u[:, 3], d["u4"][:len(run.t)])
-    # Lockstep with the thrust path delayed by the effective delay (p50, whole plant steps).
-    eff = round(rt["effective_delay_s"]["thrust"]["p50"] / sc.dt) * sc.dt
-    lock = simulate(sc.with_(tau=eff)).summary()
-    assert out["rmse"] == pytest.approx(lock["rmse"], rel=0.05)
+    # Whatever the machine's timing, the flight is Eq. 11 driven by the recorded commands:
+    # integrating them open loop (through the tau queue) gives the recorded odometry.
+    plant, every = Plant(sc), int(round(sc.control_dt / sc.dt))
+    for k in range(len(run.t)):
+        np.testing.assert_allclose(plant.x, run.x[k], rtol=1e-9, atol=1e-9, err_msg=f"step {k}")
+        for _ in range(every):
+            assert plant.step([d[c][k] for c in ("u1", "u2", "u3", "u4")])
+
+
+def test_a_realtime_divergence_says_how_old_the_commands_were(tmp_path, ros_domain):
+    # FOPID with Table 18's gains diverges at 250 Hz (t = 0.019 s in lockstep): in realtime the
+    # plant's error names the command ages it applied, the graph's latency a law may not take.
+    sc = Scenario(controller="fopid", duration=2.0, tau=0.05, payload=2.0, control_dt=0.004)
+    res = run_graph(sc, bag=None, mode="realtime", domain=ros_domain, log_dir=str(tmp_path / "logs"))
+    assert not res.ok and res.codes["plant"] == 3
+    assert "unstable: angular rate beyond" in res.error
+    assert "realtime: torque commands applied up to" in res.error and "lockstep mode" in res.error
 
 
 def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):

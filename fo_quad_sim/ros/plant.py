@@ -311,11 +311,21 @@ class PlantNode(FoQuadNode, Node):
         out["loop_rate_hz"] = {"thrust": round(self._rx[0] / span, 1), "torque": round(self._rx[1] / span, 1)}
         return out
 
+    def _latency_note(self) -> str:
+        """In realtime mode, how old the applied commands were: latency a law may not take."""
+        if self.mode != "realtime" or not self._rt_log["age_torque"]:
+            return ""
+        st = self.realtime_summary()
+        return (f" (realtime: torque commands applied up to {st['age_torque_max_ms']:.0f} ms old, "
+                f"{st['age_torque_p99_ms']:.0f} ms at p99, thrust up to {st['age_thrust_max_ms']:.0f} ms, "
+                f"on top of tau; a law tuned without that latency can diverge: a larger control_dt "
+                f"or lockstep mode removes it)")
+
     def _advance(self, u: List[float]):
         for _ in range(self.every):
             if not self.plant.step(u):
                 self.control_steps += 1
-                self._fail(f"unstable: {self.plant.failure}", 3)
+                self._fail(f"unstable: {self.plant.failure}{self._latency_note()}", 3)
                 return
             if self.plant.k >= self.n_steps:
                 break
