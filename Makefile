@@ -27,7 +27,7 @@ run: install
 	$(BIN)/fo-quad run --config config/default.yaml
 
 test: install lint layers
-	$(BIN)/pytest -q -p no:cacheprovider test
+	$(BIN)/pytest -q -p no:cacheprovider --durations=25 test
 
 test-fast: install
 	$(BIN)/pytest -q -p no:cacheprovider -m "not ros and not slow" test

@@ -7,6 +7,9 @@ scenario:
   payload: 2.0             # the paper's payload = constant d3 [m/s^2]
   tau: 0.05                # transport delay [s], multiple of dt
   delay_channels: [1]      # inputs delayed: 1 = thrust path only (SCENARIOS.md)
+  tau_schedule: []         # a delay that changes in the run: [[t, tau], ...] (from t on, tau)
+  jitter: 0.0              # random extra delay per command, up to this [s] (whole dt steps, seeded)
+  noise: {}                # measurement noise sigma per state channel, e.g. {x: 0.02, dpsi: 0.05}
   duration: 30.0           # simulated time [s]
   dt: 0.001                # plant RK4 step [s]
   control_dt: 0.001        # control period [s]

@@ -198,24 +198,82 @@ MIXED = [  # controller, gains, plant mismatch, disturbances, initial position, 
 ]
 
 
+def _batch_equals_each_run(scs):
+    """The batch of ``scs``, each log checked bit for bit against ``simulate`` of its scenario."""
+    batched = simulate_batch(scs)
+    for b, sc in zip(batched, scs):
+        s = simulate(sc)
+        assert b.stable == s.stable and b.cause == s.cause, sc
+        for name in ("t", "x", "ref", "u", "setpoint"):
+            assert np.array_equal(getattr(b, name), getattr(s, name)), (sc, name)
+        assert b.summary() == s.summary()
+    return batched
+
+
 def test_mismatch_disturbances_and_initial_states_batch_bit_for_bit():
     # Every law, every disturbance kind (seeded gusts with and without their own seed),
     # per-run plant parameters and initial states, all in one batch.
     scs = [Scenario(controller=c, gains=g, plant=pl, disturbances=d, initial_position=p0, initial_yaw=y,
                     seed=seed, payload=2.0, tau=0.05, duration=1.5, window=(0.0, 1.5))
            for c, g, pl, d, p0, y, seed in MIXED]
-    batched = simulate_batch(scs)
-    for b, sc in zip(batched, scs):
-        s = simulate(sc)
-        assert b.stable == s.stable and b.cause == s.cause, sc.controller
-        for name in ("t", "x", "ref", "u", "setpoint"):
-            assert np.array_equal(getattr(b, name), getattr(s, name)), (sc.controller, sc.plant, name)
-        assert b.summary() == s.summary()
+    batched = _batch_equals_each_run(scs)
     # The runs differ from their nominal, undisturbed twins: the mismatch and disturbances act.
     nominal = simulate_batch([sc.with_(plant={}, disturbances=()) for sc in scs])
     for b, n in zip(batched, nominal):
         if b.scenario.plant or b.scenario.disturbances:
             assert not np.array_equal(b.x, n.x)
+
+
+#: Delays and noise that differ per run: (law, tau, channels, schedule, jitter, noise, seed).
+LINKS = [
+    ("lqr", 0.05, (1,), (), 0.0, {}, 0),                                        # the paper's
+    ("lqr", 0.05, (1,), ((0.5, 0.02), (1.0, 0.08)), 0.0, {}, 0),               # shrinks, then grows
+    ("fopid", 0.03, (1,), (), 0.01, {}, 3),                                     # jitter
+    ("rbf_adfobc", 0.02, (1, 2, 3, 4), ((0.7, 0.0),), 0.004, {"z": 0.01, "psi": 0.002}, 5),
+    ("rbf_adfobc", 0.05, (1,), (), 0.0, {"x": 0.02, "vx": 0.05, "dphi": 0.01}, 6),   # noise only
+    ("rbf_adfobc", 0.05, (1,), (), 0.0, {"x": 0.02, "vx": 0.05, "dphi": 0.01}, 7),   # another seed
+]
+
+
+def test_time_varying_delays_jitter_and_noise_batch_bit_for_bit():
+    scs = [Scenario(controller=c, tau=tau, delay_channels=ch, tau_schedule=sch, jitter=j, noise=nz, seed=seed,
+                    payload=2.0, duration=1.5, window=(0.0, 1.5))
+           for c, tau, ch, sch, j, nz, seed in LINKS]
+    batched = _batch_equals_each_run(scs)
+    # Each option acts: against the same run with a constant delay and no noise.
+    plain = simulate_batch([sc.with_(tau_schedule=(), jitter=0.0, noise={}) for sc in scs])
+    for b, p in zip(batched[1:], plain[1:]):
+        assert not np.array_equal(b.x, p.x)
+    assert np.array_equal(batched[0].x, plain[0].x)
+    assert not np.array_equal(batched[4].x, batched[5].x)     # the seed draws the noise
+    # Noise reaches the observation, not the plant: the first rows (before any command the
+    # noise changed could act) are the true state; the commands differ from the first step.
+    assert np.array_equal(batched[4].x[0], plain[4].x[0]) and batched[4].u[0, 0] != plain[4].u[0, 0]
+
+
+def test_the_loops_observe_the_state_plus_sigma_times_the_seeded_normals():
+    # By hand: the first command comes from observing x0 + sigma * z, z the first 12 normals of
+    # default_rng([seed, NOISE_STREAM]); the plant still starts from x0.
+    from fo_quad_msgs.codec import observe_reference, observe_state
+    from fo_quad_sim.model.scenario import NOISE_STREAM
+    from fo_quad_sim.model.trajectories import make_trajectory
+    from fo_quad_sim.run.runner import build_controllers
+
+    sc = Scenario(controller="lqr", noise={"x": 0.3, "z": 0.2, "dtheta": 0.1}, seed=9, duration=0.01)
+    log = simulate(sc)
+    z = np.random.default_rng([9, NOISE_STREAM]).standard_normal(12)
+    x0 = sc.initial_state()
+    sigma = [0.3 if i == 0 else 0.2 if i == 4 else 0.1 if i == 9 else 0.0 for i in range(12)]
+    seen = [x0[i] + sigma[i] * z[i] for i in range(12)]
+    pos, att = build_controllers(sc)
+    pos.reset()
+    att.reset()
+    obs = observe_state(seen)
+    cmd = pos.step(0.0, obs, observe_reference(make_trajectory(sc.trajectory)(0.0)))
+    assert log.u[0, 0] == cmd.u1 and list(log.setpoint[0]) == list(cmd.setpoint)
+    assert list(log.u[0, 1:]) == list(att.step(0.0, obs, cmd.setpoint))
+    assert list(log.x[0]) == x0
+    assert log.u[0, 0] != simulate(sc.with_(noise={})).u[0, 0]
 
 
 def test_fopid_runs_with_their_own_gains_and_orders_share_one_group_bit_for_bit():

@@ -34,7 +34,14 @@ def _assert_matches_in_process(bag, sc):
     assert len(run.t) == n
     np.testing.assert_allclose(run.t, log.t, atol=1e-12, rtol=0)
     enc = np.array([encode_state(x) for x in log.x])
-    np.testing.assert_allclose(run.odom, enc, atol=1e-9, rtol=0)
+    if sc.noise_sigma() is None:
+        np.testing.assert_allclose(run.odom, enc, atol=1e-9, rtol=0)
+        assert run.truth.shape == (0, 13)
+    else:   # odom carries the state plus the seeded noise, ground_truth/odom the true state
+        from fo_quad_sim.model.noise import MeasurementNoise
+        noise = MeasurementNoise(sc)
+        np.testing.assert_allclose(run.truth, enc, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(run.odom, [encode_state(noise.observe(x)) for x in log.x], atol=1e-9, rtol=0)
     np.testing.assert_allclose(run.u, log.u, atol=1e-9, rtol=0)
     ours, theirs = analyze(bag), log.summary()
     assert ours["rmse"] == pytest.approx(theirs["rmse"], abs=1e-9)
@@ -454,6 +461,25 @@ def test_a_realtime_divergence_says_how_old_the_commands_were(tmp_path, ros_doma
     assert not res.ok and res.codes["plant"] == 3
     assert "unstable: angular rate beyond" in res.error
     assert "realtime: torque commands applied up to" in res.error and "lockstep mode" in res.error
+
+
+def test_bench_graph_realtime_compares_with_lockstep_at_the_measured_delay(ros_domain):
+    # The realtime-vs-lockstep target is a benchmark (it depends on the machine's load): its
+    # lockstep side is simulate at the effective delay it reports, and the ratio is theirs.
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    out = subprocess.run([str(exe), "bench-graph", "--realtime", "1", "--duration", "1", "--controller",
+                          "rbf_adfobc", "--json"], capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    (row,) = res["runs"]
+    assert row["ok"] and res["control_dt"] == 0.004
+    sc = Scenario(controller="rbf_adfobc", duration=1.0, payload=2.0, tau=row["effective_delay_s"],
+                  initial_yaw=np.pi, control_dt=0.004)
+    assert row["effective_delay_s"] >= 0.05
+    assert row["lockstep_rmse"] == simulate(sc).summary()["rmse"]
+    assert row["ratio"] == round(row["rmse"] / row["lockstep_rmse"], 4)
+    assert res["within_5_percent"] == int(abs(row["ratio"] - 1) <= 0.05)
 
 
 def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):

@@ -15,23 +15,42 @@ from fo_quad_sim.study.montecarlo import (FACTORS, MonteCarloConfig, run_monteca
                                           summarize, write_report)
 
 FO_QUAD = Path(sys.prefix) / "bin" / "fo-quad"
-SMALL = dict(samples=5, duration=1.5, laws=("lqr", "fopid"), payload=(0.0, 6.0), tau=(0.0, 0.15), gust=1.0)
+SMALL = dict(samples=5, duration=1.5, laws=("lqr", "fopid"), payload=(0.0, 6.0), tau=(0.0, 0.15), gust=1.0,
+             jitter=(0.0, 0.02), noise={"x": 0.02, "z": 0.02, "dphi": 0.05})
+NOISY = dict(jitter=(0.0, 0.02), noise={"x": 0.01, "dpsi": 0.1})
 
 
 def test_samples_follow_the_seed_and_their_ranges_and_not_the_laws():
-    a = sample_factors(MonteCarloConfig(samples=400, seed=3))
-    assert a == sample_factors(MonteCarloConfig(samples=400, seed=3, laws=("fopid",)))
-    assert a != sample_factors(MonteCarloConfig(samples=400, seed=4))
+    a = sample_factors(MonteCarloConfig(samples=400, seed=3, **NOISY))
+    assert a == sample_factors(MonteCarloConfig(samples=400, seed=3, laws=("fopid",), **NOISY))
+    assert a != sample_factors(MonteCarloConfig(samples=400, seed=4, **NOISY))
     # the first samples of a larger study are the same samples
-    assert sample_factors(MonteCarloConfig(samples=10, seed=3)) == a[:10]
+    assert sample_factors(MonteCarloConfig(samples=10, seed=3, **NOISY)) == a[:10]
+    # jitter and noise come from their own generator: the other factors do not move
+    plain = sample_factors(MonteCarloConfig(samples=400, seed=3, jitter=(0.0, 0.0)))
+    assert [{k: f[k] for k in FACTORS[:9]} for f in a] == [{k: f[k] for k in FACTORS[:9]} for f in plain]
+    assert all(f["jitter"] == 0.0 and f["noise_scale"] == 0.0 for f in plain)
     m = np.array([[f[k] for k in FACTORS] for f in a])
-    lo = np.array([0.7, 0.7, 0.7, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0])
-    hi = np.array([1.3, 1.3, 1.3, 1.3, 6.0, 0.15, 0.5, 0.5, 0.5])
+    lo = np.array([0.7, 0.7, 0.7, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    hi = np.array([1.3, 1.3, 1.3, 1.3, 6.0, 0.15, 0.5, 0.5, 0.5, 0.02, 1.0])
     assert (m >= lo).all() and (m <= hi).all()
     # they fill their ranges (400 uniform draws: each within 5 % of both ends)
     assert ((m.min(axis=0) - lo) < 0.05 * (hi - lo)).all() and ((hi - m.max(axis=0)) < 0.05 * (hi - lo)).all()
-    assert all(abs(f["tau"] / 1e-3 - round(f["tau"] / 1e-3)) < 1e-9 for f in a)    # a whole number of steps
-    assert len({f["tau"] for f in a}) > 100
+    for key in ("tau", "jitter"):     # a whole number of steps
+        assert all(abs(f[key] / 1e-3 - round(f[key] / 1e-3)) < 1e-9 for f in a)
+    assert len({f["tau"] for f in a}) > 100 and len({f["jitter"] for f in a}) == 21
+
+
+def test_each_sample_carries_its_jitter_and_noise_with_a_seed_of_its_own():
+    cfg = MonteCarloConfig(samples=6, laws=("lqr", "fopid"), **NOISY)
+    fs = sample_factors(cfg)
+    runs = scenarios(cfg)
+    for _law, i, sc in runs:
+        assert sc.jitter == fs[i]["jitter"]
+        assert sc.noise == {"x": 0.01 * fs[i]["noise_scale"], "dpsi": 0.1 * fs[i]["noise_scale"]}
+    seeds = {(law, i): sc.seed for law, i, sc in runs}
+    assert len({seeds["lqr", i] for i in range(6)}) == 6                  # each sample its own stream
+    assert all(seeds["lqr", i] == seeds["fopid", i] for i in range(6))     # every law the same draws
 
 
 def test_every_law_flies_the_same_vehicle():
@@ -113,6 +132,9 @@ def test_quantiles_and_success_rate_of_a_hand_made_set():
     ({"mass": 1.2}, "mass must be a fraction"),
     ({"tau": (0.2, 0.1)}, "tau must be a range"),
     ({"payload": "heavy"}, "payload must be a range"),
+    ({"jitter": (0.0, -0.01)}, "jitter must be a range"),
+    ({"noise": {"height": 0.1}}, "unknown channel 'height'"),
+    ({"noise": {"z": -0.1}}, "noise.z must be a standard deviation"),
     ({"duration": -1.0}, "duration"),
 ])
 def test_bad_settings_are_refused_by_name(bad, needle):
@@ -140,3 +162,32 @@ def test_dask_gives_the_local_results():
                       dashboard_address=None) as cluster, Client(cluster) as client:
         remote = run_montecarlo(cfg, executor="dask", scheduler=client)
     assert remote[1] == local[1] and remote[0] == local[0]
+
+
+def test_an_interrupted_study_leaves_no_worker_running(tmp_path):
+    # SIGINT to the command alone (not to its process group, as a supervisor or a script may send
+    # it): the pool's workers, mid-batch for minutes, are ended with it.
+    import os
+    import signal
+    import time
+
+    proc = subprocess.Popen([str(FO_QUAD), "montecarlo", "--samples", "60", "--laws", "lqr,fopid", "--jobs", "2",
+                             "--out", str(tmp_path / "mc")], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+    def session():
+        out = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        return [int(p) for p in out if int(p) != proc.pid]
+
+    t_end = time.monotonic() + 120
+    while time.monotonic() < t_end and len(session()) < 4:   # fork server, manager, two workers
+        time.sleep(0.2)
+    assert len(session()) >= 4, session()
+    time.sleep(2.0)                                            # the workers are inside their batches
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    t_end = time.monotonic() + 15
+    while session() and time.monotonic() < t_end:
+        time.sleep(0.2)
+    assert session() == []

@@ -96,6 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--foxglove", type=int, default=0, metavar="PAIRS",
                        help="instead: PAIRS runs over processes without and with the live view (run --foxglove) "
                             "and a client subscribed to every topic, alternating; prints the slowdown")
+    bench.add_argument("--realtime", type=int, default=0, metavar="RUNS",
+                       help="instead: RUNS realtime runs, each against lockstep at its effective delay "
+                            "(RMSE ratio; target within 5 %%)")
+    bench.add_argument("--control-dt", type=float, default=0.004,
+                       help="control period of the --realtime runs [s] (default 0.004: 250 Hz)")
     bench.add_argument("--json", action="store_true")
     pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
     pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")
@@ -114,7 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                      "see config/montecarlo.yaml)")
     mc.add_argument("--samples", type=int, default=None, help="samples (default 200); every law flies each")
     mc.add_argument("--seed", type=int, default=None, help="seed of the samples (default 0)")
-    mc.add_argument("--laws", default=None, help="comma-separated: lqr,fopid,rbf_adfobc[,rbf_adfobc_stable]")
+    mc.add_argument("--laws", default=None,
+                    help="comma-separated: lqr,fopid,rbf_adfobc[,rbf_adfobc_stable,rbf_adfobc_paper]")
     mc.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 30)")
     mc.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
     mc.add_argument("--executor", choices=("local", "dask"), default="local")

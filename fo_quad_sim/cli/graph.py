@@ -87,6 +87,67 @@ def _bench_live(args, sc, out) -> int:
     return 0
 
 
+def _bench_realtime(args, out) -> int:
+    """``bench-graph --realtime RUNS``: realtime runs against lockstep at their effective delay.
+
+    Each realtime run (separate processes, recorder on) gives ``fo-quad analyze``'s effective
+    thrust delay (tau plus the measured command age, p50); a lockstep run with that delay, to
+    the plant step, flies the comparison.  Target: RMSE within 5 %.
+    """
+    import shutil
+    import statistics
+    import tempfile
+
+    import numpy as np
+
+    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.model.scenario import Scenario
+    from fo_quad_sim.offline.analysis import analyze
+    from fo_quad_sim.run.runner import simulate
+
+    sc = Scenario(controller=args.controller, duration=args.duration, payload=2.0, tau=0.05,
+                  initial_yaw=float(np.pi), control_dt=args.control_dt)
+    rows = []
+    with Bar(args.realtime, "realtime runs", unit="run", enabled=wanted(args)) as bar:
+        for i in range(args.realtime):
+            tmp = tempfile.mkdtemp(prefix="fo_quad_bench_rt_")
+            try:
+                res = run_graph(sc, bag=f"{tmp}/bag", mode="realtime")
+                row: Dict[str, Any] = {"ok": res.ok, "error": res.error or None}
+                if res.ok:
+                    a = analyze(f"{tmp}/bag")
+                    rt = a["realtime"]
+                    eff = round(rt["effective_delay_s"]["thrust"]["p50"] / sc.dt) * sc.dt
+                    lock = simulate(sc.with_(tau=round(eff, 9))).summary()
+                    row.update(rmse=a["rmse"], lockstep_rmse=lock["rmse"], effective_delay_s=round(eff, 6),
+                               torque_age_p99_s=rt["command_age_s"]["torque"]["p99"],
+                               deadline_misses=rt["deadline_misses"],
+                               ratio=None if not lock["rmse"] else round(a["rmse"] / lock["rmse"], 4))
+                rows.append(row)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+            bar.to(i + 1)
+    ratios = [r["ratio"] for r in rows if r.get("ratio")]
+    out.update(mode="realtime", control_dt=sc.control_dt, controller=sc.controller, runs=rows,
+               median_ratio=round(statistics.median(ratios), 4) if ratios else None,
+               within_5_percent=sum(1 for q in ratios if abs(q - 1.0) <= 0.05))
+    if args.json:
+        print(strict_json(out))
+    else:
+        print(f"realtime at {1 / sc.control_dt:g} Hz over separate processes, {sc.controller}, payload 2, "
+              f"tau 0.05 s, yaw pi, {args.duration:g} s; lockstep at the effective thrust delay (p50)")
+        for i, r in enumerate(rows):
+            if not r["ok"]:
+                print(f"  run {i + 1}: failed: {r['error']}")
+                continue
+            print(f"  run {i + 1}: RMSE {r['rmse']:.4f} m, lockstep at {1e3 * r['effective_delay_s']:.0f} ms "
+                  f"{r['lockstep_rmse']:.4f} m, ratio {r['ratio']:.3f}; torque commands "
+                  f"{1e3 * r['torque_age_p99_s']:.0f} ms old at p99, {r['deadline_misses']} deadline misses")
+        print(f"within 5 % of lockstep: {out['within_5_percent']} of {len(rows)} runs "
+              f"(median ratio {out['median_ratio']})")
+    return 0 if rows and all(r["ok"] for r in rows) else 1
+
+
 def _check_free_port(port: int) -> None:
     """``--foxglove PORT``: a port in 1..65535 that nothing listens on, else ConfigError."""
     import socket
@@ -247,6 +308,8 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
     if args.foxglove:
         return _bench_live(args, sc, out)
+    if args.realtime:
+        return _bench_realtime(args, out)
     for label, compose in (("processes", False), ("composed", True)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
         try:

@@ -176,6 +176,8 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
         "initial_position": [float(v) for v in sc.initial_position], "initial_yaw": float(sc.initial_yaw),
         "divergence_bound": float(sc.divergence_bound), "seed": int(sc.seed),
         "disturbances": json.dumps(list(sc.disturbances)),
+        "jitter": float(sc.jitter), "tau_schedule": json.dumps([list(e) for e in sc.tau_schedule]),
+        "noise": json.dumps(dict(sc.noise)),
         "scenario_json": json.dumps(sc.to_dict()),
     }
     for k, v in sc.plant.items():

@@ -12,12 +12,12 @@ import math
 from typing import Optional, Sequence
 
 from fo_quad_control.params import NOMINAL, QuadParams
-from fo_quad_sim.model.delay import DelayLine
+from fo_quad_sim.model.delay import DelayLine, transport_lags
 from fo_quad_sim.model.disturbances import DisturbanceSet, make_disturbance
 from fo_quad_sim.model.dynamics import rk4_step
 from fo_quad_sim.model.scenario import Scenario
 
-__all__ = ["Plant", "RATE_BOUND", "dt_ns", "seeded_disturbances", "plant_params", "disturbance_set"]
+__all__ = ["Plant", "RATE_BOUND", "dt_ns", "seeded_disturbances", "plant_params", "disturbance_set", "plant_lags"]
 
 
 def dt_ns(dt: float) -> int:
@@ -51,6 +51,11 @@ def disturbance_set(sc: Scenario) -> DisturbanceSet:
                           + [make_disturbance(d) for d in seeded_disturbances(sc.disturbances, sc.seed)])
 
 
+def plant_lags(sc: Scenario):
+    """The per-step lag table of the scenario's delayed channels (None for a constant delay)."""
+    return transport_lags(int(round(sc.duration / sc.dt)) + 1, sc.dt, sc.tau, sc.tau_schedule, sc.jitter, sc.seed)
+
+
 class Plant:
     """Vehicle of a scenario: ``step(u)`` advances one plant step with command ``u``.
 
@@ -70,7 +75,10 @@ class Plant:
         self.params: QuadParams = plant_params(sc)
         self.dist = disturbance_set(sc)
         taus = [sc.tau if (i + 1) in sc.delay_channels else 0.0 for i in range(4)]
-        self.delay = DelayLine(taus, sc.dt, initial=(self.params.m * self.params.g, 0.0, 0.0, 0.0))
+        lags = plant_lags(sc)
+        self.delay = DelayLine(taus, sc.dt, initial=(self.params.m * self.params.g, 0.0, 0.0, 0.0),
+                               lags=None if lags is None else [lags if (i + 1) in sc.delay_channels else None
+                                                               for i in range(4)])
         self.dt = sc.dt
         self.dt_ns = dt_ns(sc.dt)
         self.reset()

@@ -20,11 +20,16 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import QuadParams
 from fo_quad_msgs.params import check_number, param, param_like, spec_of
 from fo_quad_msgs.yamlio import load_yaml
-from fo_quad_sim.model.delay import delay_steps
+from fo_quad_sim.model.delay import delay_steps, transport_lags
 from fo_quad_sim.model.disturbances import make_disturbance
 from fo_quad_sim.model.trajectories import TRAJECTORIES
 
-__all__ = ["Scenario", "ConfigError", "load_scenario", "scenario_from_mapping"]
+__all__ = ["Scenario", "ConfigError", "load_scenario", "scenario_from_mapping", "STATE_CHANNELS", "NOISE_STREAM"]
+
+#: The 12 states in order (positions and velocities, then each angle and its rate).
+STATE_CHANNELS = ("x", "vx", "y", "vy", "z", "vz", "phi", "dphi", "theta", "dtheta", "psi", "dpsi")
+#: Second word of the measurement-noise generator's seed (``SeedSequence([seed, NOISE_STREAM])``).
+NOISE_STREAM = 0x4E015E
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,18 @@ class Scenario:
         Transport delay [s] on the channels in ``delay_channels``; a multiple of ``dt``.
     delay_channels : tuple of int
         Inputs (1..4) the delay acts on; the paper's scenarios delay the thrust path (1).
+    tau_schedule : tuple of (t, tau) pairs
+        A delay that changes during the run: from time ``t`` on, commands travel ``tau``
+        (``tau`` before the first pair); times increasing, delays multiples of ``dt``.
+    jitter : float
+        Random extra delay [s] per command, uniform in whole plant steps of ``[0, jitter]``
+        (a multiple of ``dt``), seeded by ``seed``.  With a schedule or jitter the link keeps
+        the commands' order: see :mod:`fo_quad_sim.model.delay`.
+    noise : dict
+        Measurement noise: standard deviation per observed state channel (``x``, ``vx``,
+        ``y``, ``vy``, ``z``, ``vz``, ``phi``, ``dphi``, ``theta``, ``dtheta``, ``psi``,
+        ``dpsi``; m, m/s, rad, rad/s), added to the state the controllers observe at each
+        control step, seeded by ``seed``; empty (the default) is none.  Metrics use the true state.
     duration : float
         Simulated time [s].
     dt : float
@@ -84,6 +101,9 @@ class Scenario:
     payload: float = param(2.0, unit="m/s^2", doc="the paper's payload, the constant disturbance d3")
     tau: float = param(0.05, lo=0.0, unit="s", doc="transport delay on delay_channels, a multiple of dt")
     delay_channels: Tuple[int, ...] = param((1,), doc="inputs (1..4) the delay acts on")
+    tau_schedule: Tuple[Tuple[float, float], ...] = ()
+    jitter: float = param(0.0, lo=0.0, unit="s", doc="random extra delay per command, up to this, a multiple of dt")
+    noise: Dict[str, float] = field(default_factory=dict)
     duration: float = param(30.0, lo=0.0, lo_open=True, unit="s", doc="simulated time")
     dt: float = param(0.001, lo=0.0, hi=1.0, lo_open=True, unit="s", doc="plant (RK4) step")
     control_dt: float = param(defaults.CONTROL_DT, lo=0.0, lo_open=True, unit="s",
@@ -160,6 +180,31 @@ class Scenario:
         if not chans or any(isinstance(c, bool) or c not in (1, 2, 3, 4) for c in chans):
             raise ConfigError(f"scenario.delay_channels must list inputs among 1..4, got {self.delay_channels!r}")
         object.__setattr__(self, "delay_channels", chans)
+        self._multiple_of_dt(at, "jitter", dt)
+        at[0] = "tau_schedule"
+        if isinstance(self.tau_schedule, (str, bytes, Mapping)):
+            raise ConfigError(f"scenario.tau_schedule must be a list of [t, tau] pairs, got {self.tau_schedule!r}")
+        pairs = []
+        for i, entry in enumerate(self.tau_schedule):
+            if isinstance(entry, (str, bytes, Mapping)) or len(entry) != 2:
+                raise ConfigError(f"scenario.tau_schedule[{i}] must be a pair [t, tau], got {entry!r}")
+            pairs.append((check_number(f"scenario.tau_schedule[{i}]", entry[0]),
+                          check_number(f"scenario.tau_schedule[{i}]", entry[1])))
+        object.__setattr__(self, "tau_schedule", tuple(pairs))
+        try:
+            transport_lags(1, dt, self.tau, self.tau_schedule, self.jitter, 0)
+        except ValueError as exc:
+            raise ConfigError(f"scenario.{exc}") from None
+        at[0] = "noise"
+        if not isinstance(self.noise, Mapping):
+            raise ConfigError(f"scenario.noise must be a mapping of state channels to standard deviations, "
+                              f"got {self.noise!r}")
+        for key, value in self.noise.items():
+            if key not in STATE_CHANNELS:
+                raise ConfigError(f"scenario.noise has unknown channel {key!r}; allowed: {list(STATE_CHANNELS)}")
+            if check_number(f"scenario.noise.{key}", value) < 0:
+                raise ConfigError(f"scenario.noise.{key} must be a standard deviation >= 0, got {value!r}")
+        object.__setattr__(self, "noise", {k: float(v) for k, v in self.noise.items()})
         self._spec(at, "duration")
         if self.duration < cdt - 1e-12:
             raise ConfigError(f"scenario.duration must be at least one control period ({cdt:g} s), "
@@ -266,8 +311,14 @@ class Scenario:
         d = asdict(self)
         for k, v in d.items():
             if isinstance(v, tuple):
-                d[k] = list(v)
+                d[k] = [list(e) if isinstance(e, tuple) else e for e in v]
         return d
+
+    def noise_sigma(self) -> Optional[Tuple[float, ...]]:
+        """The 12 standard deviations of the measurement noise, state order; None without noise."""
+        if not any(self.noise.values()):
+            return None
+        return tuple(float(self.noise.get(name, 0.0)) for name in STATE_CHANNELS)
 
 
 #: Control steps a run may have: a run keeps its log in memory, about :data:`BYTES_PER_STEP`

@@ -2,7 +2,8 @@
 
 No ROS runtime is needed.  :func:`read_run` aligns the streams by stamp:
 
-* ``odom`` -> state rows (one per control step);
+* ``odom`` -> state rows (one per control step); a run with measurement noise also has
+  ``ground_truth/odom``, the true state, which the rows and metrics then use;
 * ``reference`` -> reference position and yaw at the same stamps;
 * ``cmd/thrust`` (force.z) and ``cmd/torque`` -> u1..u4 at the same stamps.
 
@@ -35,10 +36,10 @@ class RunData:
 
     path: str
     t: np.ndarray            # (n,) s
-    x: np.ndarray            # (n, 12)
+    x: np.ndarray            # (n, 12) true state (ground_truth/odom when recorded, else odom)
     ref: np.ndarray          # (n, 4) x, y, z, yaw
     u: np.ndarray            # (n, 4)
-    odom: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # (n, 13) raw odometry fields
+    odom: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))  # (n, 13) raw fields of odom (as seen)
     scenario: Dict[str, Any] = field(default_factory=dict)
     plant_status: Dict[str, Any] = field(default_factory=dict)
     counts: Dict[str, int] = field(default_factory=dict)
@@ -46,6 +47,8 @@ class RunData:
     warning: Optional[str] = None    # set when the bag was salvaged (not closed / truncated)
     #: the controller nodes' statuses by loop, then by swap count (the gains of each segment)
     loop_status: Dict[str, Dict[int, Dict[str, Any]]] = field(default_factory=dict)
+    #: (n, 13) raw fields of ground_truth/odom (runs with measurement noise), else (0, 13)
+    truth: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))
 
     def segments(self) -> list:
         """What ran, loop by loop: one segment per law and gains, from the diagnostics.
@@ -264,6 +267,7 @@ def read_run(path: str | Path) -> RunData:
     path = Path(path)
     msgs, deserialize, custom, warning = _messages(path)
     odom: Dict[int, Any] = {}
+    truth: Dict[int, Any] = {}   # ground_truth/odom: the true state of a run with measurement noise
     refs: Dict[int, Tuple[float, float, float, float]] = {}
     thrust: Dict[int, float] = {}
     torque: Dict[int, Tuple[float, float, float]] = {}
@@ -277,7 +281,7 @@ def read_run(path: str | Path) -> RunData:
             counts[topic] = counts.get(topic, 0) + 1
             if mt == "nav_msgs/msg/Odometry":
                 msg = deserialize(raw, mt)
-                odom[stamp_to_ns(msg.header.stamp)] = msg
+                (truth if topic.endswith("ground_truth/odom") else odom)[stamp_to_ns(msg.header.stamp)] = msg
             elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
                 msg = deserialize(raw, mt)
                 tf = msg.points[0].transforms[0]
@@ -326,14 +330,13 @@ def read_run(path: str | Path) -> RunData:
         why = (f"it has no {', '.join(missing)}" if missing
                else "the stamps of odom, reference, cmd/thrust and cmd/torque never coincide")
         raise BagError(f"{path}: no control step to analyse: {why} (a fo_quad run records all four)")
-    xs, raw_rows, prev = [], [], None
+    xs, raw_rows, true_rows, prev = [], [], [], None
     for ns in stamps:
-        m = odom[ns]
-        prev = odometry_to_state(m, prev)
+        prev = odometry_to_state(truth.get(ns, odom[ns]) if truth else odom[ns], prev)
         xs.append(prev)
-        p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-        raw_rows.append((p.x, p.y, p.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y, tw.linear.z,
-                         tw.angular.x, tw.angular.y, tw.angular.z))
+        raw_rows.append(_odometry_fields(odom[ns]))
+        if truth:
+            true_rows.append(_odometry_fields(truth.get(ns, odom[ns])))
     n = len(stamps)
     ref = np.array([refs[ns] for ns in stamps]).reshape(n, 4)
     u = np.array([(thrust[ns],) + torque[ns] for ns in stamps]).reshape(n, 4)
@@ -344,7 +347,15 @@ def read_run(path: str | Path) -> RunData:
         diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
     return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
                    np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
-                   counts, diag_arrays, warning, loop_status)
+                   counts, diag_arrays, warning, loop_status,
+                   np.array(true_rows).reshape(len(true_rows), 13))
+
+
+def _odometry_fields(m) -> Tuple[float, ...]:
+    """Position, orientation quaternion, linear and angular velocity of an Odometry (13 floats)."""
+    p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+    return (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y, tw.linear.z,
+            tw.angular.x, tw.angular.y, tw.angular.z)
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:

@@ -49,6 +49,7 @@ from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer
+from fo_quad_sim.model.noise import MeasurementNoise
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
@@ -62,7 +63,7 @@ PAUSE_S = 1.0
 RT_LAYOUT = ("cmd_age_thrust", "cmd_age_torque", "lateness", "t", "u1", "u2", "u3", "u4")
 
 #: Scenario fields the plant takes as parameters (same names, same meaning).
-PLANT_FIELDS = ("payload", "tau", "delay_channels", "duration", "dt", "control_dt",
+PLANT_FIELDS = ("payload", "tau", "delay_channels", "jitter", "duration", "dt", "control_dt",
                 "initial_position", "initial_yaw", "divergence_bound", "seed")
 
 
@@ -79,6 +80,10 @@ class PlantNode(FoQuadNode, Node):
         vals = {f: declare(self, f, getattr(d, f), spec=spec_of(Scenario, f))
                 for f in PLANT_FIELDS}
         dist = declare(self, "disturbances", "[]", "extra disturbances as a JSON/YAML list")
+        sched = declare(self, "tau_schedule", "[]", "delay that changes during the run: a JSON/YAML list of "
+                        "[t, tau] pairs (from t on, tau)")
+        noise = declare(self, "noise", "{}", "measurement noise on odom: JSON/YAML mapping of state channel "
+                        "(x, vx, ..., dpsi) to standard deviation; the true state goes to ground_truth/odom")
         mism = {k: declare(self, f"plant.{k}", getattr(NOMINAL, k), f"true plant {k} (model mismatch)")
                 for k in ("m", "Ix", "Iy", "Iz")}
         self.scenario_json = declare(self, "scenario_json", "", "full scenario (JSON) to record")
@@ -86,6 +91,8 @@ class PlantNode(FoQuadNode, Node):
                                      "publish the global /clock (default: only a plant in the root namespace)")
         try:
             vals["disturbances"] = tuple(yaml.safe_load(dist) or [])
+            vals["tau_schedule"] = tuple(tuple(e) if isinstance(e, list) else e for e in yaml.safe_load(sched) or [])
+            vals["noise"] = yaml.safe_load(noise) or {}
             vals["plant"] = {k: v for k, v in mism.items() if v != getattr(NOMINAL, k)}
             if self.mode not in ("lockstep", "realtime"):
                 raise ConfigError(f"plant.mode must be 'lockstep' or 'realtime', got {self.mode!r}")
@@ -107,6 +114,11 @@ class PlantNode(FoQuadNode, Node):
         self.watch_ready("odom", self.pub_odom)
         self.watch_ready("scenario", self.pub_scn)
         self.pub_rt = self.create_publisher(Float64MultiArray, "diagnostics/plant", profile("control"))
+        # With measurement noise, odom carries what the sensors report and this the true state.
+        self.pub_truth = self.create_publisher(Odometry, "ground_truth/odom", profile("control"))
+        self.noise = MeasurementNoise(self.sc) if self.sc.noise_sigma() is not None else None
+        if self.noise is not None:
+            self.watch_ready("ground_truth/odom", self.pub_truth)
         if self.mode == "realtime":
             self.watch_ready("diagnostics/plant", self.pub_rt)
         self.thrust: Dict[int, float] = {}
@@ -212,7 +224,11 @@ class PlantNode(FoQuadNode, Node):
         ns = self.plant.ns
         if self.pub_clock is not None:
             self.pub_clock.publish(self._pack_clock(ns))
-        self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
+        if self.noise is None:
+            self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
+        else:
+            self.pub_odom.publish(self._pack_odom(ns, self.noise.observe(self.plant.x)))
+            self.pub_truth.publish(self._pack_odom(ns, self.plant.x))
         self.last_publish = time.monotonic()
 
     def _on_thrust(self, msg):

@@ -1,14 +1,16 @@
 """Batched closed loop: many scenarios stepped together, one numpy array per signal.
 
 :func:`simulate_batch` runs scenarios that share the time grid, trajectory and
-inversion limits (they may differ in controller, gains, beta, payload, delay,
-initial position and yaw, plant parameters (mismatch) and disturbances) with the state of
-all runs in one ``(12, runs)`` array.
+inversion limits (they may differ in controller, gains, beta, payload, delay (constant,
+scheduled or jittered), measurement noise, initial position and yaw, plant parameters
+(mismatch) and disturbances) with the state of all runs in one ``(12, runs)`` array.
 Every step is the per-run loop of :mod:`fo_quad_sim.run.runner`, written on arrays:
 
 * the plant is :func:`~fo_quad_sim.model.dynamics.derivatives`, compiled, on each column with
   that run's own parameters and its d1..d6 (the same disturbance objects the plant sums);
-* the delay line is one ring buffer for every run and channel;
+* the delay line is one ring buffer for every run and channel, read at each run's lag (its
+  :func:`~fo_quad_sim.model.plant.plant_lags` table when the delay varies);
+* measurement noise is :class:`~fo_quad_sim.model.noise.NoiseBlocks`, each run's own stream;
 * the observation and the Eq. 15 inversion are the array forms in
   :mod:`fo_quad_sim.run.observation` and :mod:`fo_quad_control.ops.inversion`;
 * each controller group (runs of one law and one set of gains) steps its own laws on
@@ -38,7 +40,8 @@ from fo_quad_msgs.codec import observe_reference
 from fo_quad_sim.model.delay import delay_steps
 from fo_quad_sim.model.disturbances import DisturbanceTable
 from fo_quad_sim.model.dynamics import rk4_many
-from fo_quad_sim.model.plant import RATE_BOUND, disturbance_set, plant_params
+from fo_quad_sim.model.noise import NoiseBlocks
+from fo_quad_sim.model.plant import RATE_BOUND, disturbance_set, plant_lags, plant_params
 from fo_quad_sim.model.plant import dt_ns as to_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -129,7 +132,17 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     # Delay line: slot k % L holds the command of step k; channel i of run r reads k - N[i, r].
     N = np.array([[delay_steps(sc.tau if (i + 1) in sc.delay_channels else 0.0, dt) for sc in scs]
                   for i in range(4)])
-    L = int(N.max()) + 1
+    # A time-varying delay: per step and run, the lag of the delayed channels (plant_lags).
+    tables = [plant_lags(sc) for sc in scs]
+    lag_table = None
+    if any(tb is not None for tb in tables):
+        lag_table = np.empty((n, R), dtype=np.int64)
+        for r, tb in enumerate(tables):
+            lag_table[:, r] = tb[:n] if tb is not None else N[scs[r].delay_channels[0] - 1, r]
+        delayed = np.array([[(i + 1) in sc.delay_channels for sc in scs] for i in range(4)])
+        L = max(int(N.max()), int(lag_table.max())) + 1
+    else:
+        L = int(N.max()) + 1
     # Each run's vehicle (mismatch) and disturbances, as its Plant would have them.
     pars = [plant_params(sc) for sc in scs]
     P = {k: np.array([getattr(q, k) for q in pars], dtype=float) for k in ("m", "g", "Ix", "Iy", "Iz")}
@@ -157,13 +170,14 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     clips = np.zeros(R, dtype=int)
     final: List[Optional[np.ndarray]] = [None] * R
     obs, ref_yaw, ref = None, None, None
+    noise = NoiseBlocks(scs)
     report = max(1, n // 100)
     with np.errstate(all="ignore"):
         for k in range(n):
             t = (k * step_ns) / 1e9
             if k % every == 0:
                 ref = traj(t)
-                obs = observe_state_batch(x, obs)
+                obs = observe_state_batch(noise.observe(x) if noise else x, obs)
                 seen = observe_reference(ref, ref_yaw)
                 ref_yaw = seen.yaw
                 # Position loops of every group, one Eq. 15 inversion for all runs, attitude loops.
@@ -202,6 +216,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
             s_log[k] = SP
             slot = k % L
             buf[slot] = U
+            if lag_table is not None:
+                N = np.where(delayed, lag_table[k][None, :], 0)
             applied = buf[(k - N) % L, ci, ri]
             if dist.varies:
                 dist(t, D)

@@ -6,8 +6,8 @@ arrays.  Per plant step ``k`` (``t_k = k dt``):
 1. if ``k`` is a multiple of ``control_dt / dt``, the reference is sampled at
    ``t_k`` and the position then attitude controller compute u1..u4 from the
    state ``x_k`` (otherwise the last command is held);
-   The controllers see the state and the reference exactly as the node graph's
-   messages carry them (:mod:`fo_quad_msgs.codec`);
+   The controllers see the state (plus the scenario's measurement noise, if any) and the
+   reference exactly as the node graph's messages carry them (:mod:`fo_quad_msgs.codec`);
 2. the :class:`~fo_quad_sim.model.plant.Plant` delays the command and advances
    ``x_k -> x_{k+1}`` by RK4 with ``d(t_k)`` held over the step.
 
@@ -33,6 +33,7 @@ from fo_quad_control.contract import get_spec, make_controllers
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.codec import observe_reference, observe_state
+from fo_quad_sim.model.noise import MeasurementNoise
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -110,13 +111,14 @@ def simulate(sc: Scenario) -> SimLog:
     isfinite = math.isfinite
     m = n
     obs, ref_yaw = None, None
+    noise = MeasurementNoise(sc) if sc.noise_sigma() is not None else None
     for k in range(n):
         t = plant.t
         x = plant.x
         if k % every == 0:
             ref = traj(t)
             try:
-                obs = observe_state(x, obs)
+                obs = observe_state(x if noise is None else noise.observe(x), obs)
                 seen = observe_reference(ref, ref_yaw)
                 ref_yaw = seen.yaw
                 cmd = pos.step(t, obs, seen)

@@ -7,7 +7,15 @@ study is reproducible from its seed):
   ``1 +- mass`` / ``1 +- inertia`` (the controllers keep Table 1's nominal values);
 * payload ``d3`` uniform in ``payload``, delay ``tau`` uniform in ``tau`` (rounded to the
   plant step), on the thrust channel as in the paper's runs;
-* a seeded gust on each of d1, d2, d3 with an RMS uniform in ``[0, gust]``.
+* a seeded gust on each of d1, d2, d3 with an RMS uniform in ``[0, gust]``;
+* a jitter on that delay uniform in ``jitter`` (each command then travels ``tau`` plus up to
+  that, in whole plant steps: :func:`fo_quad_sim.model.delay.transport_lags`), and measurement
+  noise of standard deviation ``noise_scale * noise[channel]`` with ``noise_scale`` uniform in
+  ``[0, 1]`` (none while ``noise`` is empty); both seeded per sample.
+
+Sample ``i``'s first nine factors come from ``default_rng(seed)``, its jitter and noise scale
+from ``default_rng([seed, 1])``, row by row: a sample keeps its values in a larger study and
+when the jitter or noise options change.
 
 Every law runs on every sample (same vehicle, same gusts).  The runs are stepped together by
 the batched runner, in chunks that go to the local process pool or to Dask
@@ -30,10 +38,17 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.study.sweep import LAWS, START_YAW
 
 __all__ = ["MonteCarloConfig", "sample_factors", "scenario_of", "scenarios", "summarize", "worst_cases",
-           "run_montecarlo", "write_report", "FACTORS", "QUANTILES"]
+           "run_montecarlo", "write_report", "FACTORS", "QUANTILES", "MC_LAWS"]
+
+#: The laws a study may fly: the sweeps' labels and the literal law of the paper's Section 4
+#: (``variant: paper``), which the paper sweeps leave out because it diverges at once.
+MC_LAWS = dict(LAWS, rbf_adfobc_paper=("rbf_adfobc", {"variant": "paper"}))
 
 #: The sampled factors, in the order of the scatter plots.
-FACTORS = ("m_scale", "Ix_scale", "Iy_scale", "Iz_scale", "payload", "tau", "gust_x", "gust_y", "gust_z")
+FACTORS = ("m_scale", "Ix_scale", "Iy_scale", "Iz_scale", "payload", "tau", "gust_x", "gust_y", "gust_z",
+           "jitter", "noise_scale")
+#: The factors drawn by the first generator (the others by the second, see the module docstring).
+_FIRST = FACTORS[:9]
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
@@ -59,6 +74,8 @@ class MonteCarloConfig:
     payload: Tuple[float, float] = (0.0, 6.0)    # d3 [m/s^2]
     tau: Tuple[float, float] = (0.0, 0.15)       # delay on the thrust [s]
     gust: float = 0.5               # RMS of each of the d1..d3 gusts, uniform in [0, gust] [m/s^2]
+    jitter: Tuple[float, float] = (0.0, 0.02)    # extra delay per command, up to a value uniform in this [s]
+    noise: Dict[str, float] = field(default_factory=dict)   # largest sigma per state channel (scaled per sample)
     duration: float = 30.0
     dt: float = 1e-3
     worst: int = 3                  # worst cases kept per law
@@ -70,9 +87,9 @@ class MonteCarloConfig:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"montecarlo seed must be a whole number >= 0, got {self.seed!r}")
         laws = tuple(self.laws)
-        bad = [law for law in laws if law not in LAWS]
+        bad = [law for law in laws if law not in MC_LAWS]
         if not laws or bad or len(set(laws)) != len(laws):
-            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(LAWS)}, got {list(laws)!r}")
+            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(MC_LAWS)}, got {list(laws)!r}")
         object.__setattr__(self, "laws", laws)
         for name in ("mass", "inertia"):
             v = getattr(self, name)
@@ -80,6 +97,10 @@ class MonteCarloConfig:
                 raise ConfigError(f"montecarlo {name} must be a fraction in [0, 1), got {v!r}")
         object.__setattr__(self, "payload", _range("payload", self.payload))
         object.__setattr__(self, "tau", _range("tau", self.tau))
+        object.__setattr__(self, "jitter", _range("jitter", self.jitter))
+        if not isinstance(self.noise, Mapping):
+            raise ConfigError(f"montecarlo noise must map state channels to standard deviations, got {self.noise!r}")
+        Scenario(noise=dict(self.noise))   # the channels and values must make a valid scenario
         if isinstance(self.gust, bool) or not isinstance(self.gust, (int, float)) or not 0.0 <= self.gust < 1e3:
             raise ConfigError(f"montecarlo gust must be an RMS in [0, 1000) m/s^2, got {self.gust!r}")
         if isinstance(self.worst, bool) or not isinstance(self.worst, int) or self.worst < 0:
@@ -112,33 +133,39 @@ def sample_factors(cfg: MonteCarloConfig) -> List[Dict[str, float]]:
     depends on the seed and ``i`` only, never on the laws).
     """
     # One row of uniforms per sample, drawn in order: sample i is the same in a larger study.
-    u = np.random.default_rng(cfg.seed).random((cfg.samples, len(FACTORS)))
+    u = np.concatenate([np.random.default_rng(cfg.seed).random((cfg.samples, len(_FIRST))),
+                        np.random.default_rng([cfg.seed, 1]).random((cfg.samples, len(FACTORS) - len(_FIRST)))],
+                       axis=1)
     lo = {"m_scale": 1.0 - cfg.mass, "Ix_scale": 1.0 - cfg.inertia, "Iy_scale": 1.0 - cfg.inertia,
           "Iz_scale": 1.0 - cfg.inertia, "payload": cfg.payload[0], "tau": cfg.tau[0], "gust_x": 0.0,
-          "gust_y": 0.0, "gust_z": 0.0}
+          "gust_y": 0.0, "gust_z": 0.0, "jitter": cfg.jitter[0], "noise_scale": 0.0}
     hi = {"m_scale": 1.0 + cfg.mass, "Ix_scale": 1.0 + cfg.inertia, "Iy_scale": 1.0 + cfg.inertia,
           "Iz_scale": 1.0 + cfg.inertia, "payload": cfg.payload[1], "tau": cfg.tau[1], "gust_x": cfg.gust,
-          "gust_y": cfg.gust, "gust_z": cfg.gust}
+          "gust_y": cfg.gust, "gust_z": cfg.gust, "jitter": cfg.jitter[1], "noise_scale": 1.0 if cfg.noise else 0.0}
     out = []
     for row in u:
         f = {k: float(lo[k] + (hi[k] - lo[k]) * v) for k, v in zip(FACTORS, row)}
-        f["tau"] = round(round(f["tau"] / cfg.dt) * cfg.dt, 12)   # a whole number of plant steps
+        for k in ("tau", "jitter"):
+            f[k] = round(round(f[k] / cfg.dt) * cfg.dt, 12)   # a whole number of plant steps
         out.append(f)
     return out
 
 
 def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float]) -> Scenario:
     """The scenario of law ``law`` on sample ``i`` with factors ``f``."""
-    controller, gains = LAWS[law]
+    controller, gains = MC_LAWS[law]
     plant = {"m": NOMINAL.m * f["m_scale"], "Ix": NOMINAL.Ix * f["Ix_scale"], "Iy": NOMINAL.Iy * f["Iy_scale"],
              "Iz": NOMINAL.Iz * f["Iz_scale"]}
     gusts = tuple({"kind": "gust", "channel": ch, "rms": f[key], "seed": cfg.seed * 1_000_003 + 3 * i + ch}
                   for ch, key in ((1, "gust_x"), (2, "gust_y"), (3, "gust_z")) if f[key] > 0.0)
     extra = dict(cfg.extra)
+    noise = {ch: f["noise_scale"] * sigma for ch, sigma in cfg.noise.items()} if f["noise_scale"] > 0 else {}
     return Scenario(controller=controller, gains=dict(gains, **extra.pop("gains", {})), payload=f["payload"],
-                    tau=round(f["tau"], 12), plant=plant, disturbances=gusts, duration=cfg.duration, dt=cfg.dt,
+                    tau=round(f["tau"], 12), jitter=f["jitter"], noise=noise, plant=plant, disturbances=gusts,
+                    duration=cfg.duration, dt=cfg.dt,
                     control_dt=cfg.dt, window=extra.pop("window", (0.0, min(30.0, cfg.duration))),
-                    initial_yaw=extra.pop("initial_yaw", START_YAW.get(law, 0.0)), seed=cfg.seed, **extra)
+                    initial_yaw=extra.pop("initial_yaw", START_YAW.get(law, 0.0)),
+                    seed=extra.pop("seed", cfg.seed * 1_000_003 + i), **extra)
 
 
 def scenarios(cfg: MonteCarloConfig) -> List[Tuple[str, int, Scenario]]:
@@ -230,10 +257,14 @@ def _figures(cfg: MonteCarloConfig, rows: Sequence[Dict[str, Any]], out) -> List
     fig.savefig(out / "cdf_rmse.png", dpi=110)
     plt.close(fig)
 
-    fig, axes = plt.subplots(3, 3, figsize=(11, 9), sharey=True)
+    shown = [f for f in FACTORS if len({r[f] for r in rows}) > 1] or list(FACTORS[:1])   # the factors sampled
+    nrow = -(-len(shown) // 3)
+    fig, axes = plt.subplots(nrow, 3, figsize=(11, 3 * nrow), sharey=True, squeeze=False)
+    for ax in axes.flat[len(shown):]:
+        ax.set_visible(False)
     ok = [r["rmse"] for r in rows if r["stable"]]
     top = (max(ok) * 2.0) if ok else 1.0
-    for ax, factor in zip(axes.flat, FACTORS):
+    for ax, factor in zip(axes.flat, shown):
         for j, law in enumerate(cfg.laws):
             st = [r for r in rows if r["law"] == law and r["stable"]]
             un = [r for r in rows if r["law"] == law and not r["stable"]]
@@ -302,7 +333,11 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
     lines = [f"# Monte Carlo: {cfg.samples} samples, seed {cfg.seed}", "",
              f"Mass factor 1 ± {cfg.mass:g}, each inertia factor 1 ± {cfg.inertia:g}, payload "
              f"{cfg.payload[0]:g}–{cfg.payload[1]:g} m/s², τ {cfg.tau[0]:g}–{cfg.tau[1]:g} s on the thrust, "
-             f"gusts on d1–d3 of RMS 0–{cfg.gust:g} m/s²; {cfg.duration:g} s runs at {cfg.dt:g} s"
+             f"gusts on d1–d3 of RMS 0–{cfg.gust:g} m/s²"
+             + (f", jitter up to {cfg.jitter[0]:g}–{cfg.jitter[1]:g} s per command" if cfg.jitter[1] > 0 else "")
+             + (", measurement noise σ up to " + ", ".join(f"{k} {v:g}" for k, v in cfg.noise.items())
+                if cfg.noise else "")
+             + f"; {cfg.duration:g} s runs at {cfg.dt:g} s"
              + (f"; {wall_time:.1f} s wall" if wall_time is not None else "") + ".", "",
              "| law | stable | RMSE p50 [m] | p95 | max | u1 RMS p50 [N] | u2 RMS p50 [N m] |",
              "|---|---|---|---|---|---|---|"]

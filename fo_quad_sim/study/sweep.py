@@ -163,6 +163,17 @@ def _chunks(items: Sequence[Any], n: int) -> List[List[Any]]:
     return [list(items[i::n]) for i in range(n)]
 
 
+def _end_pool(ex) -> None:
+    """Stop a process pool at once: pending tasks cancelled, running workers terminated."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(5.0)
+
+
 def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=None):
     """Run ``tasks`` (pairs ``(fn, args)``); yield ``(index, result)`` as they end.
 
@@ -193,23 +204,29 @@ def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=Non
             q = mgr.Queue() if progress_steps else None
             stop = threading.Event()
             th = None
+            ex = ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=ctx)
             try:
-                with ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=ctx) as ex:
-                    futs = {ex.submit(fn, *full(i, fn, args, q)): i for i, (fn, args) in enumerate(tasks)}
-                    if q is not None:   # after the workers are forked
-                        def pump():
-                            while not stop.is_set():
-                                try:
-                                    tag, k, n = q.get(timeout=0.2)
-                                except _queue.Empty:
-                                    continue
-                                except (EOFError, OSError):
-                                    return
-                                progress_steps(tag, k, n)
-                        th = threading.Thread(target=pump, daemon=True)
-                        th.start()
-                    for f in as_completed(futs):
-                        yield futs[f], f.result()
+                futs = {ex.submit(fn, *full(i, fn, args, q)): i for i, (fn, args) in enumerate(tasks)}
+                if q is not None:   # after the workers are forked
+                    def pump():
+                        while not stop.is_set():
+                            try:
+                                tag, k, n = q.get(timeout=0.2)
+                            except _queue.Empty:
+                                continue
+                            except (EOFError, OSError):
+                                return
+                            progress_steps(tag, k, n)
+                    th = threading.Thread(target=pump, daemon=True)
+                    th.start()
+                for f in as_completed(futs):
+                    yield futs[f], f.result()
+                ex.shutdown(wait=True)
+            except BaseException:
+                # Ctrl-C, a failed task, a caller that stopped reading: a batch can run for
+                # minutes, so the workers are ended now rather than left to finish it.
+                _end_pool(ex)
+                raise
             finally:
                 stop.set()
                 if th is not None:

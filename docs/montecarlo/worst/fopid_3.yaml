@@ -1,4 +1,4 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: fopid/1 unstable (angular rate beyond 1000 rad/s at t=0.028 s)
+# fo-quad montecarlo seed 0: fopid/1 unstable (angular rate beyond 1000 rad/s at t=0.028 s)
 # replay: fo-quad sim --config fopid_3.yaml
 scenario:
   controller: fopid
@@ -7,6 +7,9 @@ scenario:
   tau: 0.109
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.016
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -44,4 +47,4 @@ scenario:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 1

@@ -1,12 +1,15 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: lqr/987 unstable (angular rate beyond 1000 rad/s at t=1.89 s)
+# fo-quad montecarlo seed 0: lqr/167 unstable (angular rate beyond 1000 rad/s at t=0.738 s)
 # replay: fo-quad sim --config lqr_1.yaml
 scenario:
   controller: lqr
   beta: 0.5
-  payload: 5.960394803965528
-  tau: 0.083
+  payload: 0.4215123549940001
+  tau: 0.048
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.008
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -24,24 +27,24 @@ scenario:
   disturbances:
   - kind: gust
     channel: 1
-    rms: 0.37433762391651243
-    seed: 2962
+    rms: 0.18958975247998655
+    seed: 502
   - kind: gust
     channel: 2
-    rms: 0.13370192675749804
-    seed: 2963
+    rms: 0.4497156912701666
+    seed: 503
   - kind: gust
     channel: 3
-    rms: 0.32493709279227173
-    seed: 2964
+    rms: 0.32316803956258905
+    seed: 504
   plant:
-    m: 0.614358830520344
-    Ix: 0.007149596068928698
-    Iy: 0.007203968544053591
-    Iz: 0.014032640262934042
+    m: 0.38766412572311787
+    Ix: 0.004446148920784309
+    Iy: 0.006501273987256403
+    Iz: 0.013143338332079658
   gains: {}
   window:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 167

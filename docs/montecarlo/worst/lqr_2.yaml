@@ -1,4 +1,4 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: lqr/844 unstable (position beyond 100.0 m at t=2.092 s)
+# fo-quad montecarlo seed 0: lqr/844 unstable (position beyond 100.0 m at t=1.889 s)
 # replay: fo-quad sim --config lqr_2.yaml
 scenario:
   controller: lqr
@@ -7,6 +7,9 @@ scenario:
   tau: 0.145
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.016
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -44,4 +47,4 @@ scenario:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 844

@@ -1,12 +1,15 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: lqr/668 unstable (position beyond 100.0 m at t=2.101 s)
+# fo-quad montecarlo seed 0: lqr/159 unstable (position beyond 100.0 m at t=1.917 s)
 # replay: fo-quad sim --config lqr_3.yaml
 scenario:
   controller: lqr
   beta: 0.5
-  payload: 0.4787870111491723
-  tau: 0.139
+  payload: 3.9364065376946806
+  tau: 0.145
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.02
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -24,24 +27,24 @@ scenario:
   disturbances:
   - kind: gust
     channel: 1
-    rms: 0.016102778627806957
-    seed: 2005
+    rms: 0.03208814524362236
+    seed: 478
   - kind: gust
     channel: 2
-    rms: 0.45296330097059206
-    seed: 2006
+    rms: 0.3799233835710923
+    seed: 479
   - kind: gust
     channel: 3
-    rms: 0.32472274132956397
-    seed: 2007
+    rms: 0.11433024602332093
+    seed: 480
   plant:
-    m: 0.3824522902965527
-    Ix: 0.00720989297011442
-    Iy: 0.005804541641172828
-    Iz: 0.01410460818795762
+    m: 0.38045245329276933
+    Ix: 0.006978753361424024
+    Iy: 0.004763180292747446
+    Iz: 0.008174369530892296
   gains: {}
   window:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 159

@@ -1,4 +1,4 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: rbf_adfobc/56 RMSE 0.684449 m
+# fo-quad montecarlo seed 0: rbf_adfobc/56 RMSE 0.701872 m
 # replay: fo-quad sim --config rbf_adfobc_1.yaml
 scenario:
   controller: rbf_adfobc
@@ -7,6 +7,9 @@ scenario:
   tau: 0.144
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.004
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -44,4 +47,4 @@ scenario:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 56

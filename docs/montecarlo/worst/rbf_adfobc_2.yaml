@@ -1,12 +1,15 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: rbf_adfobc/838 RMSE 0.645837 m
+# fo-quad montecarlo seed 0: rbf_adfobc/463 RMSE 0.662119 m
 # replay: fo-quad sim --config rbf_adfobc_2.yaml
 scenario:
   controller: rbf_adfobc
   beta: 0.5
-  payload: 5.0436393309192935
-  tau: 0.147
+  payload: 5.602976468017836
+  tau: 0.14
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.016
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -24,24 +27,24 @@ scenario:
   disturbances:
   - kind: gust
     channel: 1
-    rms: 0.4771840868792776
-    seed: 2515
+    rms: 0.13061543392884695
+    seed: 1390
   - kind: gust
     channel: 2
-    rms: 0.25275700518689836
-    seed: 2516
+    rms: 0.039990573064867696
+    seed: 1391
   - kind: gust
     channel: 3
-    rms: 0.35869049142469495
-    seed: 2517
+    rms: 0.4549534910010395
+    seed: 1392
   plant:
-    m: 0.39861278149190205
-    Ix: 0.005730870480760837
-    Iy: 0.007785999512852951
-    Iz: 0.012921434699892636
+    m: 0.4586050825583979
+    Ix: 0.004810352989480841
+    Iy: 0.00789486422542016
+    Iz: 0.012518535702164707
   gains: {}
   window:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 463

@@ -1,12 +1,15 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: rbf_adfobc_stable/834 unstable (angular rate beyond 1000 rad/s at t=0.545 s)
+# fo-quad montecarlo seed 0: rbf_adfobc_stable/73 unstable (position beyond 100.0 m at t=0.692 s)
 # replay: fo-quad sim --config rbf_adfobc_stable_1.yaml
 scenario:
   controller: rbf_adfobc
   beta: 0.5
-  payload: 5.955694425943655
-  tau: 0.061
+  payload: 0.42845158232089675
+  tau: 0.117
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.007
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -24,25 +27,25 @@ scenario:
   disturbances:
   - kind: gust
     channel: 1
-    rms: 0.048795076446594254
-    seed: 2503
+    rms: 0.23771247679386437
+    seed: 220
   - kind: gust
     channel: 2
-    rms: 0.22348240477450965
-    seed: 2504
+    rms: 0.06493676238656731
+    seed: 221
   - kind: gust
     channel: 3
-    rms: 0.48277199590657616
-    seed: 2505
+    rms: 0.18304015433532927
+    seed: 222
   plant:
-    m: 0.38767670800356047
-    Ix: 0.004976583791029967
-    Iy: 0.005271257111191346
-    Iz: 0.008480617045744316
+    m: 0.373986137539536
+    Ix: 0.005453559308832038
+    Iy: 0.005857103048171414
+    Iz: 0.014374242709790456
   gains:
     variant: stable
   window:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 73

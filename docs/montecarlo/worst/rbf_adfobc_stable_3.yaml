@@ -1,12 +1,15 @@
-# fo-quad montecarlo --config config/montecarlo.yaml --laws lqr,fopid,rbf_adfobc,rbf_adfobc_stable, seed 0: rbf_adfobc_stable/138 unstable (angular rate beyond 1000 rad/s at t=0.772 s)
+# fo-quad montecarlo seed 0: rbf_adfobc_stable/325 unstable (angular rate beyond 1000 rad/s at t=0.87 s)
 # replay: fo-quad sim --config rbf_adfobc_stable_3.yaml
 scenario:
   controller: rbf_adfobc
   beta: 0.5
-  payload: 0.2437334791254291
-  tau: 0.147
+  payload: 0.8304491181715772
+  tau: 0.144
   delay_channels:
   - 1
+  tau_schedule: []
+  jitter: 0.016
+  noise: {}
   duration: 30.0
   dt: 0.001
   control_dt: 0.001
@@ -24,25 +27,25 @@ scenario:
   disturbances:
   - kind: gust
     channel: 1
-    rms: 0.0375986442431826
-    seed: 415
+    rms: 0.3491851784948551
+    seed: 976
   - kind: gust
     channel: 2
-    rms: 0.012733044913603886
-    seed: 416
+    rms: 0.17724790326923617
+    seed: 977
   - kind: gust
     channel: 3
-    rms: 0.10765145900302803
-    seed: 417
+    rms: 0.48069394224724404
+    seed: 978
   plant:
-    m: 0.5804165936363501
-    Ix: 0.006345569193752014
-    Iy: 0.005917038967583064
-    Iz: 0.010214726707561787
+    m: 0.48317949355943773
+    Ix: 0.007276070866141751
+    Iy: 0.004573539169240377
+    Iz: 0.011403479272881127
   gains:
     variant: stable
   window:
   - 0.0
   - 30.0
   divergence_bound: 100.0
-  seed: 0
+  seed: 325
