@@ -239,6 +239,11 @@ def test_time_varying_delays_jitter_and_noise_batch_bit_for_bit():
     scs = [Scenario(controller=c, tau=tau, delay_channels=ch, tau_schedule=sch, jitter=j, noise=nz, seed=seed,
                     payload=2.0, duration=1.5, window=(0.0, 1.5))
            for c, tau, ch, sch, j, nz, seed in LINKS]
+    # and everything at once: mismatch, a gust, a schedule, jitter and noise on one run
+    scs.append(Scenario(controller="fopid", initial_yaw=math.pi, plant={"m": 0.6, "Iz": 1.3 * 1.1e-2}, seed=8,
+                        disturbances=({"kind": "gust", "channel": 2, "rms": 0.5},), tau=0.04,
+                        tau_schedule=((0.8, 0.06),), jitter=0.005, noise={"y": 0.01, "dpsi": 0.02},
+                        payload=2.0, duration=1.5, window=(0.0, 1.5)))
     batched = _batch_equals_each_run(scs)
     # Each option acts: against the same run with a constant delay and no noise.
     plain = simulate_batch([sc.with_(tau_schedule=(), jitter=0.0, noise={}) for sc in scs])
@@ -246,6 +251,7 @@ def test_time_varying_delays_jitter_and_noise_batch_bit_for_bit():
         assert not np.array_equal(b.x, p.x)
     assert np.array_equal(batched[0].x, plain[0].x)
     assert not np.array_equal(batched[4].x, batched[5].x)     # the seed draws the noise
+    assert batched[-1].stable
     # Noise reaches the observation, not the plant: the first rows (before any command the
     # noise changed could act) are the true state; the commands differ from the first step.
     assert np.array_equal(batched[4].x[0], plain[4].x[0]) and batched[4].u[0, 0] != plain[4].u[0, 0]
