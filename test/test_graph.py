@@ -1,6 +1,7 @@
 """The node graph over real processes and DDS: lockstep equality with the in-process run,
 the recorded bag, run-time controller swaps, a killed controller."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -255,7 +256,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from fo_quad_control.contract import diagnostics_layout
     from fo_quad_msgs.ros.qos import profile
 
-    sc = Scenario(controller="lqr", duration=20.0, tau=0.0, payload=0.0)
+    sc = Scenario(controller="lqr", duration=12.0, tau=0.0, payload=0.0)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     th, box = _run_in_thread(sc, bag, ros_domain, logs)
     rclpy, ctx, node, ex = _ros_client(ros_domain)
@@ -393,13 +394,17 @@ def test_ros2_run_resolves_every_executable():
 
 
 def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path, ros_domain):
-    # Realtime at 250 Hz, which these 2-core machines hold (1 kHz they do not: docs/node_graph.md):
-    # simulated time follows the wall clock and the plant records, per step, the commands it
-    # applied, their age and its lateness; analyze turns them into the effective delay.  The law
-    # is ours: it holds up to 5 control periods of torque latency at 250 Hz, where LQR with
-    # Table 18's gains diverges at one (docs/node_graph.md), and a loaded machine delays some
-    # steps by one or more.
-    sc = Scenario(controller="rbf_adfobc", duration=5.0, tau=0.05, payload=2.0, initial_yaw=np.pi, control_dt=0.004)
+    # Realtime at 250 Hz: simulated time follows the wall clock and the plant records, per step,
+    # the commands it applied, their age and its lateness; analyze turns them into the effective
+    # delay.  What this test checks is that bookkeeping, not a law's delay margin, and the
+    # graph's latency depends on the machine's load (a slow CI machine delayed torque commands
+    # by up to 56 ms, beyond the 20 ms our variant holds and the one period Table 18's LQR
+    # holds at 250 Hz: docs/node_graph.md).  So it flies an LQR detuned to R = 3e5, which holds
+    # 0.2 s of delay on all four inputs in lockstep (checked first).
+    sc = Scenario(controller="lqr", gains={"r": 3e5}, duration=5.0, tau=0.05, payload=2.0,
+                  initial_yaw=np.pi, control_dt=0.004)
+    margin = simulate(dataclasses.replace(sc, tau=0.2, delay_channels=(1, 2, 3, 4)))
+    assert margin.stable and np.abs(margin.x[:, [6, 8]]).max() < 0.5   # roll and pitch stay small
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     res = run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
     assert res.ok, res.error

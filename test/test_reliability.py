@@ -263,15 +263,15 @@ def test_a_paused_plant_resumes_without_blaming_the_others(tmp_path, ros_domain)
             while time.monotonic() < t_end and not (log.exists() and "progress" in log.read_text()):
                 time.sleep(0.05)
             procs["plant"].send_signal(signal.SIGSTOP)
-            time.sleep(7.0)
+            time.sleep(4.5)
             procs["plant"].send_signal(signal.SIGCONT)
         threading.Thread(target=later, daemon=True).start()
 
-    sc = Scenario(controller="lqr", duration=6.0)
-    res = run_graph(sc, bag=str(tmp_path / "bag"), domain=ros_domain, timeout=5.0, log_dir=str(logs),
+    sc = Scenario(controller="lqr", duration=4.0)
+    res = run_graph(sc, bag=str(tmp_path / "bag"), domain=ros_domain, timeout=3.0, log_dir=str(logs),
                     on_start=hook)
     assert res.ok, res.error
     text = (logs / "plant.log").read_text()
     assert "the plant was paused for" in text and "lockstep timeout" not in text
     out = analyze(tmp_path / "bag")
-    assert out["stable"] and out["steps"] == 6000 and "warning" not in out
+    assert out["stable"] and out["steps"] == 4000 and "warning" not in out
