@@ -256,7 +256,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from fo_quad_control.contract import diagnostics_layout
     from fo_quad_msgs.ros.qos import profile
 
-    sc = Scenario(controller="lqr", duration=12.0, tau=0.0, payload=0.0)
+    sc = Scenario(controller="lqr", duration=9.0, tau=0.0, payload=0.0)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     th, box = _run_in_thread(sc, bag, ros_domain, logs)
     rclpy, ctx, node, ex = _ros_client(ros_domain)
@@ -304,9 +304,9 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    # 3. fo-quad swap: both loops, a gain with it, one command
+    # 3. fo-quad swap: both loops, a gain with it (YAML 1.2 numbers: 5e0 is 5.0), one command
     exe = Path(sys.prefix) / "bin" / "fo-quad"
-    out = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5", "--json"], capture_output=True,
+    out = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5e0", "--json"], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     from test_json_outputs import strict_loads
@@ -470,21 +470,27 @@ def test_a_realtime_divergence_says_how_old_the_commands_were(tmp_path, ros_doma
 
 def test_bench_graph_realtime_compares_with_lockstep_at_the_measured_delay(ros_domain):
     # The realtime-vs-lockstep target is a benchmark (it depends on the machine's load): its
-    # lockstep side is simulate at the effective delay it reports, and the ratio is theirs.
+    # lockstep side is simulate at the effective delay it reports, and the ratio is theirs.  The
+    # law is the detuned LQR of the realtime test above (--set reaches the scenario's gains), so
+    # that a slow machine's latency does not end the run.
     exe = Path(sys.prefix) / "bin" / "fo-quad"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     out = subprocess.run([str(exe), "bench-graph", "--realtime", "1", "--duration", "1", "--controller",
-                          "rbf_adfobc", "--json"], capture_output=True, text=True, timeout=300, env=env)
+                          "lqr", "--set", "r=3e5", "--json"], capture_output=True, text=True, timeout=300, env=env)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
     (row,) = res["runs"]
-    assert row["ok"] and res["control_dt"] == 0.004
-    sc = Scenario(controller="rbf_adfobc", duration=1.0, payload=2.0, tau=row["effective_delay_s"],
+    assert row["ok"] and res["control_dt"] == 0.004 and res["gains"] == {"r": 3e5}
+    sc = Scenario(controller="lqr", gains={"r": 3e5}, duration=1.0, payload=2.0, tau=row["effective_delay_s"],
                   initial_yaw=np.pi, control_dt=0.004)
     assert row["effective_delay_s"] >= 0.05
     assert row["lockstep_rmse"] == simulate(sc).summary()["rmse"]
+    assert row["lockstep_rmse"] != simulate(sc.with_(gains={})).summary()["rmse"]   # the gains were used
     assert row["ratio"] == round(row["rmse"] / row["lockstep_rmse"], 4)
     assert res["within_5_percent"] == int(abs(row["ratio"] - 1) <= 0.05)
+    bad = subprocess.run([str(exe), "bench-graph", "--realtime", "1", "--controller", "lqr", "--set", "rr=5"],
+                         capture_output=True, text=True, timeout=120, env=env)
+    assert bad.returncode == 2 and "unknown LQRConfig key(s) ['rr']" in bad.stderr, bad.stderr
 
 
 def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):

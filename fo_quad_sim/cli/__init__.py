@@ -99,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--realtime", type=int, default=0, metavar="RUNS",
                        help="instead: RUNS realtime runs, each against lockstep at its effective delay "
                             "(RMSE ratio; target within 5 %%)")
+    bench.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE", dest="sets",
+                       help="gains of --controller for every run (the scenario's gains), e.g. r=3e5 "
+                            "'q=[1000, 20, 100]'")
     bench.add_argument("--control-dt", type=float, default=0.004,
                        help="control period of the --realtime runs [s] (default 0.004: 250 Hz)")
     bench.add_argument("--json", action="store_true")

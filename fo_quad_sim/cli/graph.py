@@ -87,6 +87,19 @@ def _bench_live(args, sc, out) -> int:
     return 0
 
 
+def _bench_gains(args) -> Dict[str, Any]:
+    """``bench-graph --set FIELD=VALUE ...``: the gains of ``--controller`` (the scenario checks them)."""
+    from fo_quad_msgs.yamlio import load_yaml
+
+    gains: Dict[str, Any] = {}
+    for item in getattr(args, "sets", None) or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key or "." in key:
+            raise ConfigError(f"--set takes FIELD=VALUE, a field of {args.controller}'s config, got {item!r}")
+        gains[key] = load_yaml(text, f"--set {item!r}")
+    return gains
+
+
 def _bench_realtime(args, out) -> int:
     """``bench-graph --realtime RUNS``: realtime runs against lockstep at their effective delay.
 
@@ -106,7 +119,7 @@ def _bench_realtime(args, out) -> int:
     from fo_quad_sim.run.runner import simulate
 
     sc = Scenario(controller=args.controller, duration=args.duration, payload=2.0, tau=0.05,
-                  initial_yaw=float(np.pi), control_dt=args.control_dt)
+                  initial_yaw=float(np.pi), control_dt=args.control_dt, gains=_bench_gains(args))
     rows = []
     with Bar(args.realtime, "realtime runs", unit="run", enabled=wanted(args)) as bar:
         for i in range(args.realtime):
@@ -128,13 +141,14 @@ def _bench_realtime(args, out) -> int:
                 shutil.rmtree(tmp, ignore_errors=True)
             bar.to(i + 1)
     ratios = [r["ratio"] for r in rows if r.get("ratio")]
-    out.update(mode="realtime", control_dt=sc.control_dt, controller=sc.controller, runs=rows,
+    out.update(mode="realtime", control_dt=sc.control_dt, controller=sc.controller, gains=dict(sc.gains), runs=rows,
                median_ratio=round(statistics.median(ratios), 4) if ratios else None,
                within_5_percent=sum(1 for q in ratios if abs(q - 1.0) <= 0.05))
     if args.json:
         print(strict_json(out))
     else:
-        print(f"realtime at {1 / sc.control_dt:g} Hz over separate processes, {sc.controller}, payload 2, "
+        with_gains = "".join(f" {k}={v}" for k, v in sc.gains.items())
+        print(f"realtime at {1 / sc.control_dt:g} Hz over separate processes, {sc.controller}{with_gains}, payload 2, "
               f"tau 0.05 s, yaw pi, {args.duration:g} s; lockstep at the effective thrust delay (p50)")
         for i, r in enumerate(rows):
             if not r["ok"]:
@@ -249,7 +263,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
     # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
     # follows the reference (a soak is about the plumbing, not about a 100 m box).
-    sc = Scenario(controller=args.controller, duration=args.duration,
+    sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
                   divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     tmp = tempfile.mkdtemp(prefix="fo_quad_soak_")
     samples: Dict[str, list] = {}
@@ -303,7 +317,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
 
     # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
     # follows the reference (a soak is about the plumbing, not about a 100 m box).
-    sc = Scenario(controller=args.controller, duration=args.duration,
+    sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
                   divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
     if args.foxglove:

@@ -97,10 +97,9 @@ def _as_declared(key: str, value):
 
 def cmd_swap(args: argparse.Namespace) -> int:
     """``fo-quad swap``: both loops of a running graph to another law at one step."""
-    import yaml
-
     from fo_quad_control.contract import available
     from fo_quad_msgs.errors import ConfigError
+    from fo_quad_msgs.yamlio import load_yaml
 
     if args.law not in available():
         raise ConfigError(f"LAW must be one of {available()}, got {args.law!r}")
@@ -109,7 +108,7 @@ def cmd_swap(args: argparse.Namespace) -> int:
         key, sep, text = item.partition("=")
         if not sep or "." not in key or key.split(".", 1)[0] not in available():
             raise ConfigError(f"--set takes LAW.FIELD=VALUE with LAW one of {available()}, got {item!r}")
-        gains[key] = _as_declared(key, yaml.safe_load(text))
+        gains[key] = _as_declared(key, load_yaml(text, f"--set {item!r}"))
     from fo_quad_sim.ros.swap import swap_both
 
     res = swap_both(args.law, gains, at=args.at, lead=args.lead, namespace=args.namespace,
