@@ -21,3 +21,14 @@ def kill_when_running(name, logs, sig=signal.SIGKILL, poll=0.05):
         hook.pids = {n: p.pid for n, p in procs.items()}
         threading.Thread(target=later, daemon=True).start()
     return hook
+
+
+def hung_report(res):
+    """For an assertion message: the nodes ``run_graph`` had to kill, and the end of their logs
+    (where the stacks of their threads are)."""
+    out = [f"hung: {res.hung}"]
+    for name in res.hung:
+        log = Path(res.log_dir) / f"{name}.log"
+        lines = log.read_text(errors="replace").splitlines() if log.exists() else ["(no log)"]
+        out.append(f"--- {name}\n" + "\n".join(lines[-60:]))
+    return "\n".join(out)

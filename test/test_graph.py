@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from graph_helpers import kill_when_running
+from graph_helpers import hung_report, kill_when_running
 
 from fo_quad_msgs.codec import encode_state
 from fo_quad_sim.launch.bringup import run_graph
@@ -57,9 +57,9 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
     before = set(Path(tempfile.gettempdir()).glob("fo_quad_*"))
     res = run_graph(sc, bag=str(bag), domain=ros_domain)
     assert res.ok, res.error
-    assert set(Path(tempfile.gettempdir()).glob("fo_quad_*")) - before == set()   # nothing left behind
     assert res.codes == {n: 0 for n in ("recorder", "reference", "position_controller",
-                                        "attitude_controller", "plant")}
+                                        "attitude_controller", "plant")}, hung_report(res)
+    assert set(Path(tempfile.gettempdir()).glob("fo_quad_*")) - before == set()   # nothing left behind
     run = _assert_matches_in_process(bag, sc)
     steps = 2000
     for topic in STREAMS:

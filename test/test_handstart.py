@@ -115,6 +115,41 @@ def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
     assert "the plant (/status/plant: nothing heard)" in text
 
 
+def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain):
+    # What the bringup sends a node that does not exit before it kills it: the node's threads'
+    # stacks go to its log (from a handler that needs no interpreter lock), and it runs on.
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from fo_quad_msgs.ros.qos import profile
+
+    log = tmp_path / "reference.log"
+    p = subprocess.Popen([str(LIB / "reference"), "--ros-args", "-p", "startup_timeout:=4.0"],
+                         stdout=open(log, "w"), stderr=subprocess.STDOUT)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    try:
+        node = rclpy.create_node("fo_quad_test_client", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        heard = []
+        node.create_subscription(String, "status/reference", heard.append, profile("latched"))
+        t_end = time.monotonic() + 60
+        while not heard and time.monotonic() < t_end:   # its status is out: it is spinning
+            ex.spin_once(timeout_sec=0.1)
+        assert heard
+        p.send_signal(signal.SIGUSR1)
+        assert p.wait(timeout=60) == 1          # it went on, to its own startup timeout
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        _stop_all({"reference": p})
+    text = log.read_text()
+    assert "Current thread" in text and " in spin\n" in text and " in watch\n" in text, text
+    assert "startup timeout after 4 s" in text
+
+
 @pytest.mark.parametrize("order", [
     NODES,
     ("position_controller", "attitude_controller", "recorder", "reference", "plant"),

@@ -5,6 +5,7 @@ Imports rclpy; the core never imports this module.
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import signal
@@ -150,6 +151,12 @@ PLANT_LOST_S = 5.0
 FLUSH_AT_STOP = 1.0
 #: Seconds the teardown (close, destroy, shutdown) may take before the process exits anyway.
 TEARDOWN_S = 10.0
+#: Seconds after which the teardown's last guard, one that needs no Python lock, ends the
+#: process (exit 1) with every thread's stack in the log.
+TEARDOWN_HARD_S = TEARDOWN_S + 2.0
+#: The signal on which a node writes every thread's stack to its log and carries on (the
+#: bringup sends it to a node that does not exit before it kills it).
+DUMP_SIGNAL = signal.SIGUSR1
 
 
 def take_stop_signals() -> None:
@@ -164,6 +171,11 @@ def take_stop_signals() -> None:
     or a node still running :data:`STOP_GRACE_S` after the first signal, ends the process at
     once, with the nodes' own exit code where they finished.
     """
+    # A thread that blocks inside a C call while holding the interpreter lock (a DDS lock taken
+    # the other way round by a middleware thread: rclpy #1722 describes one) stops every Python
+    # thread, this watcher and the teardown guard below included; faulthandler's handler runs
+    # without that lock, so a hung node can still say where it hangs.
+    faulthandler.register(DUMP_SIGNAL, all_threads=True)
     r, w = os.pipe()
     os.set_blocking(w, False)
     for sig in STOP_SIGNALS:
@@ -453,6 +465,8 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         # teardown that hangs (seen once under load: a plant alive 150 s after "done") must not
         # keep the process, and every wait on it, alive.
         # (The guard starts after close(): a recorder compressing a long bag takes its time.)
+        # The Python timer keeps the node's exit code; faulthandler's needs no interpreter lock,
+        # in case the hang holds it, and writes every thread's stack to the log as it exits.
         guard = threading.Timer(TEARDOWN_S, lambda: os._exit(code))
         guard.daemon = True
         try:
@@ -460,9 +474,11 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
                 node.close()
         finally:
             guard.start()
+            faulthandler.dump_traceback_later(TEARDOWN_HARD_S, exit=True)
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
+            faulthandler.cancel_dump_traceback_later()
             guard.cancel()
     return code
 

@@ -223,6 +223,8 @@ class GraphResult:
     wall_time: float = 0.0
     log_dir: Optional[str] = None
     stopped: List[str] = field(default_factory=list)
+    #: Nodes that did not exit when asked and were killed (their logs, kept, hold their stacks).
+    hung: List[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -306,6 +308,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
     result = GraphResult(bag=bag)
     interrupted = False
     stopped: set = set()
+    hung: List[str] = []
     try:
         for name in START_ORDER:
             if name not in params:
@@ -364,14 +367,20 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
                 stopped.add(name)
-        for p in procs.values():
+        for name, p in procs.items():
             try:
                 p.wait(timeout=10.0)
             except subprocess.TimeoutExpired:
+                # Hung (in a C call, since its stop path did not run): SIGUSR1 first, on which
+                # every node writes its threads' stacks to its log (fo_quad_msgs.ros.node.DUMP_SIGNAL).
+                p.send_signal(signal.SIGUSR1)
+                time.sleep(0.5)
                 p.kill()
                 p.wait()
+                hung.append(name)
         result.codes = {n: p.returncode for n, p in procs.items()}
         result.stopped = sorted(stopped)
+        result.hung = hung
         result.wall_time = time.monotonic() - t0
         if any(c is not None and c < 0 for c in result.codes.values()):
             clean_stale_shm()  # a killed node leaves its Fast DDS segments behind
@@ -393,11 +402,14 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
     if not log_dir:
         # The parameter file (and, without log_dir, the node logs) live in a temporary folder:
         # removed after a clean run, kept after a failed one so its logs can be read.
-        if not result.error:
+        if not result.error and not result.hung:
             shutil.rmtree(tmp, ignore_errors=True)
             result.log_dir = None
     else:
         shutil.rmtree(tmp, ignore_errors=True)
+    for name in result.hung:
+        print(f"fo-quad: {name} did not exit when asked and was killed; the stacks of its threads are at "
+              f"the end of {Path(result.log_dir or logs) / (name + '.log')}", file=sys.stderr)
     return result
 
 
