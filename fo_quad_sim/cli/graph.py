@@ -263,7 +263,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
     # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
     # follows the reference (a soak is about the plumbing, not about a 100 m box).
-    sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
+    sc = Scenario(controller=args.controller, duration=args.duration,
                   divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     tmp = tempfile.mkdtemp(prefix="fo_quad_soak_")
     samples: Dict[str, list] = {}
