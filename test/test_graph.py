@@ -364,7 +364,12 @@ def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
     assert "lockstep timeout: no message on /cmd/torque" in plant_log
     run = read_run(bag)   # the bag up to the failure is complete and readable
     assert run.plant_status["state"] == "error" and "/cmd/torque" in run.plant_status["error"]
-    assert len(run.t) > 100
+    steps = run.plant_status["steps"]
+    assert steps >= 100                     # killed after the plant's first progress line
+    assert run.counts["/odom"] == steps + 1   # every state the plant published is in the bag
+    # every step whose commands the recorder heard; the dying node's last torque may have
+    # reached the plant only
+    assert steps - 1 <= len(run.t) <= steps
     assert analyze(bag)["stable"] is False
 
 
