@@ -3,9 +3,11 @@
   fo_quad's Fast DDS profile: all DDS traffic stays on this machine.
   * the only network transport is UDPv4 bound to the loopback interface (127.0.0.1);
   * shared memory (machine-local by nature) carries data between local processes;
-  * discovery is unicast to 127.0.0.1: no multicast locator is created.
-  Used by `fo-quad run` and the tests via FASTDDS_DEFAULT_PROFILES_FILE, together with
-  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
+  * discovery is unicast to 127.0.0.1: no multicast locator is created;
+  * writers send a heartbeat every 50 ms (Fast DDS's default is 3 s), so a node waiting at
+    the end of a run for its last messages to be acknowledged is not kept waiting seconds.
+  Used by `fo-quad run`, the tests and every node started by hand (unless a profile is named
+  already) via FASTRTPS_DEFAULT_PROFILES_FILE, together with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 -->
 <dds>
   <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -22,6 +24,11 @@
         <type>SHM</type>
       </transport_descriptor>
     </transport_descriptors>
+    <data_writer profile_name="fo_quad_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
     <participant profile_name="fo_quad_loopback" is_default_profile="true">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -86,13 +86,13 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
     assert out["cause"].startswith(cause)
     assert out["rmse"] is not None
     expected = read_run(tmp_path / "bag").plant_status["steps"]
-    # The step the plant stopped at may be in the bag whole (its commands were computed) though
-    # the plant never applied them.
-    assert 100 < out["steps"] <= expected + 1
-    if out["steps"] < expected:   # steps the plant ran after the bag's last complete one, counted
-        assert f": {expected - out['steps']} of {expected} control steps are missing" in out["warning"]
-    else:
-        assert "warning" not in out
+    # Every node stays until the recorder has taken its last message (what a leaving writer
+    # left unread would be lost), so the bag holds every step the plant ran; the step it stopped
+    # at may be in the bag whole too (its commands were computed) though the plant never applied them.
+    assert expected > 100
+    assert expected <= out["steps"] <= expected + 1
+    assert "warning" not in out
+    assert "short of" not in logs["recorder"].read_text()
 
 
 def test_node_help_prints_usage_and_starts_nothing():
@@ -285,3 +285,23 @@ def test_a_killed_plant_ends_the_hand_started_graph_and_the_bag_is_closed(tmp_pa
     out = analyze(tmp_path / "bag")
     assert out["steps"] > 100 and out["interrupted"] is True and out["rmse"] is not None
     assert out["cause"].startswith("interrupted at t = ") and "without a final status" in out["cause"]
+
+
+def test_a_hand_started_node_takes_the_shipped_profile_unless_one_is_named(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    code = ("import os; from fo_quad_msgs.ros.node import prepare_environment; prepare_environment(); "
+            "print(os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE'), os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE'))")
+    base = {k: v for k, v in os.environ.items() if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE",
+                                                              "FASTDDS_DEFAULT_PROFILES_FILE")}
+    out = subprocess.run([sys.executable, "-c", code], env=base, cwd=tmp_path, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == out[1] == str(Path(sys.prefix) / "share" / "fo_quad" / "config" / "fastdds_loopback.xml")
+    # its writers ask for acknowledgements every 50 ms (Fast DDS's default is every 3 s)
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    hb = ET.parse(out[0]).getroot().find(".//f:data_writer[@is_default_profile='true']/f:times/f:heartbeatPeriod", ns)
+    assert (int(hb.find("f:sec", ns).text), int(hb.find("f:nanosec", ns).text)) == (0, 50_000_000)
+    mine = tmp_path / "mine.xml"
+    out = subprocess.run([sys.executable, "-c", code], env=dict(base, FASTRTPS_DEFAULT_PROFILES_FILE=str(mine)),
+                         cwd=tmp_path, capture_output=True, text=True, check=True).stdout.split()
+    assert out == [str(mine), "None"]   # a profile the user named is theirs: nothing is added

@@ -9,7 +9,6 @@ Parameters: ``controller``, every law's gains as ``<law>.<field>``, ``beta``,
 
 from __future__ import annotations
 
-import sys
 from typing import List, Optional
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -26,7 +25,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_s, odometry_to_state
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import declare, run_node
+from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import stamped_packer
 
@@ -90,4 +89,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

@@ -10,7 +10,6 @@ every law's gains as ``<law>.<field>``, ``yaw_source``, ``max_tilt``, ``u1_min``
 
 from __future__ import annotations
 
-import sys
 from typing import List, Optional
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -29,7 +28,7 @@ from fo_quad_msgs.convert import ns_to_s, odometry_to_state, reference_from_msg
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import declare, run_node
+from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import stamped_packer
 
@@ -117,4 +116,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

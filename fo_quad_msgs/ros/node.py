@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from rclpy.utilities import get_default_context
 from std_msgs.msg import String
 
 from fo_quad_msgs.contract import BY_NAME, NODES, expected_subscribers
@@ -33,12 +34,59 @@ from fo_quad_msgs.jsonio import strict_json
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.qos import profile
 
-__all__ = ["prepare_environment", "FoQuadNode", "run_node", "declare_dataclass", "param_value",
-           "make_executor"]
+__all__ = ["prepare_environment", "shipped_profile", "exit_process", "FoQuadNode", "run_node",
+           "declare_dataclass", "param_value", "make_executor"]
+
+#: Environment variables naming a Fast DDS XML profile (Jazzy's Fast DDS 2.x reads the first).
+PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def shipped_profile() -> Optional[str]:
+    """Path of the shipped Fast DDS loopback profile (installed share, else the source tree)."""
+    from pathlib import Path
+
+    name = Path("config") / "fastdds_loopback.xml"
+    candidates = [Path(sys.prefix) / "share" / "fo_quad" / name,
+                  Path(__file__).resolve().parents[2] / name]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.insert(0, Path(get_package_share_directory("fo_quad")) / name)
+    except Exception:
+        pass
+    for c in candidates:
+        if c.is_file():
+            return str(c)
+    return None
+
 
 def prepare_environment() -> None:
-    """Keep DDS on loopback unless the user said otherwise (call before ``rclpy.init``)."""
+    """Keep DDS on loopback unless the user said otherwise (call before ``rclpy.init``).
+
+    A node started by hand (``ros2 run``) also takes the shipped Fast DDS profile, as the
+    bringup's nodes do, unless a profile is named already: loopback transports only, and
+    writers that ask for acknowledgements every 50 ms, so a node that flushes its last
+    messages at the end of a run waits for its subscribers' acknowledgements, not for
+    Fast DDS's 3 s default heartbeat.
+    """
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not any(os.environ.get(v) for v in PROFILE_VARS):
+        prof = shipped_profile()
+        if prof is not None:
+            for v in PROFILE_VARS:
+                os.environ[v] = prof
+
+
+def exit_process(code: int) -> None:
+    """End a node's process with ``code`` once ``run_node`` returned (its bag closed, its DDS
+    participant gone): stdio is flushed and Python's finalization, which takes 0.3-1 s on a
+    busy machine and does nothing a node needs, is skipped.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # pragma: no cover - a closed pipe
+            pass
+    os._exit(code)
 
 
 def make_executor(kind: Optional[str] = None, context=None):
@@ -146,9 +194,11 @@ FLUSH_AT_END = 15.0
 #: Seconds without a plant on the graph, mid-run and with no final status heard, after which
 #: a node gives up (the plant was killed, or its last word was lost).
 PLANT_LOST_S = 5.0
+#: Seconds between two checks of a finishing node's acknowledgements.
+FLUSH_POLL_S = 0.005
 #: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
 #: whole graph is to be gone within 2 s of a Ctrl-C.
-FLUSH_AT_STOP = 1.0
+FLUSH_AT_STOP = 1.8
 #: Seconds the teardown (close, destroy, shutdown) may take before the process exits anyway.
 TEARDOWN_S = 10.0
 #: Seconds after which the teardown's last guard, one that needs no Python lock, ends the
@@ -210,6 +260,7 @@ class FoQuadNode:
     """
 
     exit_code: int = 0
+    finishing: bool = False
     finished: bool = False
 
     def setup_common(self, node_name: str, graph_nodes: Sequence[str]) -> None:
@@ -227,6 +278,7 @@ class FoQuadNode:
         self._plant_state: Optional[str] = None
         self._plant_seen_at = time.monotonic()
         self._plant_check_at = 0.0
+        self._peer_status: Dict[str, Dict[str, Any]] = {}
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
             self._startup_timeout = declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
             self.create_subscription(String, "status/plant", self._note_plant_state, profile("latched"))
@@ -275,7 +327,7 @@ class FoQuadNode:
             self.finish(0, flush=True, within=FLUSH_AT_END)
 
     def _check_stop(self) -> None:
-        if self.finished:
+        if self.finishing:
             return
         sig = _STOP["sig"]
         if sig is not None:
@@ -283,7 +335,7 @@ class FoQuadNode:
             return
         if self.run_started() and self._plant_state not in FINAL_STATES and hasattr(self, "_startup_timeout"):
             self._watch_plant()
-            if self.finished:
+            if self.finishing:
                 return
         if (self._plant_state is None or self._plant_state == "waiting") and hasattr(self, "_startup_timeout") \
                 and time.monotonic() - self._t_setup > self._startup_timeout:
@@ -373,6 +425,7 @@ class FoQuadNode:
                 for n in [name] + [g for g in st.get("graph", ()) if g in NODES]:
                     if n not in self._graph_nodes and n != self._status["node"]:
                         self.join_graph(n)
+            self._peer_status[name] = st
             self.on_peer_status(name, st)
         return cb
 
@@ -407,25 +460,53 @@ class FoQuadNode:
         self._status_pub.publish(msg)
 
     def finish(self, code: int = 0, *, flush: bool = False, within: float = 2.0) -> None:
-        """Mark the node done; ``run_node`` returns ``code``.
+        """End the node: ``run_node`` returns ``code``; the first call decides, later ones are ignored.
 
-        ``flush`` waits (up to ``within`` seconds in all) until every subscriber
-        acknowledged what each of the node's publishers sent last, so neither a final
+        ``flush`` first waits (up to ``within`` seconds in all) until every subscriber
+        acknowledged what each of the node's publishers sent, so neither a final
         ``done``/``error`` nor the last steps' commands or diagnostics are lost when the
-        process exits (a recorder on a loaded machine can be seconds behind).
+        process exits (a recorder on a loaded machine can be seconds behind).  The node keeps
+        spinning meanwhile: a reader only acknowledges what its node takes, so nodes that all
+        waited blocked would wait on one another.  ``finishing`` is true from the first call,
+        ``finished`` once the wait is over.
         """
-        if flush:
-            end = time.monotonic() + within
-            # the status first: it is what the others act on (a final state, "stopped")
-            pubs = [self._status_pub] + [p for p in getattr(self, "publishers", ()) if p is not self._status_pub]
-            for pub in pubs:
-                left = end - time.monotonic()
-                if left <= 0:
-                    break
-                try:
-                    pub.wait_for_all_acked(Duration(seconds=left))
-                except Exception:  # pragma: no cover - best effort
-                    pass
+        if self.finishing:
+            return
+        self.finishing = True
+        pubs = getattr(self, "publishers", ()) if flush else ()
+        if not flush or not pubs:
+            self._finished(code)
+            return
+        self._flush = (time.monotonic() + within, code, list(pubs))
+        self._flush_timer = self.wall_timer(FLUSH_POLL_S, self._poll_flush)
+        self._poll_flush()
+
+    def _poll_flush(self) -> None:
+        if self.finished:
+            return
+        end, code, pubs = self._flush
+        try:
+            pubs[:] = [p for p in pubs if not p.wait_for_all_acked(Duration(seconds=0))]
+        except Exception:  # pragma: no cover - best effort (a publisher destroyed meanwhile)
+            pubs.clear()
+        if (not pubs and not self._recorder_still_reading()) or time.monotonic() >= end:
+            self._flush_timer.cancel()
+            self._finished(code)
+
+    def _recorder_still_reading(self) -> bool:
+        """Whether the graph's recorder is there and has not yet taken its last message.
+
+        An acknowledged message can still wait, unread, in the recorder's queue, and Fast DDS
+        drops the unread messages of a writer that leaves; so a finishing node stays until the
+        recorder says it has done recording (or leaves, or ``within`` runs out).
+        """
+        if self._status["node"] == "recorder" or "recorder" not in self._graph_nodes:
+            return False
+        if self._peer_status.get("recorder", {}).get("done_recording"):
+            return False
+        return self.count_publishers(self.resolve_topic_name("status/recorder")) > 0
+
+    def _finished(self, code: int) -> None:
         self.exit_code = code
         self.finished = True
         fut = getattr(self, "done_future", None)
@@ -478,6 +559,8 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
+            # the DDS participant goes now (its shared-memory files with it), not at exit
+            get_default_context().destroy()
             faulthandler.cancel_dump_traceback_later()
             guard.cancel()
     return code

@@ -88,16 +88,11 @@ def clean_stale_shm(shm_dir: str = "/dev/shm") -> int:
 
 def profile_path() -> str:
     """Path of the shipped Fast DDS loopback profile (installed share, else the source tree)."""
-    candidates = [Path(sys.prefix) / "share" / "fo_quad" / "config" / "fastdds_loopback.xml",
-                  Path(__file__).resolve().parent.parent / "config" / "fastdds_loopback.xml"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.insert(0, Path(get_package_share_directory("fo_quad")) / "config" / "fastdds_loopback.xml")
-    except Exception:
-        pass
-    for c in candidates:
-        if c.is_file():
-            return str(c)
+    from fo_quad_msgs.ros.node import shipped_profile
+
+    prof = shipped_profile()
+    if prof is not None:
+        return prof
     raise FileNotFoundError("fastdds_loopback.xml not found; is fo_quad installed?")
 
 

@@ -20,7 +20,6 @@ status), ``foxglove_host`` (127.0.0.1; 0.0.0.0 serves every interface), ``graph_
 from __future__ import annotations
 
 import json
-import sys
 from typing import List, Optional
 
 from rclpy.node import Node
@@ -28,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import typestore
@@ -99,4 +98,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import signal
-import sys
 import time
 from typing import Dict, List, Optional
 
@@ -46,7 +45,7 @@ from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer
 from fo_quad_sim.model.noise import MeasurementNoise
@@ -171,7 +170,7 @@ class PlantNode(FoQuadNode, Node):
     def on_peer_status(self, name: str, st: Dict) -> None:
         """Readiness of the others; a node that stops or fails ends the run."""
         self.ready_nodes[name] = bool(st.get("ready"))
-        if self.finished:
+        if self.finishing:
             return
         if st.get("state") == "stopped":
             # Another node was stopped (Ctrl-C, SIGTERM): the run cannot go on without it.
@@ -182,7 +181,7 @@ class PlantNode(FoQuadNode, Node):
     def _tick(self):
         now = time.monotonic()
         gap, self._last_tick = now - self._last_tick, now
-        if self.finished:
+        if self.finishing:
             return
         if gap > PAUSE_S and self.started:
             # This timer runs every 20 ms: a gap this long means the plant itself was stopped
@@ -257,7 +256,7 @@ class PlantNode(FoQuadNode, Node):
             self._realtime_timer = self.wall_timer(self.sc.control_dt / 4, self._realtime_step)
             self._realtime_step()
             return
-        if self.mode != "lockstep" or not self.started or self.finished:
+        if self.mode != "lockstep" or not self.started or self.finishing:
             return
         k = self.plant.ns
         if k in self.thrust and k in self.torque:
@@ -269,12 +268,12 @@ class PlantNode(FoQuadNode, Node):
     MAX_CATCH_UP = 50
 
     def _realtime_step(self):
-        if self.finished:
+        if self.finishing:
             return
         now = time.monotonic()
         cdt = self.sc.control_dt
         due = min(int((now - self.t_run0) / cdt), self.control_steps + self.MAX_CATCH_UP)
-        while self.control_steps < due and not self.finished:
+        while self.control_steps < due and not self.finishing:
             if self.thrust:
                 k = max(self.thrust)
                 self._held[0], self._held_ns[0] = self.thrust[k], k
@@ -390,4 +389,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

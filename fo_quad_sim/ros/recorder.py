@@ -21,7 +21,6 @@ import json
 import os
 import signal
 import struct
-import sys
 import time
 from typing import Any, Callable, List, Optional, Sequence
 
@@ -32,7 +31,7 @@ from std_msgs.msg import Float64MultiArray, String
 from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS, TopicSpec
 from fo_quad_msgs.convert import diagnostics_from_msg
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag, open_writer,
@@ -309,6 +308,9 @@ class RecorderNode(FoQuadNode, Node):
         if not self.closed:
             self._write_derived(self.deriver.final())
             self.closed = True
+            # The bag takes no more messages: the other nodes, which stay until then (their
+            # unread messages vanish with them), may leave.
+            self.publish_status(done_recording=True)
             if self.live is not None:
                 self.live.close()
             self.writer.close()
@@ -329,4 +331,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

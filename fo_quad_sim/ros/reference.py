@@ -11,7 +11,6 @@ object), ``dt``, ``control_dt``, ``duration``, ``graph_nodes``.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from typing import List, Optional
 
@@ -23,7 +22,7 @@ from fo_quad_msgs.contract import NODES
 from fo_quad_msgs.convert import ns_to_s, stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
-from fo_quad_msgs.ros.node import FoQuadNode, declare, run_node
+from fo_quad_msgs.ros.node import FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import reference_packer
 from fo_quad_sim.model.plant import dt_ns
@@ -101,4 +100,4 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())
