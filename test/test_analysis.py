@@ -437,3 +437,76 @@ def test_layout_preview_draws_the_layout_paths_from_the_bag(tmp_path):
     assert axes["Plot!position"].get_title() == "position against reference [m]"
     # the bag has no diagnostics: those panels say so instead of drawing nothing silently
     assert any("no data" in txt.get_text() for txt in axes["Plot!delay"].texts)
+
+
+def _raw_bag(path, n=6000):
+    """A bag as the recorder writes it (rosbags, uncompressed chunks, zero CRCs): three topics,
+    messages of different sizes, enough for several chunks."""
+    from fo_quad_sim.offline.bagio import open_writer, rosbags_qos
+
+    w, ts = open_writer(path)
+    conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
+             for t in ("/a", "/b", "/c")]
+    w.set_custom_data("fo_quad.test", "kept")
+    String = ts.types["std_msgs/msg/String"]
+    rng = np.random.default_rng(3)
+    for k in range(n):
+        text = "x" * int(rng.integers(0, 1200)) + str(k)
+        w.write(conns[k % 3], 1_000_000 * k, ts.serialize_cdr(String(data=text), "std_msgs/msg/String"))
+    w.close()
+
+
+def _mcap_records(f):
+    from mcap.reader import make_reader
+
+    with open(f, "rb") as fh:
+        r = make_reader(fh, validate_crcs=True)
+        msgs = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _s, c, m in r.iter_messages()]
+        meta = [(m.name, m.metadata) for m in r.iter_metadata()]
+        return msgs, meta, r.get_summary()
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compression):
+    import shutil
+    import zlib
+
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2 import Reader
+
+    from fo_quad_sim.offline.bagio import finalize_bag
+
+    bag = tmp_path / "bag"
+    _raw_bag(bag)
+    f = next(bag.glob("*.mcap"))
+    before, meta_before, _ = _mcap_records(f)
+    raw_chunks = [r for r in StreamReader(open(f, "rb"), emit_chunks=True).records if type(r).__name__ == "Chunk"]
+    assert len(raw_chunks) >= 3 and all(c.compression == "" and c.uncompressed_crc == 0 for c in raw_chunks)
+    shutil.copytree(bag, tmp_path / "copy")
+    finalize_bag(bag, compression)
+    after, meta_after, summary = _mcap_records(f)   # every chunk CRC checked on the way
+    assert after == before and meta_after == meta_before and len(before) == 6000
+    recs = list(StreamReader(open(f, "rb"), emit_chunks=True).records)
+    chunks = [r for r in recs if type(r).__name__ == "Chunk"]
+    assert len(chunks) == len(raw_chunks)
+    assert all(c.compression == ("" if compression == "none" else compression) for c in chunks)
+    assert [c.uncompressed_crc for c in chunks] == [zlib.crc32(c.data) for c in raw_chunks]
+    # the summary's chunk indexes point at those chunks; its CRCs are those of the bytes
+    assert [(i.chunk_start_offset, i.compressed_size) for i in summary.chunk_indexes] == \
+        [(i.chunk_start_offset, len(c.data)) for i, c in zip(summary.chunk_indexes, chunks)]
+    data = f.read_bytes()
+    start, offsets, crc = __import__("struct").unpack_from("<QQI", data, len(data) - 8 - 20)
+    data_end = next(r for r in recs if type(r).__name__ == "DataEnd")
+    assert data_end.data_section_crc == zlib.crc32(data[:start - 13])
+    assert crc == zlib.crc32(data[start:len(data) - 8 - 4])
+    if compression != "none":
+        assert len(data) < 0.5 * next((tmp_path / "copy").glob("*.mcap")).stat().st_size
+    # rosbags reads the bag through metadata.yaml and the summary, as before
+    with Reader(bag) as r:
+        assert r.message_count == 6000
+        got = [(c.topic, t, raw) for c, t, raw in r.messages()]
+    assert got == [(t, lt, d) for t, lt, _pt, _s, d in sorted(before, key=lambda m: m[1])]
+    import yaml
+
+    assert yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"] == \
+        {"fo_quad.test": "kept"}

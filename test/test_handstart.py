@@ -93,6 +93,11 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
     assert expected <= out["steps"] <= expected + 1
     assert "warning" not in out
     assert "short of" not in logs["recorder"].read_text()
+    # a node's last log lines survive its exit (they go through C's stdio, flushed before it)
+    assert "bag written" in logs["recorder"].read_text()
+    last_words = {"plant": "interrupted at t = ", "position_controller": "SIGINT: stopping",
+                  "recorder": "SIGINT: closing the bag after the plant's last status"}
+    assert last_words[victim] in logs[victim].read_text()
 
 
 def test_node_help_prints_usage_and_starts_nothing():

@@ -86,6 +86,13 @@ def exit_process(code: int) -> None:
             stream.flush()
         except Exception:  # pragma: no cover - a closed pipe
             pass
+    try:
+        # the ROS log lines are written through C's stdio, which os._exit does not flush
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except Exception:  # pragma: no cover - no C library to ask
+        pass
     os._exit(code)
 
 
@@ -494,13 +501,15 @@ class FoQuadNode:
             self._finished(code)
 
     def _recorder_still_reading(self) -> bool:
-        """Whether the graph's recorder is there and has not yet taken its last message.
+        """Whether a recorder is there and has not yet taken its last message.
 
         An acknowledged message can still wait, unread, in the recorder's queue, and Fast DDS
         drops the unread messages of a writer that leaves; so a finishing node stays until the
         recorder says it has done recording (or leaves, or ``within`` runs out).
         """
-        if self._status["node"] == "recorder" or "recorder" not in self._graph_nodes:
+        # (Any recorder on the status topic counts, in the graph or not: one whose status came
+        # after the plant's start is recording this run all the same.)
+        if self._status["node"] == "recorder":
             return False
         if self._peer_status.get("recorder", {}).get("done_recording"):
             return False

@@ -48,11 +48,160 @@ def rosbags_qos(kind: str):
 def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) -> None:
     """Rewrite one MCAP file of a bag with CRCs and compressed chunks; the same records.
 
-    rosbags writes chunks uncompressed and without CRCs (all zero); the ``mcap`` library
-    writes the chunk, data-section and summary CRCs and compresses each chunk (``zstd``,
-    ``lz4`` or ``none``).  Schemas, channels, messages (with their times and sequence
-    numbers), metadata and attachments are copied as they are, so ``metadata.yaml`` stays
-    valid and every reader (rosbags, rosbag2, Foxglove) reads the same bag.
+    rosbags writes chunks uncompressed and without CRCs (all zero).  Each chunk is compressed
+    as it stands (``zstd``, ``lz4`` or ``none``) and given its CRC; the records inside a chunk,
+    and so the message indexes that point into it, stay byte for byte the same.  The data
+    section and summary get their CRCs, and the summary its new chunk, metadata and
+    attachment indexes.  So ``metadata.yaml`` stays valid and every reader (rosbags, rosbag2,
+    Foxglove) reads the same messages.  A file with messages outside chunks is rewritten
+    message by message instead (:func:`_rewrite_mcap_by_message`).
+    """
+    import zlib
+
+    from mcap.data_stream import RecordBuilder
+    from mcap.opcode import Opcode
+    from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header,
+                              Message, MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+    from mcap.stream_reader import StreamReader
+
+    compress = _compressor(compression)
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    magic = b"\x89MCAP0\r\n"
+    with open(path, "rb") as src, open(tmp, "wb") as dst:
+        crc = zlib.crc32(magic)
+        pos = len(magic)
+        dst.write(magic)
+
+        def put(record) -> tuple:
+            """Write one record in the data section; its (offset, length)."""
+            nonlocal crc, pos
+            b = RecordBuilder()
+            record.write(b)
+            data = b.end()
+            dst.write(data)
+            crc = zlib.crc32(data, crc)
+            start, pos = pos, pos + len(data)
+            return start, len(data)
+
+        schemas, channels, stats = {}, {}, None
+        chunk_indexes, metadata_indexes, attachment_indexes = [], [], []
+        open_chunk = None   # the index of the chunk whose message indexes follow
+        summary = False
+        for rec in StreamReader(src, emit_chunks=True).records:
+            if summary:
+                if isinstance(rec, Schema):
+                    schemas.setdefault(rec.id, rec)
+                elif isinstance(rec, Channel):
+                    channels.setdefault(rec.id, rec)
+                elif isinstance(rec, Statistics):
+                    stats = rec
+                continue
+            if not isinstance(rec, MessageIndex):
+                open_chunk = None
+            if isinstance(rec, Chunk):
+                raw = _decompress(rec)
+                name, data = compress(raw)
+                new = Chunk(compression=name, data=data, message_start_time=rec.message_start_time,
+                            message_end_time=rec.message_end_time, uncompressed_crc=zlib.crc32(raw),
+                            uncompressed_size=len(raw))
+                start, length = put(new)
+                open_chunk = ChunkIndex(message_start_time=rec.message_start_time,
+                                        message_end_time=rec.message_end_time, chunk_start_offset=start,
+                                        chunk_length=length, message_index_offsets={}, message_index_length=0,
+                                        compression=name, compressed_size=len(data), uncompressed_size=len(raw))
+                chunk_indexes.append(open_chunk)
+            elif isinstance(rec, MessageIndex):
+                start, length = put(rec)
+                if open_chunk is not None:
+                    open_chunk.message_index_offsets[rec.channel_id] = start
+                    open_chunk.message_index_length += length
+            elif isinstance(rec, Message):
+                break   # messages outside chunks: rewrite message by message
+            elif isinstance(rec, Metadata):
+                start, length = put(rec)
+                metadata_indexes.append(MetadataIndex(offset=start, length=length, name=rec.name))
+            elif isinstance(rec, Attachment):
+                start, length = put(rec)
+                attachment_indexes.append(AttachmentIndex(offset=start, length=length, log_time=rec.log_time,
+                                                          create_time=rec.create_time, data_size=len(rec.data),
+                                                          name=rec.name, media_type=rec.media_type))
+            elif isinstance(rec, DataEnd):
+                put(DataEnd(data_section_crc=crc))
+                summary = True
+            elif isinstance(rec, (Header, Schema, Channel)):
+                put(rec)
+                if isinstance(rec, Schema):
+                    schemas.setdefault(rec.id, rec)
+                elif isinstance(rec, Channel):
+                    channels.setdefault(rec.id, rec)
+        else:
+            summary_start = pos
+            b = RecordBuilder()
+            offsets = []
+            groups = [(Opcode.SCHEMA, list(schemas.values())), (Opcode.CHANNEL, list(channels.values())),
+                      (Opcode.STATISTICS, [stats] if stats is not None else []),
+                      (Opcode.CHUNK_INDEX, chunk_indexes), (Opcode.ATTACHMENT_INDEX, attachment_indexes),
+                      (Opcode.METADATA_INDEX, metadata_indexes)]
+            for opcode, records in groups:
+                if not records:
+                    continue
+                g0 = b.count
+                for r in records:
+                    r.write(b)
+                offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
+                                             group_length=b.count - g0))
+            offset_start = summary_start + b.count
+            for o in offsets:
+                o.write(b)
+            data = b.end()
+            scrc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(data))
+            dst.write(data)
+            fb = RecordBuilder()
+            Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=scrc).write(fb)
+            dst.write(fb.end())
+            dst.write(magic)
+            dst.close()
+            os.replace(tmp, path)
+            return
+    tmp.unlink()
+    _rewrite_mcap_by_message(path, compression, chunk_size)
+
+
+def _decompress(chunk) -> bytes:
+    """The records of a chunk, uncompressed."""
+    if chunk.compression == "":
+        return chunk.data
+    if chunk.compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(chunk.data)
+    raise ValueError(f"chunk compression {chunk.compression!r} is not supported")
+
+
+def _compressor(compression: str):
+    """``raw -> (name, data)`` of a chunk compression: ``zstd``, ``lz4`` or ``none``."""
+    if compression == "zstd":
+        import zstandard
+
+        c = zstandard.ZstdCompressor()
+        return lambda raw: ("zstd", c.compress(raw))
+    if compression == "lz4":
+        import lz4.frame
+
+        return lambda raw: ("lz4", lz4.frame.compress(raw))
+    if compression == "none":
+        return lambda raw: ("", raw)
+    raise ValueError(f"unknown compression {compression!r} (zstd, lz4 or none)")
+
+
+def _rewrite_mcap_by_message(path, compression: str = "zstd", chunk_size: int = 1 << 20) -> None:
+    """:func:`finalize_mcap` for a file with messages outside chunks: every record copied
+    through the ``mcap`` library's reader and writer.
     """
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
