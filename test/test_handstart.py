@@ -151,7 +151,8 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
         rclpy.try_shutdown(context=ctx)
         _stop_all({"reference": p})
     text = log.read_text()
-    assert "Current thread" in text and " in spin\n" in text and " in watch\n" in text, text
+    # (the signal may land on a DDS thread, and then no Python thread is the "Current" one)
+    assert "(most recent call first)" in text and " in spin\n" in text and " in watch\n" in text, text
     assert "startup timeout after 4 s" in text
 
 
