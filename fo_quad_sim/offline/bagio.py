@@ -60,8 +60,8 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
 
     from mcap.data_stream import RecordBuilder
     from mcap.opcode import Opcode
-    from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header,
-                              Message, MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+    from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Header, Message,
+                              MessageIndex, Metadata, MetadataIndex, Schema, Statistics)
     from mcap.stream_reader import StreamReader
 
     compress = _compressor(compression)
@@ -74,7 +74,7 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
         dst.write(magic)
 
         def put(record) -> tuple:
-            """Write one record in the data section; its (offset, length)."""
+            """Write one record; its (offset, length).  The data-section CRC covers it."""
             nonlocal crc, pos
             b = RecordBuilder()
             record.write(b)
@@ -87,25 +87,26 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
         schemas, channels, stats = {}, {}, None
         chunk_indexes, metadata_indexes, attachment_indexes = [], [], []
         open_chunk = None   # the index of the chunk whose message indexes follow
-        summary = False
+        in_summary = False
         for rec in StreamReader(src, emit_chunks=True).records:
-            if summary:
-                if isinstance(rec, Schema):
-                    schemas.setdefault(rec.id, rec)
-                elif isinstance(rec, Channel):
-                    channels.setdefault(rec.id, rec)
-                elif isinstance(rec, Statistics):
-                    stats = rec
-                continue
+            if isinstance(rec, Schema):
+                schemas.setdefault(rec.id, rec)
+            elif isinstance(rec, Channel):
+                channels.setdefault(rec.id, rec)
+            elif isinstance(rec, Statistics):
+                stats = rec
+            elif isinstance(rec, Message):
+                break   # messages outside chunks: rewritten message by message below
+            if in_summary:
+                continue   # the summary is rebuilt from what the data section holds
             if not isinstance(rec, MessageIndex):
                 open_chunk = None
             if isinstance(rec, Chunk):
                 raw = _decompress(rec)
                 name, data = compress(raw)
-                new = Chunk(compression=name, data=data, message_start_time=rec.message_start_time,
-                            message_end_time=rec.message_end_time, uncompressed_crc=zlib.crc32(raw),
-                            uncompressed_size=len(raw))
-                start, length = put(new)
+                start, length = put(Chunk(compression=name, data=data, message_start_time=rec.message_start_time,
+                                          message_end_time=rec.message_end_time, uncompressed_crc=zlib.crc32(raw),
+                                          uncompressed_size=len(raw)))
                 open_chunk = ChunkIndex(message_start_time=rec.message_start_time,
                                         message_end_time=rec.message_end_time, chunk_start_offset=start,
                                         chunk_length=length, message_index_offsets={}, message_index_length=0,
@@ -116,8 +117,6 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
                 if open_chunk is not None:
                     open_chunk.message_index_offsets[rec.channel_id] = start
                     open_chunk.message_index_length += length
-            elif isinstance(rec, Message):
-                break   # messages outside chunks: rewrite message by message
             elif isinstance(rec, Metadata):
                 start, length = put(rec)
                 metadata_indexes.append(MetadataIndex(offset=start, length=length, name=rec.name))
@@ -128,44 +127,49 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
                                                           name=rec.name, media_type=rec.media_type))
             elif isinstance(rec, DataEnd):
                 put(DataEnd(data_section_crc=crc))
-                summary = True
+                in_summary = True
             elif isinstance(rec, (Header, Schema, Channel)):
                 put(rec)
-                if isinstance(rec, Schema):
-                    schemas.setdefault(rec.id, rec)
-                elif isinstance(rec, Channel):
-                    channels.setdefault(rec.id, rec)
         else:
-            summary_start = pos
-            b = RecordBuilder()
-            offsets = []
-            groups = [(Opcode.SCHEMA, list(schemas.values())), (Opcode.CHANNEL, list(channels.values())),
-                      (Opcode.STATISTICS, [stats] if stats is not None else []),
-                      (Opcode.CHUNK_INDEX, chunk_indexes), (Opcode.ATTACHMENT_INDEX, attachment_indexes),
-                      (Opcode.METADATA_INDEX, metadata_indexes)]
-            for opcode, records in groups:
-                if not records:
-                    continue
-                g0 = b.count
-                for r in records:
-                    r.write(b)
-                offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
-                                             group_length=b.count - g0))
-            offset_start = summary_start + b.count
-            for o in offsets:
-                o.write(b)
-            data = b.end()
-            scrc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(data))
-            dst.write(data)
-            fb = RecordBuilder()
-            Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=scrc).write(fb)
-            dst.write(fb.end())
+            _write_summary(dst, pos, [
+                (Opcode.SCHEMA, list(schemas.values())), (Opcode.CHANNEL, list(channels.values())),
+                (Opcode.STATISTICS, [stats] if stats is not None else []), (Opcode.CHUNK_INDEX, chunk_indexes),
+                (Opcode.ATTACHMENT_INDEX, attachment_indexes), (Opcode.METADATA_INDEX, metadata_indexes)])
             dst.write(magic)
-            dst.close()
-            os.replace(tmp, path)
-            return
-    tmp.unlink()
-    _rewrite_mcap_by_message(path, compression, chunk_size)
+    if in_summary:
+        os.replace(tmp, path)
+    else:
+        tmp.unlink()
+        _rewrite_mcap_by_message(path, compression, chunk_size)
+
+
+def _write_summary(dst, summary_start: int, groups) -> None:
+    """The summary section (each group of records, then their summary offsets) and the footer,
+    with the summary CRC, written to ``dst`` at file offset ``summary_start``.
+    """
+    import zlib
+
+    from mcap.data_stream import RecordBuilder
+    from mcap.opcode import Opcode
+    from mcap.records import Footer, SummaryOffset
+
+    b = RecordBuilder()
+    offsets = []
+    for opcode, records in groups:
+        if records:
+            g0 = b.count
+            for r in records:
+                r.write(b)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
+                                         group_length=b.count - g0))
+    offset_start = summary_start + b.count
+    for o in offsets:
+        o.write(b)
+    data = b.end()
+    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(data))
+    dst.write(data)
+    Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc).write(b)
+    dst.write(b.end())
 
 
 def _decompress(chunk) -> bytes:
