@@ -48,6 +48,44 @@ def _wait_running(logs, timeout=60.0):
     raise AssertionError("the plant never made progress:\n" + logs["plant"].read_text())
 
 
+def _wait_all(procs, logs, timeout):
+    """Wait for every process; one still running at ``timeout`` fails the test with its
+    threads' stacks (SIGUSR1) and every node's log, so a hang says where it hangs."""
+    t_end = time.monotonic() + timeout
+    try:
+        for p in procs.values():
+            p.wait(timeout=max(0.1, t_end - time.monotonic()))
+    except subprocess.TimeoutExpired:
+        hung = [n for n, p in procs.items() if p.poll() is None]
+        for n in hung:
+            procs[n].send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        text = "\n".join(f"--- {n}.log ---\n{logs[n].read_text()[-6000:]}" for n in procs)
+        text += "".join(f"\n--- {n}: native stacks ---\n{_native_stacks(procs[n].pid)}" for n in hung)
+        raise AssertionError(f"still running after {timeout} s: {hung}\n{text}") from None
+
+
+def _native_stacks(pid):
+    """Every thread's C stack of process ``pid`` (gdb, where the machine has it): a node hung
+    in a C call holding a lock shows which one."""
+    import shutil
+
+    if shutil.which("gdb") is None:
+        return "(no gdb on this machine)"
+    try:
+        out = subprocess.run(["gdb", "-p", str(pid), "-batch", "-nx", "-ex", "thread apply all bt 25"],
+                             capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        return "(gdb timed out)"
+    import re
+
+    # "#3  0x... in func (args...) at file.c:12" -> "#3 func at file.c:12": the frames, short
+    frame = re.compile(r"^#(\d+)\s+(?:0x[0-9a-f]+ in )?(\S+).*?((?: at | from )\S+)?$")
+    lines = [ln.split(" (LWP")[0] if ln.startswith("Thread ") else frame.sub(r"#\1 \2\3", ln)
+             for ln in out.stdout.splitlines() if ln.startswith(("Thread ", "#"))]
+    return "\n".join(lines)[-12000:]
+
+
 def _stop_all(procs):
     for p in procs.values():
         if p.poll() is None:
@@ -169,8 +207,7 @@ def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_doma
     # anywhere: the recorder is found on its status topic and waited for.
     procs, logs = _start(tmp_path, order, duration=2.0, graph=None, pause=0.5, law=None)
     try:
-        for p in procs.values():
-            p.wait(timeout=120)
+        _wait_all(procs, logs, 120)
     finally:
         _stop_all(procs)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in order}
@@ -189,8 +226,8 @@ def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
         _wait_running(logs)
         late, late_logs = _start(tmp_path, ("recorder",), graph=None)
         procs.update(late)
-        for p in procs.values():
-            p.wait(timeout=120)
+        logs.update(late_logs)
+        _wait_all(procs, logs, 120)
     finally:
         _stop_all(procs)
     out = analyze(tmp_path / "bag")
@@ -215,8 +252,7 @@ def test_use_sim_time_on_every_node(tmp_path, ros_domain):
             args += ["-p", f"bag:={tmp_path / 'bag'}"]
         _launch(procs, logs, name, args, tmp_path / f"{name}.log")
     try:
-        for p in procs.values():
-            p.wait(timeout=120)
+        _wait_all(procs, logs, 120)
     finally:
         _stop_all(procs)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in NODES}
@@ -253,8 +289,7 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
                 args += ["-p", f"bag:={tmp_path / ns}"]
             _launch(procs, logs, f"{ns}/{name}", args, tmp_path / f"{ns}_{name}.log")
     try:
-        for p in procs.values():
-            p.wait(timeout=150)
+        _wait_all(procs, logs, 150)
     finally:
         _stop_all(procs)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in procs}
