@@ -6,15 +6,15 @@ import time
 from pathlib import Path
 
 
-def kill_when_running(name, logs, sig=signal.SIGKILL, poll=0.05):
+def kill_when_running(name, logs, sig=signal.SIGKILL, poll=0.05, lines=1):
     """An ``on_start`` hook for ``run_graph``: send ``sig`` to process ``name`` once the plant
-    logs progress (``hook.pids`` then holds every process's pid)."""
+    has logged progress ``lines`` times (``hook.pids`` then holds every process's pid)."""
     def hook(procs):
         def later():
             log = Path(logs) / "plant.log"
             t_end = time.monotonic() + 60
             while time.monotonic() < t_end:
-                if log.exists() and "progress" in log.read_text():
+                if log.exists() and log.read_text().count("progress") >= lines:
                     break
                 time.sleep(poll)
             procs[name].send_signal(sig)

@@ -16,9 +16,11 @@ N = 1000
 DT = 0.001
 
 
-def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=()):
+def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=(),
+                     on_step=None):
     """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
-    (the topics in ``skip`` left out, as a bag from another tool might).
+    (the topics in ``skip`` left out, as a bag from another tool might); ``on_step(k, writer)``
+    runs after each step's messages.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -69,6 +71,8 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
             tq = V3(amp * math.sin(2 * math.pi * t), 0.0, 0.0)
             write(c["/cmd/torque"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, 0.0), tq)),
                                                            "geometry_msgs/msg/WrenchStamped"))
+            if on_step is not None:
+                on_step(k, w)
         st = {"state": "done", "steps": n}
         write(c["/status/plant"], (n - 1) * 1_000_000, ts.serialize_cdr(Str(json.dumps(st)), "std_msgs/msg/String"))
     return path
@@ -202,6 +206,31 @@ def test_truncated_bag_is_read_up_to_last_complete_chunk(tmp_path, capsys):
     np.testing.assert_array_equal(run.x, full.x[:n])           # what was read is exact
     assert cli.main(["analyze", str(trunc)]) == 0
     assert "warning" in capsys.readouterr().err
+
+
+def test_a_recorder_killed_outright_keeps_every_message_it_flushed(tmp_path):
+    # What a SIGKILLed recorder leaves: the file as it stands on disk, no metadata.yaml, no
+    # summary.  Without flush_pending, rosbags holds the first 1 MiB in memory (about 1500
+    # steps here), so a recorder killed before that left a bag with nothing in it.
+    from fo_quad_sim.offline.bagio import flush_pending
+
+    killed = {}
+
+    def on_step(k, w):
+        if k == 299:
+            assert flush_pending(w) and not flush_pending(w)   # a chunk; then nothing pending
+        if k in (299, 399):   # the bytes on disk now (399: 100 steps written since the flush)
+            d = tmp_path / f"killed{k}"
+            d.mkdir()
+            (d / "killed.mcap").write_bytes(next((tmp_path / "bag").glob("*.mcap")).read_bytes())
+            killed[k] = d
+
+    _write_known_bag(tmp_path / "bag", n=600, on_step=on_step)
+    for k in (299, 399):
+        out = analyze(killed[k])
+        assert out["truncated"] and "last complete chunk" in out["warning"]
+        assert out["steps"] == 300                  # every step flushed, and only those
+    np.testing.assert_array_equal(read_run(killed[399]).x, read_run(tmp_path / "bag").x[:300])
 
 
 def test_cli_subprocess_exit_code_2_without_traceback(tmp_path):

@@ -31,7 +31,9 @@ def _alive(pid):
 @pytest.mark.parametrize("victim", ["plant", "recorder", "reference"])
 def test_any_node_killed(tmp_path, ros_domain, victim):
     logs = tmp_path / "logs"
-    hook = kill_when_running(victim, logs)
+    # (the plant's first progress line can come at step 100, before the recorder wrote its
+    # first chunk, which it does every 0.5 s: the second comes a second of wall time later)
+    hook = kill_when_running(victim, logs, lines=2 if victim == "recorder" else 1)
     res = run_graph(Scenario(controller="lqr", duration=60.0), bag=str(tmp_path / "bag"), domain=ros_domain,
                     timeout=2.0, log_dir=str(logs), on_start=hook)
     assert res.codes[victim] == -signal.SIGKILL

@@ -257,6 +257,28 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
+def flush_pending(writer) -> bool:
+    """Write the messages of ``writer``'s pending MCAP chunk to disk as a chunk of their own.
+
+    rosbags keeps up to 1 MiB of messages in memory before it writes a chunk, so a recorder
+    killed outright (SIGKILL, a crash) loses them, and a bag killed before its first chunk
+    holds nothing at all.  A recorder calls this every :data:`CHUNK_FLUSH_S` of wall time,
+    which bounds that loss; the chunks are compressed at close as they stand.  Returns
+    whether a chunk was written.
+    """
+    storage = getattr(writer, "storage", None)
+    chunk = getattr(storage, "chunk", None)
+    if chunk is None or not getattr(chunk, "msgs", None):
+        return False
+    storage.close_chunk()
+    storage.bio.flush()
+    return True
+
+
+#: Wall seconds between two chunks a recorder writes at least (see :func:`flush_pending`).
+CHUNK_FLUSH_S = 0.5
+
+
 def open_writer(path: str | Path):
     """An opened rosbags rosbag2 writer (version 9, MCAP storage) and the Jazzy typestore."""
     from rosbags.rosbag2 import StoragePlugin, Writer

@@ -34,8 +34,8 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.bagio import (CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag, open_writer,
-                                       rosbags_qos, typestore)
+from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag,
+                                       flush_pending, open_writer, rosbags_qos, typestore)
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
@@ -192,6 +192,7 @@ class RecorderNode(FoQuadNode, Node):
         self.done_at = None
         self._niced = False
         self.last_rx = time.monotonic()
+        self._flushed_at = time.monotonic()
         self.publish_status(ready=False, bag=os.path.abspath(self.bag),
                             **({"foxglove": self.live.url} if self.live else {}))
         self.wall_timer(0.05, self._tick)
@@ -252,6 +253,11 @@ class RecorderNode(FoQuadNode, Node):
     def _tick(self):
         if self.live is not None:
             self.live.tick(self.clock.last_ns)
+        now = time.monotonic()
+        if not self.closed and now - self._flushed_at >= CHUNK_FLUSH_S:
+            # what came in is on disk within CHUNK_FLUSH_S: a recorder killed outright loses no more
+            self._flushed_at = now
+            flush_pending(self.writer)
         if not self._status.get("matched") and self.publishers_matched():
             # Its readers have matched their writers (a replay waits for this: nothing sent
             # from now on is lost), before "ready", which also wants the reference of step 0.
@@ -285,6 +291,18 @@ class RecorderNode(FoQuadNode, Node):
         self.get_logger().error("the plant left the graph without a final status: closing the bag "
                                 f"({sum(self.counts.values())} messages)")
         self.publish_status(state="error", error="the plant left without a final status")
+        self.close()
+        self.finish(1, flush=True, within=1.0)
+
+    def progress_mark(self) -> float:
+        """When the last message came in."""
+        return self.last_rx
+
+    def on_plant_stalled(self, silent_s: float) -> None:
+        """The plant is on the graph but no longer steps: close the bag with what came, exit 1."""
+        reason = self.stall_reason(silent_s)
+        self.get_logger().error(f"{reason}: closing the bag ({sum(self.counts.values())} messages)")
+        self.publish_status(state="error", error=reason)
         self.close()
         self.finish(1, flush=True, within=1.0)
 
