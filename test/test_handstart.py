@@ -194,6 +194,66 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
     assert "startup timeout after 4 s" in text
 
 
+def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_path, ros_domain):
+    # A plant hung in a C call keeps its DDS participant, so it never leaves the graph, and
+    # sends nothing more.  Stand-in: a node of this test named plant that starts a run and
+    # steps slowly (every 0.5 s: no stall), then stops stepping while staying on the graph.
+    import json
+
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from fo_quad_msgs.ros.qos import profile
+
+    log = tmp_path / "reference.log"
+    p = subprocess.Popen([str(LIB / "reference"), "--ros-args", "-p", "graph_nodes:=[plant,reference]",
+                          "-p", "stall_timeout:=2.0"], stdout=open(log, "w"), stderr=subprocess.STDOUT)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    try:
+        node = rclpy.create_node("plant", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        status = node.create_publisher(String, "status/plant", profile("latched"))
+        odom = node.create_publisher(Odometry, "odom", profile("control"))
+        sent = []
+        node.create_subscription(MultiDOFJointTrajectory, "reference", sent.append, profile("control"))
+        ready = []
+        node.create_subscription(String, "status/reference",
+                                 lambda m: ready.append(json.loads(m.data).get("ready")), profile("latched"))
+        t_end = time.monotonic() + 60
+        while not any(ready) and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        assert any(ready), log.read_text()
+        status.publish(String(data=json.dumps({"node": "plant", "state": "running", "ready": True})))
+        for k in range(7):                      # 3 s of slow steps: longer than stall_timeout in all
+            msg = Odometry()
+            msg.header.stamp.nanosec = k * 1_000_000
+            odom.publish(msg)
+            t_last = time.monotonic()
+            t_next = time.monotonic() + 0.5
+            while time.monotonic() < t_next:
+                ex.spin_once(timeout_sec=0.05)
+        assert p.poll() is None, log.read_text()   # a slow plant is not a stuck one
+        t_stuck = time.monotonic()
+        while p.poll() is None and time.monotonic() < t_stuck + 60:
+            ex.spin_once(timeout_sec=0.05)
+        waited = time.monotonic() - t_last     # since the last step it could have seen
+        assert p.returncode == 1, log.read_text()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        _stop_all({"reference": p})
+    text = log.read_text()
+    assert "the plant has not stepped for " in text and "(stall_timeout 2 s)" in text
+    assert "though it is still on the graph" in text
+    assert 2.0 <= waited < 30.0
+    assert len(sent) >= 7       # the reference answered each slow step
+
+
 @pytest.mark.parametrize("order", [
     NODES,
     ("position_controller", "attitude_controller", "recorder", "reference", "plant"),

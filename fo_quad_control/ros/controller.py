@@ -227,6 +227,10 @@ class ControllerNodeMixin(FoQuadNode):
         self.watch_subscription("odom", self._input_subs[0])
         self.watch_subscription(second_topic, self._input_subs[1])
 
+    def progress_mark(self) -> Any:
+        """The last step computed: it stands still while the plant does (see ``stall_timeout``)."""
+        return getattr(self, "_last_ns", None)
+
     def on_plant_status(self, status: Dict[str, Any]) -> None:
         """A realtime plant: inputs switch to newest-only before the start (no backlog ever
         builds up behind a slow step); then the default (leave once the run is over).

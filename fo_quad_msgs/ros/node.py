@@ -192,6 +192,14 @@ _NODES: List[Any] = []
 #: How long a node waits for the run to start (the plant's ``running``) before it gives up.
 STARTUP_TIMEOUT = ParamSpec("wall time to wait for the graph and the plant's start", "s", lo=0.0, hi=86400.0,
                             lo_open=True)
+STALL_TIMEOUT = ParamSpec("wall time mid-run without a step from a plant still on the graph (a stuck plant) "
+                          "before the node gives up", "s", lo=0.0, hi=86400.0, lo_open=True)
+#: Default of ``stall_timeout``: far above any step's wall time, and above the plant's own
+#: lockstep timeout, so that a stuck controller is named by the plant first.
+STALL_S = 30.0
+#: A gap this long between two checks of the plant means this node itself was stopped or
+#: starved (its inputs wait unread), so the stall clock starts again.
+SELF_PAUSE_S = 2.0
 
 #: States of ``status/plant`` after which the run is over for every node.
 FINAL_STATES = ("done", "error", "interrupted")
@@ -269,6 +277,7 @@ class FoQuadNode:
     exit_code: int = 0
     finishing: bool = False
     finished: bool = False
+    _watches_plant: bool = False   # every node but the plant (which has timeouts of its own)
 
     def setup_common(self, node_name: str, graph_nodes: Sequence[str]) -> None:
         """Create the status publisher and the readiness bookkeeping of node ``node_name``."""
@@ -287,7 +296,11 @@ class FoQuadNode:
         self._plant_check_at = 0.0
         self._peer_status: Dict[str, Dict[str, Any]] = {}
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
-            self._startup_timeout = declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
+            declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
+            declare(self, "stall_timeout", STALL_S, spec=STALL_TIMEOUT)
+            self._watches_plant = True
+            self._mark: Any = None
+            self._mark_at = time.monotonic()
             self.create_subscription(String, "status/plant", self._note_plant_state, profile("latched"))
         for peer in NODES:
             if peer not in (node_name, "plant"):
@@ -340,11 +353,11 @@ class FoQuadNode:
         if sig is not None:
             self.on_stop(signal.Signals(sig).name)
             return
-        if self.run_started() and self._plant_state not in FINAL_STATES and hasattr(self, "_startup_timeout"):
+        if self.run_started() and self._plant_state not in FINAL_STATES and self._watches_plant:
             self._watch_plant()
             if self.finishing:
                 return
-        if (self._plant_state is None or self._plant_state == "waiting") and hasattr(self, "_startup_timeout") \
+        if (self._plant_state is None or self._plant_state == "waiting") and self._watches_plant \
                 and time.monotonic() - self._t_setup > self._startup_timeout:
             waiting = self.unmatched()
             if self._plant_state is None:
@@ -356,15 +369,52 @@ class FoQuadNode:
             self.publish_status(state="error", error=reason)
             self.finish(1, flush=True)
 
+    @property
+    def _startup_timeout(self) -> float:
+        return self.get_parameter("startup_timeout").value   # (a `ros2 param set` counts at once)
+
+    @property
+    def _stall_timeout(self) -> float:
+        return self.get_parameter("stall_timeout").value
+
     def _watch_plant(self) -> None:
         now = time.monotonic()
         if now - self._plant_check_at < 0.25:
             return
+        if now - self._plant_check_at > SELF_PAUSE_S:
+            self._mark_at = now   # this node was the one stopped: its inputs wait unread
         self._plant_check_at = now
         if self.count_publishers(self.resolve_topic_name("status/plant")) > 0:
             self._plant_seen_at = now
+            # A plant on the graph that no longer steps (hung in a C call, say: its DDS
+            # participant lives on, so it never leaves) would otherwise keep every node waiting.
+            mark = self.progress_mark()
+            if mark is None:
+                return
+            if mark != self._mark:
+                self._mark, self._mark_at = mark, now
+            elif now - self._mark_at > self._stall_timeout:
+                self.on_plant_stalled(now - self._mark_at)
         elif now - self._plant_seen_at > self.plant_lost_after():
             self.on_plant_lost()
+
+    def progress_mark(self) -> Any:
+        """Hook: a value that changes whenever the run advances as this node sees it (the last
+        step it computed or sent, the last message it took); ``None``: no stall watch.
+        """
+        return None
+
+    def stall_reason(self, silent_s: float) -> str:
+        """What :meth:`on_plant_stalled` says: how long the plant has been on the graph without a step."""
+        return (f"the plant has not stepped for {silent_s:.0f} s (stall_timeout {self._stall_timeout:g} s), "
+                f"though it is still on the graph: it is stuck (kill -USR1 its pid for its stacks); giving up")
+
+    def on_plant_stalled(self, silent_s: float) -> None:
+        """Hook: the plant is on the graph but has not stepped for ``stall_timeout``; the node leaves (exit 1)."""
+        reason = self.stall_reason(silent_s)
+        self.get_logger().error(reason)
+        self.publish_status(state="error", error=reason)
+        self.finish(1, flush=True, within=FLUSH_AT_STOP)
 
     def plant_lost_after(self) -> float:
         """Seconds without a plant mid-run before :meth:`on_plant_lost` (default :data:`PLANT_LOST_S`)."""

@@ -88,6 +88,10 @@ class ReferenceNode(FoQuadNode, Node):
     def _on_odom(self, msg):
         self._send(stamp_to_ns(msg.header.stamp) + self.step_ns)
 
+    def progress_mark(self) -> int:
+        """The last sample sent (one per step of the plant)."""
+        return self.last_sent
+
     def on_graph_grew(self, name: str) -> None:
         """A node joined before the start: send the first sample again once it is matched."""
         self.sent_first = False
