@@ -104,20 +104,24 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
         _wait_running(logs)
         t0 = time.monotonic()
         procs[victim].send_signal(signal.SIGINT)
-        for name, p in procs.items():
-            if name != "recorder":   # the target is 2 s; 4 s of slack for a loaded machine
-                p.wait(timeout=max(0.1, t0 + 4.0 - time.monotonic()))
+        # The whole graph, the recorder with its bag closed, is gone within 2 s (0.29-0.45 s
+        # measured here, three tries of each victim).
+        for p in procs.values():
+            try:
+                p.wait(timeout=max(0.1, t0 + 2.0 - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                break
         elapsed = time.monotonic() - t0
-        # The recorder first writes what is still in flight (it may run behind the plant on a
-        # loaded machine), then closes the bag.
-        procs["recorder"].wait(timeout=30)
+        late = [n for n, p in procs.items() if p.poll() is None]
+        for p in procs.values():   # (late ones may still finish: their logs say where they were)
+            p.wait(timeout=30)
     finally:
         _stop_all(procs)
     codes = {n: p.returncode for n, p in procs.items()}
     assert codes[victim] == 128 + signal.SIGINT
     assert all(c >= 0 for c in codes.values()), codes          # nobody killed, nobody crashed
     assert not any("Traceback" in log.read_text() for log in logs.values())
-    assert elapsed < 4.0
+    assert not late and elapsed < 2.0, f"still running 2 s after the signal: {late}"
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     out = analyze(tmp_path / "bag")
     assert out["interrupted"] is True and out["stable"] is True
