@@ -198,7 +198,8 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
     assert "startup timeout after 4 s" in text
 
 
-def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_path, ros_domain):
+@pytest.mark.parametrize("who", ["reference", "recorder"])
+def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_path, ros_domain, who):
     # A plant hung in a C call keeps its DDS participant, so it never leaves the graph, and
     # sends nothing more.  Stand-in: a node of this test named plant that starts a run and
     # steps slowly (every 0.5 s: no stall), then stops stepping while staying on the graph.
@@ -213,9 +214,11 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
 
     from fo_quad_msgs.ros.qos import profile
 
-    log = tmp_path / "reference.log"
-    p = subprocess.Popen([str(LIB / "reference"), "--ros-args", "-p", "graph_nodes:=[plant,reference]",
-                          "-p", "stall_timeout:=2.0"], stdout=open(log, "w"), stderr=subprocess.STDOUT)
+    log = tmp_path / f"{who}.log"
+    args = [str(LIB / who), "--ros-args", "-p", f"graph_nodes:=[plant,{who}]", "-p", "stall_timeout:=2.0"]
+    if who == "recorder":
+        args += ["-p", f"bag:={tmp_path / 'bag'}"]
+    p = subprocess.Popen(args, stdout=open(log, "w"), stderr=subprocess.STDOUT)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
     try:
@@ -226,13 +229,18 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
         odom = node.create_publisher(Odometry, "odom", profile("control"))
         sent = []
         node.create_subscription(MultiDOFJointTrajectory, "reference", sent.append, profile("control"))
-        ready = []
-        node.create_subscription(String, "status/reference",
-                                 lambda m: ready.append(json.loads(m.data).get("ready")), profile("latched"))
+        heard = []
+        node.create_subscription(String, f"status/{who}", lambda m: heard.append(json.loads(m.data)),
+                                 profile("latched"))
+
+        def up():   # the reference says ready; the recorder (waiting for streams no one sends) is matched
+            return any(st.get("ready") for st in heard) if who == "reference" else \
+                bool(heard) and odom.get_subscription_count() > 0
+
         t_end = time.monotonic() + 60
-        while not any(ready) and time.monotonic() < t_end:
+        while not up() and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
-        assert any(ready), log.read_text()
+        assert up(), log.read_text()
         status.publish(String(data=json.dumps({"node": "plant", "state": "running", "ready": True})))
         for k in range(7):                      # 3 s of slow steps: longer than stall_timeout in all
             msg = Odometry()
@@ -250,12 +258,22 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
         assert p.returncode == 1, log.read_text()
     finally:
         rclpy.try_shutdown(context=ctx)
-        _stop_all({"reference": p})
+        _stop_all({who: p})
     text = log.read_text()
     assert "the plant has not stepped for " in text and "(stall_timeout 2 s)" in text
     assert "though it is still on the graph" in text
     assert 2.0 <= waited < 30.0
-    assert len(sent) >= 7       # the reference answered each slow step
+    if who == "reference":
+        assert len(sent) >= 7       # it answered each slow step
+    else:
+        # the bag is closed (metadata.yaml) and holds the steps it took before the plant stuck
+        from rosbags.rosbag2 import Reader
+
+        assert "closing the bag" in text and "bag written" in text
+        with Reader(tmp_path / "bag") as r:
+            odoms = [c for c in r.connections if c.topic == "/odom"]
+            stamps = [t for _c, t, _raw in r.messages(connections=odoms)]
+        assert 1 <= len(stamps) <= 7 and stamps[-1] == 6_000_000, stamps
 
 
 @pytest.mark.parametrize("order", [
