@@ -22,6 +22,7 @@ from fo_quad_msgs.reference import RefSample
 __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
     "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
+    "reference_from_values",
     "diagnostics_from_msg",
 ]
 
@@ -104,14 +105,20 @@ def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
     """
     pt = msg.points[0]
     tf = pt.transforms[0]
-    r = tf.rotation
-    yaw = near(quat_to_euler(r.x, r.y, r.z, r.w)[2], prev_yaw)
+    t, r = tf.translation, tf.rotation
     v = pt.velocities[0]
     a = pt.accelerations[0]
-    return RefSample(pos=(tf.translation.x, tf.translation.y, tf.translation.z),
-                     vel=(v.linear.x, v.linear.y, v.linear.z),
-                     acc=(a.linear.x, a.linear.y, a.linear.z),
-                     jerk=(0.0, 0.0, 0.0), yaw=yaw, yaw_rate=v.angular.z)
+    return reference_from_values((t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.linear.x, v.linear.y, v.linear.z,
+                                  v.angular.z, a.linear.x, a.linear.y, a.linear.z), prev_yaw)
+
+
+def reference_from_values(v: Sequence[float], prev_yaw: Optional[float] = None):
+    """The sample of a reference message's 14 numbers: translation, rotation (x, y, z, w),
+    linear velocity, yaw rate, linear acceleration (the order the reference node writes).
+    """
+    yaw = near(quat_to_euler(v[3], v[4], v[5], v[6])[2], prev_yaw)
+    return RefSample(pos=(v[0], v[1], v[2]), vel=(v[7], v[8], v[9]), acc=(v[11], v[12], v[13]),
+                     jerk=(0.0, 0.0, 0.0), yaw=yaw, yaw_rate=v[10])
 
 
 def diagnostics_from_msg(msg: Any) -> Dict[str, float]:

@@ -223,3 +223,120 @@ def test_every_per_step_message_from_its_template_equals_the_filled_message():
         ns_to_stamp(ns, m.header.stamp)
         m.vector.x, m.vector.y, m.vector.z = u[1:]
         same(att(ns, u[1:]), m)
+
+
+def _readers():
+    """(name, reader, packer, values of a random message) for each per-step message a node reads."""
+    from fo_quad_msgs.codec import encode_state
+    from fo_quad_msgs.ros.raw import (attitude_codec, odometry_packer, odometry_reader, reference_packer,
+                                      reference_reader, thrust_codec, torque_codec)
+    from fo_quad_msgs.reference import RefSample
+
+    def odom_vals(rng):
+        x = list(rng.uniform(-5, 5, 12))
+        x[8] = rng.uniform(-1.4, 1.4)
+        return x, tuple(encode_state(x))
+
+    def ref_vals(rng):
+        r = RefSample(pos=tuple(rng.normal(size=3)), vel=tuple(rng.normal(size=3)), acc=tuple(rng.normal(size=3)),
+                      jerk=(0.0, 0.0, 0.0), yaw=float(rng.uniform(-3, 3)), yaw_rate=float(rng.normal()))
+        return r, None
+
+    out = [("odom", odometry_reader(), odometry_packer(), odom_vals),
+           ("reference", reference_reader(), reference_packer(), ref_vals)]
+    for name, c in (("thrust", thrust_codec), ("torque", torque_codec), ("attitude", attitude_codec)):
+        n = len(c.fields)
+        out.append((name, c.reader(), c.packer(), lambda rng, n=n: (tuple(float(v) for v in rng.normal(0, 10, n)),
+                                                                    None)))
+    return out
+
+
+def _slow(reader, raw):
+    """The truth: the message deserialized by rclpy, its fields picked one by one."""
+    from rclpy.serialization import deserialize_message
+
+    from fo_quad_msgs.ros.raw import _get
+
+    msg = deserialize_message(raw, reader.msg_type)
+    return tuple(_get(msg, p) for p in reader.paths)
+
+
+def test_every_per_step_message_reads_back_from_its_bytes_what_was_written():
+    # What a node reads out of the bytes must be what rclpy's deserialization gives, and what
+    # the sending node wrote: stamps and values, for the bytes of the templates (the graph's
+    # own messages) and for the same message serialized field by field.
+    pytest.importorskip("rclpy")
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    rng = np.random.default_rng(5)
+    for name, read, pack, draw in _readers():
+        rd = read.reader
+        for ns in [0, 1, 999_999_999, 1_000_000_000] + [int(v) for v in rng.integers(0, 10**12, 10)]:
+            sample, vals = draw(rng)
+            raw = pack(ns, sample)
+            assert rd.has_shape(raw), name
+            got_ns, got = read(raw)
+            truth = _slow(rd, raw)
+            assert got_ns == ns and got == truth[2:], name
+            if vals is not None:
+                assert got == vals, name
+            # the same message through rclpy's serializer (its own padding bytes)
+            again = bytes(serialize_message(deserialize_message(raw, rd.msg_type)))
+            assert rd.has_shape(again), name
+            assert read(again) == (ns, got), name
+
+
+def test_a_reader_ignores_padding_and_values_but_not_the_shape():
+    # Bytes that are neither a string nor a length (values, padding) are free: any content
+    # there reads as rclpy reads it, through the direct path.  A message of another shape
+    # (other frame ids, more points) goes the slow way and still reads right.
+    pytest.importorskip("rclpy")
+    from rclpy.serialization import serialize_message
+
+    rng = np.random.default_rng(17)
+    for name, read, pack, draw in _readers():
+        rd = read.reader
+        raw = bytearray(pack(123_456_789, draw(rng)[0]))
+        shape = set()
+        for a, b, _ in rd._spans:
+            shape.update(range(a, b))
+        free = [i for i in range(len(raw)) if i not in shape]
+        for _ in range(20):
+            buf = bytearray(raw)
+            for i in free:
+                buf[i] = int(rng.integers(0, 256))
+            buf = bytes(buf)
+            assert rd.has_shape(buf), name
+            got = rd.read(buf)
+            np.testing.assert_array_equal(np.array(got, float), np.array(_slow(rd, buf), float), err_msg=name)
+        # another shape: a frame id one character longer
+        from rclpy.serialization import deserialize_message
+
+        msg = deserialize_message(bytes(raw), rd.msg_type)
+        msg.header.frame_id += "x"
+        other = bytes(serialize_message(msg))
+        assert not rd.has_shape(other), name
+        assert rd.read(other) == _slow(rd, other), name
+        # a flipped string byte (same length) is another shape too
+        a, b, _ = rd._spans[-1]
+        flipped = bytearray(raw)
+        flipped[b - 2] ^= 0x01
+        assert not rd.has_shape(bytes(flipped)), name
+
+
+def test_a_reference_with_more_points_reads_its_first_point():
+    pytest.importorskip("rclpy")
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from fo_quad_msgs.ros.raw import reference_packer, reference_reader
+
+    read, pack = reference_reader(), reference_packer()
+    from fo_quad_sim.model.trajectories import make_trajectory
+
+    raw = pack(2_000_000, make_trajectory("helix")(0.002))
+    msg = deserialize_message(raw, read.reader.msg_type)
+    msg.points.append(deserialize_message(raw, read.reader.msg_type).points[0])
+    msg.points[1].transforms[0].translation.x = 99.0
+    more = bytes(serialize_message(msg))
+    assert not read.reader.has_shape(more)
+    assert read(more) == read(raw)

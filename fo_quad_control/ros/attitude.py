@@ -22,12 +22,13 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import ns_to_s, odometry_to_state
+from fo_quad_msgs.codec import decode_state
+from fo_quad_msgs.convert import ns_to_s
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import stamped_packer
+from fo_quad_msgs.ros.raw import attitude_codec, torque_codec
 
 __all__ = ["AttitudeControllerNode", "main"]
 
@@ -52,11 +53,9 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.watch_ready("cmd/torque", self.pub_torque)
         self.watch_ready("diagnostics/attitude", self.pub_diag)
         self.prev_x = None
-        self.pair_inputs(Vector3Stamped, "cmd/attitude")
+        self.pair_inputs(Vector3Stamped, "cmd/attitude", attitude_codec.reader())
         # Messages are reused: publish() serializes at once.
-        torque = WrenchStamped()
-        torque.header.frame_id = "base_link"
-        self._pack_torque = stamped_packer(torque, ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
+        self._pack_torque = torque_codec.packer()
         self.publish_status(**self.status_fields())
 
     def warm_target(self):
@@ -70,11 +69,10 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
                                   overrides=g)
         return att
 
-    def on_pair(self, ns, odom, sp_msg):
+    def on_pair(self, ns, odom, sp):
         """One control step: odometry and attitude setpoint of the same stamp in, torques out."""
-        x = odometry_to_state(odom, self.prev_x)
-        v = sp_msg.vector
-        sp = AttitudeSetpoint(v.x, v.y, v.z)
+        x = decode_state(odom, self.prev_x)
+        sp = AttitudeSetpoint(*sp)
         self.prev_x = x
         t = ns_to_s(ns)
         self.apply_pending(t, x, sp)

@@ -24,11 +24,11 @@ from rcl_interfaces.msg import SetParametersResult
 from fo_quad_control import defaults
 from fo_quad_control.contract import REGISTRY, available, diagnostics_layout, get_spec
 from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
-from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.ros.raw import odometry_reader
 
 __all__ = ["ControllerNodeMixin"]
 
@@ -178,9 +178,13 @@ class ControllerNodeMixin(FoQuadNode):
         self.extra = dict(values)
 
     # the plumbing both loops share
-    def pair_inputs(self, second_type, second_topic: str) -> None:
+    def pair_inputs(self, second_type, second_topic: str, second_reader) -> None:
         """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
         both messages of a control step (same stamp) are in, in whichever order they came.
+
+        Both arrive as bytes and are read by :func:`~fo_quad_msgs.ros.raw.odometry_reader` and
+        ``second_reader`` (``raw -> (ns, values)``): ``odom`` is the 13 numbers
+        :func:`~fo_quad_msgs.codec.decode_state` takes, ``other`` the second reader's values.
 
         A message of a step already computed (a sample sent again while the graph starts)
         is dropped, so every step runs exactly once.  With a realtime plant the inputs keep
@@ -191,9 +195,13 @@ class ControllerNodeMixin(FoQuadNode):
         self._waiting = waiting
         self._last_ns = -1
 
+        readers = {"odom": odometry_reader(), second_topic: second_reader}
+
         def make_cb(topic):
-            def cb(msg):
-                ns = stamp_to_ns(msg.header.stamp)
+            read = readers[topic]
+
+            def cb(raw):
+                ns, msg = read(raw)
                 if ns <= self._last_ns:
                     return
                 mine, theirs = waiting[topic], waiting[other[topic]]
@@ -221,8 +229,9 @@ class ControllerNodeMixin(FoQuadNode):
             self.destroy_subscription(sub)
         second_type, second_topic = self._second
         self._input_subs = [
-            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos)),
-            self.create_subscription(second_type, second_topic, self._make_cb(second_topic), profile(qos))]
+            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos), raw=True),
+            self.create_subscription(second_type, second_topic, self._make_cb(second_topic), profile(qos),
+                                     raw=True)]
         self._watch_sub = [(t, s) for t, s in self._watch_sub if t not in ("odom", second_topic)]
         self.watch_subscription("odom", self._input_subs[0])
         self.watch_subscription(second_topic, self._input_subs[1])

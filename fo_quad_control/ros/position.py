@@ -24,13 +24,14 @@ from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import ns_to_s, odometry_to_state, reference_from_msg
+from fo_quad_msgs.codec import decode_state
+from fo_quad_msgs.convert import ns_to_s, reference_from_values
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import stamped_packer
+from fo_quad_msgs.ros.raw import attitude_codec, reference_reader, thrust_codec
 
 __all__ = ["PositionControllerNode", "main"]
 
@@ -66,13 +67,10 @@ class PositionControllerNode(ControllerNodeMixin, Node):
             self.watch_ready(t, p)
         self.prev_x = None
         self.prev_yaw = None
-        self.pair_inputs(MultiDOFJointTrajectory, "reference")
+        self.pair_inputs(MultiDOFJointTrajectory, "reference", reference_reader())
         # Messages are reused: publish() serializes at once.
-        thrust, att = WrenchStamped(), Vector3Stamped()
-        thrust.header.frame_id, att.header.frame_id = "base_link", "world"
         # bytes from templates: no per-step message conversion
-        self._pack_thrust = stamped_packer(thrust, ("wrench.force.z",))
-        self._pack_att = stamped_packer(att, ("vector.x", "vector.y", "vector.z"))
+        self._pack_thrust, self._pack_att = thrust_codec.packer(), attitude_codec.packer()
         self.publish_status(**self.status_fields())
 
     def inputs_ready(self) -> bool:
@@ -97,10 +95,10 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         pos, _ = make_controllers(name, params=NOMINAL, dt=self.control_dt, inversion=inv, overrides=g)
         return pos
 
-    def on_pair(self, ns, odom, ref_msg):
+    def on_pair(self, ns, odom, ref_values):
         """One control step: odometry and reference of the same stamp in, thrust and setpoint out."""
-        x = odometry_to_state(odom, self.prev_x)
-        ref = reference_from_msg(ref_msg, self.prev_yaw)
+        x = decode_state(odom, self.prev_x)
+        ref = reference_from_values(ref_values, self.prev_yaw)
         self.prev_x, self.prev_yaw = x, ref.yaw
         t = ns_to_s(ns)
         self.apply_pending(t, x, ref)

@@ -7,6 +7,12 @@ shape for the whole run (same frame ids, same one-point trajectory), and only a 
 change.  :class:`RawTemplate` serializes the message once, finds where each of those numbers
 sits in the bytes, and from then on writes the numbers into a copy of the template; the node
 publishes the bytes (rclpy's raw publish).  Subscribers and bags get the same message.
+
+The receiving side is the mirror image: turning a message's bytes into a Python message
+builds every nested object and both covariance arrays, for the dozen numbers a node uses.
+:class:`RawReader` reads those numbers straight out of the bytes whenever the bytes have the
+shape of its template (same strings, same sequence lengths), and deserializes otherwise, so a
+message from any other publisher (other frame ids, say) reads the same, only slower.
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ from typing import Any, List, Sequence, Tuple
 
 from rclpy.serialization import deserialize_message, serialize_message
 
-__all__ = ["RawTemplate"]
+__all__ = ["RawTemplate", "RawReader", "odometry_packer", "odometry_reader", "clock_packer",
+           "stamped_packer", "stamped_reader", "reference_packer", "reference_reader", "thrust_codec",
+           "torque_codec", "attitude_codec"]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
 
@@ -126,30 +134,142 @@ class RawTemplate:
         return bytes(buf)
 
 
+#: Sizes (= CDR alignments) of the primitive field types.
+_PRIMITIVE = {"double": 8, "float": 4, "int64": 8, "uint64": 8, "int32": 4, "uint32": 4, "int16": 2,
+              "uint16": 2, "int8": 1, "uint8": 1, "octet": 1, "byte": 1, "char": 1, "boolean": 1}
+
+
+def _shape(msg: Any, pos: int, spans: List[Tuple[int, int, int]]) -> int:
+    """Walk ``msg`` as plain CDR lays it out from body offset ``pos`` and note the bytes that
+    make its shape: each string (length and characters) and each sequence length, as
+    ``(start, end, count)``.  Returns the offset after the message.  Padding is left out: its
+    bytes are whatever the serializing buffer held.
+    """
+    for name, typ in msg.get_fields_and_field_types().items():
+        value = getattr(msg, name)
+        seq = typ.startswith("sequence<")
+        base = typ[len("sequence<"):].split(",", 1)[0].rstrip(">") if seq else typ.split("[", 1)[0]
+        many = seq or base != typ
+        if seq:
+            pos += -pos % 4
+            spans.append((pos, pos + 4, len(value)))
+            pos += 4
+        for v in (value if many else [value]):
+            if base in _PRIMITIVE:
+                size = _PRIMITIVE[base]
+                pos += -pos % size + size
+            elif base.startswith("string") and not base.startswith("wstring"):
+                pos += -pos % 4
+                n = len(v.encode()) + 1
+                spans.append((pos, pos + 4 + n, n))
+                pos += 4 + n
+            elif "/" in base:
+                pos = _shape(v, pos, spans)
+            else:
+                raise TypeError(f"RawReader: field type {typ!r} is not supported")
+    return pos
+
+
+class RawReader:
+    """Read the fields named by ``paths`` out of the serialized bytes of a message.
+
+    ``msg`` is a filled message whose shape (strings, sequence lengths) the expected messages
+    share, ``paths`` as for :class:`RawTemplate`.  A message has that shape when it has the
+    same size, encoding and strings and sequence lengths as ``msg``: then every field sits
+    where it does in ``msg``.  :meth:`read` unpacks the fields with one
+    :class:`struct.Struct` from such a message and deserializes any other, with the same
+    result either way.
+    """
+
+    def __init__(self, msg: Any, paths: Sequence[str]):  # noqa: D107
+        tpl = RawTemplate(msg, paths)
+        self.msg_type, self.paths = tpl.msg_type, tpl.paths
+        order = sorted(range(len(tpl._slots)), key=lambda i: tpl._slots[i][0])
+        start = pos = tpl._slots[order[0]][0]
+        fmt = "<"
+        for i in order:
+            off, st = tpl._slots[i]
+            if off < pos:  # pragma: no cover - fields are disjoint in CDR
+                raise RuntimeError("RawReader: overlapping fields")
+            fmt += (f"{off - pos}x" if off > pos else "") + st.format.lstrip("<")
+            pos = off + st.size
+        self._start, self._struct = start, struct.Struct(fmt)
+        rank = {i: r for r, i in enumerate(order)}
+        self._perm = None if order == sorted(order) else tuple(rank[i] for i in range(len(order)))
+        raw = tpl._raw
+        marks: List[Tuple[int, int, int]] = []
+        end = _shape(deserialize_message(raw, self.msg_type), 0, marks)
+        # the walk must land where the serializer did, each length where it wrote one
+        if end + 4 != len(raw) or any(struct.unpack_from("<I", raw, a + 4)[0] != n for a, _, n in marks):
+            raise RuntimeError(f"RawReader: the CDR layout of {self.msg_type.__name__} is not the one expected")
+        spans = [(0, 2)]   # the encapsulation: little-endian plain CDR
+        for a, b, _ in marks:
+            if a + 4 == spans[-1][1]:
+                spans[-1] = (spans[-1][0], b + 4)
+            else:
+                spans.append((a + 4, b + 4))
+        self._size, self._spans = len(raw), tuple((a, b, raw[a:b]) for a, b in spans)
+
+    def has_shape(self, raw: bytes) -> bool:
+        """Whether ``raw`` has the template's shape (so :meth:`read` unpacks it directly)."""
+        return len(raw) == self._size and all(raw[a:b] == s for a, b, s in self._spans)
+
+    def read(self, raw: bytes) -> tuple:
+        """The values of the paths, in order, in the message ``raw``."""
+        if len(raw) == self._size and all(raw[a:b] == s for a, b, s in self._spans):
+            vals = self._struct.unpack_from(raw, self._start)
+            return vals if self._perm is None else tuple(vals[r] for r in self._perm)
+        msg = deserialize_message(raw, self.msg_type)
+        return tuple(_get(msg, p) for p in self.paths)
+
+
 # --- the graph's per-step messages -------------------------------------------------------
 
 _STAMP = ("header.stamp.sec", "header.stamp.nanosec")
 _XYZ = ("x", "y", "z")
 
 
-def odometry_packer():
-    """``pack(ns, x)``: the plant's nav_msgs/Odometry of the 12-state ``x`` at ``ns``, as bytes
-    (the same message :func:`~fo_quad_msgs.convert.state_to_odometry` fills).
-    """
+def _odometry():
     from nav_msgs.msg import Odometry
 
-    from fo_quad_msgs.codec import encode_state
     from fo_quad_msgs.convert import state_to_odometry
 
     paths = (_STAMP + tuple(f"pose.pose.position.{a}" for a in _XYZ)
              + tuple(f"pose.pose.orientation.{a}" for a in "xyzw")
              + tuple(f"twist.twist.linear.{a}" for a in _XYZ) + tuple(f"twist.twist.angular.{a}" for a in _XYZ))
-    tpl = RawTemplate(state_to_odometry([0.0] * 12, 0, Odometry()), paths)
+    return state_to_odometry([0.0] * 12, 0, Odometry()), paths
+
+
+def _ns(sec: int, nanosec: int) -> int:
+    return sec * 1_000_000_000 + nanosec
+
+
+def odometry_packer():
+    """``pack(ns, x)``: the plant's nav_msgs/Odometry of the 12-state ``x`` at ``ns``, as bytes
+    (the same message :func:`~fo_quad_msgs.convert.state_to_odometry` fills).
+    """
+    from fo_quad_msgs.codec import encode_state
+
+    tpl = RawTemplate(*_odometry())
 
     def pack(ns: int, x: Sequence[float]) -> bytes:
         return tpl.pack(divmod(int(ns), 1_000_000_000) + encode_state(x))
     pack.template = tpl
     return pack
+
+
+def odometry_reader():
+    """``read(raw) -> (ns, e)``: the stamp and the 13 encoded-state numbers (position,
+    orientation quaternion x y z w, body linear and angular velocity) of a serialized
+    nav_msgs/Odometry; :func:`~fo_quad_msgs.codec.decode_state` turns ``e`` into the 12-state.
+    """
+    rd = RawReader(*_odometry())
+
+    def read(raw: bytes):
+        v = rd.read(raw)
+        return _ns(v[0], v[1]), v[2:]
+    read.reader = rd
+    return read
 
 
 def clock_packer():
@@ -176,15 +296,70 @@ def stamped_packer(msg: Any, fields_: Sequence[str]):
     return pack
 
 
-def reference_packer():
-    """``pack(ns, ref)``: the reference node's trajectory_msgs/MultiDOFJointTrajectory of the
-    sample ``ref`` at ``ns``, as bytes (the message :func:`~fo_quad_msgs.convert.fill_reference`
-    fills).
+def stamped_reader(msg: Any, fields_: Sequence[str]):
+    """``read(raw) -> (ns, values)``: the stamp and ``fields_`` of a serialized message shaped
+    like ``msg`` (the mirror of :func:`stamped_packer`; any other shape is deserialized).
     """
+    rd = RawReader(msg, _STAMP + tuple(fields_))
+
+    def read(raw: bytes):
+        v = rd.read(raw)
+        return _ns(v[0], v[1]), v[2:]
+    read.reader = rd
+    return read
+
+
+class _Codec:
+    """A per-step command message: its template message and fields, as packer and reader."""
+
+    def __init__(self, make, fields_: Sequence[str]):  # noqa: D107
+        self._make, self.fields = make, tuple(fields_)
+
+    def message(self):
+        """The template message (frame id set, values zero)."""
+        return self._make()
+
+    def packer(self):
+        """:func:`stamped_packer` of the message."""
+        return stamped_packer(self._make(), self.fields)
+
+    def reader(self):
+        """:func:`stamped_reader` of the message."""
+        return stamped_reader(self._make(), self.fields)
+
+
+def _wrench(frame: str):
+    def make():
+        from geometry_msgs.msg import WrenchStamped
+
+        m = WrenchStamped()
+        m.header.frame_id = frame
+        return m
+    return make
+
+
+def _vector(frame: str):
+    def make():
+        from geometry_msgs.msg import Vector3Stamped
+
+        m = Vector3Stamped()
+        m.header.frame_id = frame
+        return m
+    return make
+
+
+#: ``cmd/thrust``: geometry_msgs/WrenchStamped in the body frame, u1 in ``wrench.force.z``.
+thrust_codec = _Codec(_wrench("base_link"), ("wrench.force.z",))
+#: ``cmd/torque``: geometry_msgs/WrenchStamped in the body frame, u2..u4 in ``wrench.torque``.
+torque_codec = _Codec(_wrench("base_link"), ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
+#: ``cmd/attitude``: geometry_msgs/Vector3Stamped (roll, pitch, yaw setpoint) in the world frame.
+attitude_codec = _Codec(_vector("world"), ("vector.x", "vector.y", "vector.z"))
+
+
+def _reference():
     from geometry_msgs.msg import Transform, Twist
     from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-    from fo_quad_msgs.codec import euler_to_quat
     from fo_quad_msgs.convert import fill_reference
     from fo_quad_msgs.reference import RefSample
 
@@ -195,10 +370,28 @@ def reference_packer():
              + tuple(f"{pt}.transforms[0].rotation.{a}" for a in "xyzw")
              + tuple(f"{pt}.velocities[0].linear.{a}" for a in _XYZ) + (f"{pt}.velocities[0].angular.z",)
              + tuple(f"{pt}.accelerations[0].linear.{a}" for a in _XYZ))
-    pack_ = stamped_packer(msg, paths)
+    return msg, paths
+
+
+def reference_packer():
+    """``pack(ns, ref)``: the reference node's trajectory_msgs/MultiDOFJointTrajectory of the
+    sample ``ref`` at ``ns``, as bytes (the message :func:`~fo_quad_msgs.convert.fill_reference`
+    fills).
+    """
+    from fo_quad_msgs.codec import euler_to_quat
+
+    pack_ = stamped_packer(*_reference())
 
     def pack(ns: int, ref) -> bytes:
         return pack_(ns, tuple(ref.pos) + euler_to_quat(0.0, 0.0, ref.yaw) + tuple(ref.vel) + (ref.yaw_rate,)
                      + tuple(ref.acc))
     pack.template = pack_.template
     return pack
+
+
+def reference_reader():
+    """``read(raw) -> (ns, values)``: the stamp and the 14 numbers of the first point of a
+    serialized reference message (translation, rotation x y z w, linear velocity, yaw rate,
+    linear acceleration); :func:`~fo_quad_msgs.convert.reference_from_values` makes the sample.
+    """
+    return stamped_reader(*_reference())

@@ -41,13 +41,12 @@ from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
-from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import clock_packer, odometry_packer
+from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, thrust_codec, torque_codec
 from fo_quad_sim.model.noise import MeasurementNoise
 from fo_quad_sim.model.plant import Plant
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
@@ -122,8 +121,10 @@ class PlantNode(FoQuadNode, Node):
             self.watch_ready("diagnostics/plant", self.pub_rt)
         self.thrust: Dict[int, float] = {}
         self.torque: Dict[int, tuple] = {}
-        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control")),
-                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control")))
+        # Commands arrive as bytes, read where they sit (no per-step message conversion).
+        self._read_thrust, self._read_torque = thrust_codec.reader(), torque_codec.reader()
+        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"), raw=True),
+                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"), raw=True))
         self.watch_subscription("cmd/thrust", subs[0])
         self.watch_subscription("cmd/torque", subs[1])
         self.ready_nodes: Dict[str, bool] = {}
@@ -230,23 +231,22 @@ class PlantNode(FoQuadNode, Node):
             self.pub_truth.publish(self._pack_odom(ns, self.plant.x))
         self.last_publish = time.monotonic()
 
-    def _on_thrust(self, msg):
-        ns = stamp_to_ns(msg.header.stamp)
+    def _on_thrust(self, raw):
+        ns, (u1,) = self._read_thrust(raw)
         if self.mode == "lockstep" and ns < self.plant.ns:
             return   # a step already applied
         if ns not in self.thrust:
             self._rx[0] += 1
-        self.thrust[ns] = msg.wrench.force.z
+        self.thrust[ns] = u1
         self._try_advance()
 
-    def _on_torque(self, msg):
-        ns = stamp_to_ns(msg.header.stamp)
+    def _on_torque(self, raw):
+        ns, t = self._read_torque(raw)
         if self.mode == "lockstep" and ns < self.plant.ns:
             return
-        t = msg.wrench.torque
         if ns not in self.torque:
             self._rx[1] += 1
-        self.torque[ns] = (t.x, t.y, t.z)
+        self.torque[ns] = t
         self._try_advance()
 
     def _try_advance(self):

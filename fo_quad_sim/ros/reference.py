@@ -19,12 +19,12 @@ from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fo_quad_msgs.contract import NODES
-from fo_quad_msgs.convert import ns_to_s, stamp_to_ns
+from fo_quad_msgs.convert import ns_to_s
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import reference_packer
+from fo_quad_msgs.ros.raw import odometry_reader, reference_packer
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
@@ -57,9 +57,10 @@ class ReferenceNode(FoQuadNode, Node):
         self.watch_ready("reference", self.pub)
         # Step on this vehicle's own plant (its odometry), not on the global /clock, so two
         # namespaced graphs in one domain never drive each other.
-        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"))
+        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"), raw=True)
         self.watch_subscription("odom", sub)
-        self._pack = reference_packer()   # bytes from a template: no per-step message conversion
+        # bytes from and into templates: no per-step message conversion
+        self._pack, self._read_odom = reference_packer(), odometry_reader()
         self.sent_first = False
         self.last_sent = -1
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
@@ -85,8 +86,8 @@ class ReferenceNode(FoQuadNode, Node):
             self.pub.publish(self._pack(0, self.traj(0.0)))
             self._resent = time.monotonic()
 
-    def _on_odom(self, msg):
-        self._send(stamp_to_ns(msg.header.stamp) + self.step_ns)
+    def _on_odom(self, raw):
+        self._send(self._read_odom(raw)[0] + self.step_ns)
 
     def progress_mark(self) -> int:
         """The last sample sent (one per step of the plant)."""
