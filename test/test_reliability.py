@@ -210,6 +210,15 @@ def _tagged_pids(tag):
     return pids
 
 
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` still runs (a zombie has closed its descriptors: not alive)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
 def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
     # The domain lease is an exclusive lock the node processes share: SIGKILL on `fo-quad run`
     # does not hand the domain to another graph while its nodes still use it.
@@ -222,6 +231,7 @@ def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     logs = tmp_path / "logs"
     exe = Path(sys.prefix) / "bin" / "fo-quad"
+    children = []
     parent = subprocess.Popen([str(exe), "run", "--controller", "lqr", "--duration", "120", "--bag",
                                str(tmp_path / "bag"), "--logs", str(logs)], env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -233,7 +243,7 @@ def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
         assert "progress" in (logs / "plant.log").read_text()
         parent.kill()
         parent.wait()
-        children = [p for p in _tagged_pids(tag) if p != parent.pid]
+        children[:] = [p for p in _tagged_pids(tag) if p != parent.pid]
         assert len(children) == 5, children
         with DomainLease(preferred=dom) as other:
             assert other.domain != dom          # still held by the nodes
@@ -249,6 +259,12 @@ def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
         for pid in _tagged_pids(tag):
             os.kill(pid, signal.SIGKILL)
     assert not _tagged_pids(tag)
+    # A process whose environment is gone is not yet one whose files are closed: the kernel
+    # releases its memory first, its descriptors (and so the lock) after.  Wait for each to be
+    # reaped or a zombie (descriptors closed) before asking for the domain.
+    t_end = time.monotonic() + 10
+    while time.monotonic() < t_end and any(_alive(pid) for pid in children):
+        time.sleep(0.05)
     with DomainLease(preferred=dom) as again:
         assert again.domain == dom              # free once they are gone
 
