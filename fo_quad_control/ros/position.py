@@ -104,8 +104,9 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.apply_pending(t, x, ref)
         cmd = self.law.step(t, x, ref)
         self.last_output = getattr(self.law, "last_virtual", None)
-        self.pub_thrust.publish(self._pack_thrust(ns, (float(cmd.u1),)))
+        # The setpoint first: the attitude loop computes on it while the thrust goes out.
         self.pub_att.publish(self._pack_att(ns, tuple(float(s) for s in cmd.setpoint)))
+        self.pub_thrust.publish(self._pack_thrust(ns, (float(cmd.u1),)))
         self._diag.publish(self.diagnostics_row(t))
         self.steps += 1
 def main(args: Optional[List[str]] = None) -> int:

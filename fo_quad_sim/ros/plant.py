@@ -221,14 +221,15 @@ class PlantNode(FoQuadNode, Node):
 
     # ---- stepping -------------------------------------------------------
     def _publish_step(self):
+        # Odometry first: the loops wait for it; /clock (which no loop steps on) follows.
         ns = self.plant.ns
-        if self.pub_clock is not None:
-            self.pub_clock.publish(self._pack_clock(ns))
         if self.noise is None:
             self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
         else:
             self.pub_odom.publish(self._pack_odom(ns, self.noise.observe(self.plant.x)))
             self.pub_truth.publish(self._pack_odom(ns, self.plant.x))
+        if self.pub_clock is not None:
+            self.pub_clock.publish(self._pack_clock(ns))
         self.last_publish = time.monotonic()
 
     def _on_thrust(self, raw):
