@@ -328,32 +328,23 @@ class _Codec:
         return stamped_reader(self._make(), self.fields)
 
 
-def _wrench(frame: str):
+def _stamped(type_name: str, frame: str):
+    """A maker of an empty geometry_msgs message ``type_name`` with ``header.frame_id`` = ``frame``."""
     def make():
-        from geometry_msgs.msg import WrenchStamped
+        import geometry_msgs.msg
 
-        m = WrenchStamped()
-        m.header.frame_id = frame
-        return m
-    return make
-
-
-def _vector(frame: str):
-    def make():
-        from geometry_msgs.msg import Vector3Stamped
-
-        m = Vector3Stamped()
+        m = getattr(geometry_msgs.msg, type_name)()
         m.header.frame_id = frame
         return m
     return make
 
 
 #: ``cmd/thrust``: geometry_msgs/WrenchStamped in the body frame, u1 in ``wrench.force.z``.
-thrust_codec = _Codec(_wrench("base_link"), ("wrench.force.z",))
+thrust_codec = _Codec(_stamped("WrenchStamped", "base_link"), ("wrench.force.z",))
 #: ``cmd/torque``: geometry_msgs/WrenchStamped in the body frame, u2..u4 in ``wrench.torque``.
-torque_codec = _Codec(_wrench("base_link"), ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
+torque_codec = _Codec(_stamped("WrenchStamped", "base_link"), ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z"))
 #: ``cmd/attitude``: geometry_msgs/Vector3Stamped (roll, pitch, yaw setpoint) in the world frame.
-attitude_codec = _Codec(_vector("world"), ("vector.x", "vector.y", "vector.z"))
+attitude_codec = _Codec(_stamped("Vector3Stamped", "world"), ("vector.x", "vector.y", "vector.z"))
 
 
 def _reference():
