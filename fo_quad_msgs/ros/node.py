@@ -214,6 +214,8 @@ FLUSH_POLL_S = 0.005
 #: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
 #: whole graph is to be gone within 2 s of a Ctrl-C.
 FLUSH_AT_STOP = 1.8
+#: Longest stretch the executor runs in C++ before the spin loop checks the context again [s].
+SPIN_CHECK_S = 0.1
 #: Seconds the teardown (close, destroy, shutdown) may take before the process exits anyway.
 TEARDOWN_S = 10.0
 #: Seconds after which the teardown's last guard, one that needs no Python lock, ends the
@@ -637,12 +639,15 @@ def _usage(factory: Callable[..., Any], name: str) -> str:
 def spin(ex, *nodes) -> None:
     """Spin ``ex`` until every node in ``nodes`` has finished (or the context shuts down).
 
-    The EventsExecutor is spun in short ``spin_once`` calls (its
-    ``spin_until_future_complete`` busy-waits without running timers here).
+    Each node's ``done_future`` ends the wait: the EventsExecutor then runs every message and
+    timer in C++ without coming back to Python between them (one ``spin_once`` a message cost
+    the recorder about a seventh of its time).  The timeout only bounds how long a context
+    shut down from outside goes unseen.
     """
     ctx = ex.context
     if isinstance(ex, SingleThreadedExecutor) and len(nodes) == 1:
         ex.spin_until_future_complete(nodes[0].done_future)
         return
-    while ctx.ok() and not all(n.finished for n in nodes):
-        ex.spin_once(timeout_sec=0.1)
+    for node in nodes:
+        while ctx.ok() and not node.finished:
+            ex.spin_until_future_complete(node.done_future, SPIN_CHECK_S)
