@@ -15,6 +15,7 @@ Run as a module, ``pong`` is the answering side (``python -m fo_quad_sim.ros.pin
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -22,6 +23,7 @@ import time
 from typing import Any, Dict, Optional
 
 import rclpy
+from rclpy.task import Future
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
@@ -68,6 +70,12 @@ def _ping_node(ctx, name: str = "fo_quad_floor_ping"):
     return node, pub, state, send
 
 
+def _spin_until(ex, fut, limit: float) -> None:
+    """Spin ``ex`` until ``fut`` is done, the context shuts down or the monotonic ``limit``."""
+    while not fut.done() and ex.context.ok() and time.monotonic() < limit:
+        ex.spin_until_future_complete(fut, 0.1)
+
+
 def _measure(ex, node, pub, state, send, seconds: float, timeout: float = 20.0) -> float:
     t_end = time.monotonic() + timeout
 
@@ -81,19 +89,15 @@ def _measure(ex, node, pub, state, send, seconds: float, timeout: float = 20.0) 
     time.sleep(0.5)   # let both sides finish matching (reader side too)
     for _ in range(10):
         ex.spin_once(timeout_sec=0.01)
-    from rclpy.task import Future
-
     state["done"] = Future()
     state["n"] = 0
     t0 = time.monotonic()
     state["until"] = t0 + seconds
     state["go"] = True
     send()
-    # spun as the nodes spin (short spin_once calls, see fo_quad_msgs.ros.node.spin); the
-    # last reply after ``seconds`` ends it
-    limit = t0 + seconds + 10.0
-    while not state["done"].done() and time.monotonic() < limit:
-        ex.spin_once(timeout_sec=0.1)
+    # spun as the nodes spin (until a future, see fo_quad_msgs.ros.node.spin); the last
+    # reply after ``seconds`` ends it
+    _spin_until(ex, state["done"], t0 + seconds + 10.0)
     state["go"] = False
     if not state["done"].done():
         raise RuntimeError("floor: the ping-pong stalled (a reply never came)")
@@ -236,8 +240,9 @@ def _shape_node(ctx, role: str, state: Optional[dict] = None):
                         state["steps"] += 1
                         if state.get("go") and time.monotonic() < state["until"]:
                             send(ns + step)
-                        else:
+                        elif state.get("go"):
                             state["go"] = False
+                            state["done"].set_result(True)
                 else:
                     send(ns)
         return cb
@@ -284,19 +289,16 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
         for _ in range(20):
             ex.spin_once(timeout_sec=0.01)
         # warm up, then measure
-        state.update(go=True, until=time.monotonic() + 0.5, steps=0)
+        state.update(go=True, until=time.monotonic() + 0.5, steps=0, done=Future())
         send(0)
-        while state["go"]:
-            ex.spin_once(timeout_sec=0.1)
+        _spin_until(ex, state["done"], time.monotonic() + 10.0)
         time.sleep(0.2)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.01)
         t0 = time.monotonic()
-        state.update(go=True, until=t0 + seconds, steps=0)
+        state.update(go=True, until=t0 + seconds, steps=0, done=Future())
         send(10_000_000_000)   # stamps apart from the warm-up's
-        limit = t0 + seconds + 10.0
-        while state["go"] and time.monotonic() < limit:
-            ex.spin_once(timeout_sec=0.1)
+        _spin_until(ex, state["done"], t0 + seconds + 10.0)
         if state["go"]:
             raise RuntimeError("graph-shaped floor: a step never completed")
         return state["steps"] / (time.monotonic() - t0)
@@ -319,8 +321,7 @@ def _serve(make_node) -> None:
     ex = make_executor()
     ex.add_node(node)
     try:
-        while True:
-            ex.spin_once(timeout_sec=0.1)
+        _spin_until(ex, Future(), math.inf)
     except (KeyboardInterrupt, Exception):
         pass
     finally:
