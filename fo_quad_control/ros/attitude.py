@@ -54,8 +54,7 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.watch_ready("diagnostics/attitude", self.pub_diag)
         self.prev_x = None
         self.pair_inputs(Vector3Stamped, "cmd/attitude", attitude_codec.reader())
-        # Messages are reused: publish() serializes at once.
-        self._pack_torque = torque_codec.packer()
+        self._pack_torque = torque_codec.packer()   # bytes from a template: no per-step message conversion
         self.publish_status(**self.status_fields())
 
     def warm_target(self):

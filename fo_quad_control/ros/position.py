@@ -68,7 +68,6 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         self.prev_x = None
         self.prev_yaw = None
         self.pair_inputs(MultiDOFJointTrajectory, "reference", reference_reader())
-        # Messages are reused: publish() serializes at once.
         # bytes from templates: no per-step message conversion
         self._pack_thrust, self._pack_att = thrust_codec.packer(), attitude_codec.packer()
         self.publish_status(**self.status_fields())
