@@ -216,7 +216,7 @@ class RawReader:
 
     def read(self, raw: bytes) -> tuple:
         """The values of the paths, in order, in the message ``raw``."""
-        if len(raw) == self._size and all(raw[a:b] == s for a, b, s in self._spans):
+        if self.has_shape(raw):
             vals = self._struct.unpack_from(raw, self._start)
             return vals if self._perm is None else tuple(vals[r] for r in self._perm)
         msg = deserialize_message(raw, self.msg_type)
@@ -263,13 +263,8 @@ def odometry_reader():
     orientation quaternion x y z w, body linear and angular velocity) of a serialized
     nav_msgs/Odometry; :func:`~fo_quad_msgs.codec.decode_state` turns ``e`` into the 12-state.
     """
-    rd = RawReader(*_odometry())
-
-    def read(raw: bytes):
-        v = rd.read(raw)
-        return _ns(v[0], v[1]), v[2:]
-    read.reader = rd
-    return read
+    msg, paths = _odometry()
+    return stamped_reader(msg, paths[len(_STAMP):])
 
 
 def clock_packer():
@@ -314,10 +309,6 @@ class _Codec:
 
     def __init__(self, make, fields_: Sequence[str]):  # noqa: D107
         self._make, self.fields = make, tuple(fields_)
-
-    def message(self):
-        """The template message (frame id set, values zero)."""
-        return self._make()
 
     def packer(self):
         """:func:`stamped_packer` of the message."""
