@@ -39,10 +39,11 @@ def _launch(procs, logs, key, args, log):
     procs[key] = subprocess.Popen(args, stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _wait_running(logs, timeout=60.0):
+def _wait_running(logs, timeout=60.0, after=0):
+    """Wait for the plant's first progress line (with ``after``: for more than that many)."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
-        if "progress" in logs["plant"].read_text():
+        if logs["plant"].read_text().count("progress") > after:
             return
         time.sleep(0.05)
     raise AssertionError("the plant never made progress:\n" + logs["plant"].read_text())
@@ -302,13 +303,23 @@ def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_doma
     assert "warning" not in analyze(tmp_path / "bag")
 
 
-def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
-    procs, logs = _start(tmp_path, NODES[1:], duration=6.0, graph=None)
+def _start_recorder_late(tmp_path, duration):
+    """The graph with defaults but the recorder, then the recorder once the run is on."""
+    procs, logs = _start(tmp_path, NODES[1:], duration=duration, graph=None)
     try:
         _wait_running(logs)
         late, late_logs = _start(tmp_path, ("recorder",), graph=None)
-        procs.update(late)
-        logs.update(late_logs)
+    except BaseException:
+        _stop_all(procs)
+        raise
+    procs.update(late)
+    logs.update(late_logs)
+    return procs, logs
+
+
+def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
+    procs, logs = _start_recorder_late(tmp_path, duration=6.0)
+    try:
         _wait_all(procs, logs, 120)
     finally:
         _stop_all(procs)
@@ -319,6 +330,37 @@ def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
     assert f"the first {first} control steps were not recorded" in out["warning"]
     assert f"{first} of 6000 control steps are missing" in out["warning"]
     assert out["rmse"] is not None
+    # what it missed at the start it does not wait for at the end
+    assert "joined the run late" in logs["recorder"].read_text()
+    assert "short of" not in logs["recorder"].read_text()
+
+
+def test_ctrl_c_on_the_plant_with_a_late_recorder_ends_the_graph_within_2_s(tmp_path, ros_domain):
+    # A recorder that joins after the start never gets the first steps: the nodes, which
+    # stay until it has taken their last messages, took 5 s to leave (its finish_grace).
+    procs, logs = _start_recorder_late(tmp_path, duration=60.0)
+    try:
+        t_end = time.monotonic() + 60
+        while not (tmp_path / "bag").exists() and time.monotonic() < t_end:   # the recorder is up
+            time.sleep(0.05)
+        _wait_running(logs, after=logs["plant"].read_text().count("progress") + 1)   # and recording
+        t0 = time.monotonic()
+        procs["plant"].send_signal(signal.SIGINT)
+        _wait_all(procs, logs, 30)
+        elapsed = time.monotonic() - t0
+    finally:
+        _stop_all(procs)
+    assert {n: p.returncode for n, p in procs.items()} == {**{n: 0 for n in procs}, "plant": 128 + signal.SIGINT}
+    assert elapsed < 2.0, f"the graph took {elapsed:.2f} s to stop"
+    text = logs["recorder"].read_text()
+    assert "joined the run late" in text and "short of" not in text
+    out = analyze(tmp_path / "bag")
+    run = read_run(tmp_path / "bag")
+    first = int(round(run.t[0] / 1e-3))
+    assert out["interrupted"] is True and out["cause"].startswith("interrupted at t = ")
+    assert first > 0 and f"the first {first} control steps were not recorded" in out["warning"]
+    # every step from the one it joined at to the last the plant ran is in the bag
+    assert run.plant_status["steps"] - first <= len(run.t) <= run.plant_status["steps"] - first + 1
 
 
 def test_use_sim_time_on_every_node(tmp_path, ros_domain):

@@ -8,9 +8,10 @@ else the latest stamp seen).  The scenario JSON goes to ``metadata.yaml`` custom
 It also writes, into the bag only, the derived topics of :mod:`fo_quad_sim.offline.derived`
 (reference path and markers, pose, tf, flown path) for 3-D viewers.
 
-When the plant reports ``done`` or ``error`` the recorder waits until every stream
-has as many messages as the plant ran steps (or until no message arrived for
-``finish_grace`` seconds), then closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
+When the plant reports ``done``, ``error`` or ``interrupted`` the recorder waits until every
+stream holds every step the plant ran from the step the recorder joined at (a recorder
+started after the run began counts from its first message; or until no message arrived
+for ``finish_grace`` seconds), then closes the bag and exits.  SIGINT/SIGTERM also close the bag (in a ``finally``).
 Parameters: ``bag`` (output directory, must not exist), ``graph_nodes``,
 ``finish_grace``.
 """
@@ -161,7 +162,9 @@ class RecorderNode(FoQuadNode, Node):
         self.closed = False
         self.clock = SimClock()
         self.counts = {}
+        self.first_ns = {}   # stamp of each topic's first message (a late recorder's starts later)
         self.stream = []
+        self.control_dt = None   # from the scenario: the steps a late recorder did not see
         self._have_first_reference = False
         for spec in specs:
             name = self.resolve_topic_name(spec.name)
@@ -204,6 +207,8 @@ class RecorderNode(FoQuadNode, Node):
             if self.closed:
                 return
             self.writer.write(conn, ns, raw)
+            if not self.counts[topic]:
+                self.first_ns[topic] = ns
             self.counts[topic] += 1
             if live is not None:
                 live.log(name, ns, raw)
@@ -223,6 +228,11 @@ class RecorderNode(FoQuadNode, Node):
     def _on_scenario(self, msg):
         if not self.closed:
             self.writer.set_custom_data(CUSTOM_SCENARIO_KEY, msg.data)
+            try:
+                dt = float(json.loads(msg.data).get("control_dt"))
+                self.control_dt = dt if dt > 0 else None
+            except (TypeError, ValueError, AttributeError):
+                pass
             if not self._reference_written:
                 self._reference_written = True
                 try:
@@ -270,15 +280,33 @@ class RecorderNode(FoQuadNode, Node):
             self.publish_status(ready=True)
         if self.expected is None or self.closed:
             return
-        complete = all(self.counts[t] >= self.expected for t in self.stream)
+        short = self.short_streams()
         # Wait while messages still arrive (a loaded machine can put the recorder seconds
         # behind the plant); give up only after finish_grace seconds of silence.
-        if complete or time.monotonic() - max(self.done_at, self.last_rx) > self.grace:
-            if not complete:
-                short = {t: c for t, c in self.counts.items() if t in self.stream and c < self.expected}
+        if not short or time.monotonic() - max(self.done_at, self.last_rx) > self.grace:
+            if short:
                 self.get_logger().warning(f"closing with streams short of {self.expected}: {short}")
+            missed = {t: n for t in self.stream if (n := self.missed_at_start(t))}
+            if missed:
+                self.get_logger().warning(f"joined the run late: the bag lacks each stream's first steps {missed}")
             self.close()
             self.finish(self._stop_code)
+
+    def missed_at_start(self, topic: str) -> int:
+        """Steps of stream ``topic`` before its first message: 0 for a recorder there from the
+        start, else the steps its first message's stamp lies after step 0 (one message a
+        control step, ``control_dt`` from the scenario).
+        """
+        if not self.counts[topic] or not self.first_ns.get(topic) or self.control_dt is None:
+            return 0
+        return int(round(self.first_ns[topic] * 1e-9 / self.control_dt))
+
+    def short_streams(self) -> dict:
+        """The streams still short of the plant's final step count (those a late recorder
+        missed at the start counted as in), with their message counts.
+        """
+        return {t: self.counts[t] for t in self.stream
+                if not self.counts[t] or self.counts[t] + self.missed_at_start(t) < self.expected}
 
     def plant_lost_after(self) -> float:
         """The recorder waits ``finish_grace`` s for a vanished plant (messages may still arrive)."""
