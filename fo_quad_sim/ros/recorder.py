@@ -165,6 +165,7 @@ class RecorderNode(FoQuadNode, Node):
         self.first_ns = {}   # stamp of each topic's first message (a late recorder's starts later)
         self.stream = []
         self.control_dt = None   # from the scenario: the steps a late recorder did not see
+        self._said_late = False
         self._have_first_reference = False
         for spec in specs:
             name = self.resolve_topic_name(spec.name)
@@ -209,6 +210,10 @@ class RecorderNode(FoQuadNode, Node):
             self.writer.write(conn, ns, raw)
             if not self.counts[topic]:
                 self.first_ns[topic] = ns
+                if ns and topic in self.stream and not self._said_late:
+                    self._said_late = True
+                    self.get_logger().warning(f"joined the run late: {topic} starts at t = {ns * 1e-9:.3f} s "
+                                              f"in the bag; the steps before are not in it")
             self.counts[topic] += 1
             if live is not None:
                 live.log(name, ns, raw)
