@@ -417,7 +417,7 @@ def _run_composed(params, env, bag) -> GraphResult:
 
     from fo_quad_control.ros.attitude import AttitudeControllerNode
     from fo_quad_control.ros.position import PositionControllerNode
-    from fo_quad_msgs.ros.node import make_executor
+    from fo_quad_msgs.ros.node import make_executor, spin
     from fo_quad_sim.ros.plant import PlantNode
     from fo_quad_sim.ros.recorder import RecorderNode
     from fo_quad_sim.ros.reference import ReferenceNode
@@ -437,10 +437,8 @@ def _run_composed(params, env, bag) -> GraphResult:
             overrides = [Parameter(k, value=v) for k, v in params[name].items()]
             nodes[name] = factories[name](parameter_overrides=overrides, context=ctx)
             ex.add_node(nodes[name])
-        plant = nodes["plant"]
-        rec = nodes.get("recorder")
-        while ctx.ok() and not (plant.finished and (rec is None or rec.finished)):
-            ex.spin_once(timeout_sec=0.05)
+        # the run ends with the plant, the bag with the recorder: events run in C++ until then
+        spin(ex, *[nodes[n] for n in ("plant", "recorder") if n in nodes])
         result.codes = {n: (node.exit_code if node.finished else None) for n, node in nodes.items()}
     except KeyboardInterrupt:
         result.error = "interrupted"
