@@ -77,6 +77,8 @@ def test_signal_to_bringup_stops_children_and_finalizes_bag(tmp_path, ros_domain
     assert (bag / "metadata.yaml").exists()
     run = read_run(bag)
     assert run.warning is None and len(run.t) > 50
+    # 60 s over a few seconds' wall time is no real-time factor: the run stopped short
+    assert "real-time factor n/a: the run did not reach its end" in out
 
 
 def test_diverging_graph_run_exits_nonzero_with_cause(tmp_path, ros_domain):

@@ -214,8 +214,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary.update(analyze(bag))
     except BagError as exc:
         summary.update({"stable": False, "rmse": None, "u_rms": [None] * 4, "analysis_error": str(exc)})
+    # (the scenario's duration over the wall time: none for a run that stopped short)
     summary["real_time_factor"] = round(sc.duration / res.wall_time, 3) if res.wall_time and summary.get(
-        "stable") else None
+        "stable") and not res.error and not summary.get("interrupted") else None
     if args.json:
         print(strict_json(summary))
     else:
