@@ -295,3 +295,24 @@ def test_a_paused_plant_resumes_without_blaming_the_others(tmp_path, ros_domain)
     assert "the plant was paused for" in text and "lockstep timeout" not in text
     out = analyze(tmp_path / "bag")
     assert out["stable"] and out["steps"] == 4000 and "warning" not in out
+
+
+@pytest.mark.skipif(__import__("shutil").which("gdb") is None, reason="needs gdb")
+def test_the_teardown_guards_cover_the_dds_participant_destruction(ros_domain):
+    # rcl finalizes a node, and so destroys its DDS participant, only once the executor
+    # releases the node's handles.  That destruction can deadlock inside Fast DDS (seen in CI:
+    # a controller stuck in DomainParticipant::set_listener, a discovery thread waiting on its
+    # lock).  So it must happen while the teardown's exit guards are armed, not after they are
+    # cancelled (it happened when run_node returned and freed the executor).
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    out = subprocess.run(
+        ["gdb", "-batch", "-nx", "-ex", "set breakpoint pending on", "-ex", "set pagination off",
+         "-ex", "break rmw_fastrtps_shared_cpp::destroy_participant",
+         "-ex", "break faulthandler_cancel_dump_traceback_later_py",
+         "-ex", "run", "-ex", "continue", "-ex", "continue", "-ex", "continue",
+         "--args", sys.executable, "-m", "fo_quad_sim.ros.reference", "--ros-args", "-p", "startup_timeout:=0.5"],
+        capture_output=True, text=True, timeout=120, env=env)
+    hits = [("participant" if "destroy_participant" in ln else "guards off")
+            for ln in out.stdout.splitlines() if " hit Breakpoint " in ln]
+    assert "participant" in hits and "guards off" in hits, out.stdout[-3000:]
+    assert hits.index("participant") < hits.index("guards off"), hits

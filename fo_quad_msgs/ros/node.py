@@ -589,7 +589,7 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
     except rclpy._rclpy_pybind11.RCLError as exc:   # a bad --ros-args (say, a params file it cannot read)
         print(f"{name or 'node'}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
-    node = None
+    node = ex = None
     code = 0
     try:
         node = factory()
@@ -619,6 +619,11 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
             faulthandler.dump_traceback_later(TEARDOWN_HARD_S, exit=True)
             if node is not None:
                 node.destroy_node()
+            # The executor holds the node's handles in use, and rcl finalizes the node, and with
+            # it the DDS participant, only once they are released: so the executor goes here,
+            # inside the guards, not when this function returns (a teardown that deadlocked
+            # there, in Fast DDS's participant destruction, hung the process for good).
+            ex = None
             rclpy.try_shutdown()
             # the DDS participant goes now (its shared-memory files with it), not at exit
             get_default_context().destroy()
