@@ -316,3 +316,17 @@ def test_the_teardown_guards_cover_the_dds_participant_destruction(ros_domain):
             for ln in out.stdout.splitlines() if " hit Breakpoint " in ln]
     assert "participant" in hits and "guards off" in hits, out.stdout[-3000:]
     assert hits.index("participant") < hits.index("guards off"), hits
+
+
+def test_the_teardown_exit_guard_keeps_the_code_while_a_c_call_holds_the_interpreter_lock():
+    # The livelock the guard is for holds the interpreter lock: a Python timer could not run,
+    # and faulthandler's own exit says 1.  ctypes.PyDLL keeps the lock through libc's sleep.
+    held = ("from fo_quad_msgs.ros.node import exit_later; import ctypes; "
+            "exit_later(0.5, 7); ctypes.PyDLL(None).sleep(30)")
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-c", held], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 7, out.stderr
+    assert time.monotonic() - t0 < 20
+    cancelled = ("from fo_quad_msgs.ros.node import exit_later; import time; "
+                 "g = exit_later(0.3, 7); g.cancel(); time.sleep(0.8)")
+    assert subprocess.run([sys.executable, "-c", cancelled], timeout=60).returncode == 0

@@ -96,6 +96,56 @@ def exit_process(code: int) -> None:
     os._exit(code)
 
 
+class _ExitLater:
+    """A POSIX timer whose expiry calls ``_exit(code)`` in a thread of the C library's own: it
+    needs no Python interpreter lock, so it ends a process whose main thread hangs in a C call
+    that holds the lock (``faulthandler``'s own exit cannot keep the code: it exits 1).
+    """
+
+    def __init__(self, seconds: float, code: int):  # noqa: D107
+        import ctypes
+
+        class timespec(ctypes.Structure):
+            _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+        class itimerspec(ctypes.Structure):
+            _fields_ = [("it_interval", timespec), ("it_value", timespec)]
+
+        class sigevent(ctypes.Structure):   # glibc x86-64/aarch64 layout, 64 bytes
+            _fields_ = [("sigev_value", ctypes.c_void_p), ("sigev_signo", ctypes.c_int),
+                        ("sigev_notify", ctypes.c_int), ("function", ctypes.c_void_p),
+                        ("attribute", ctypes.c_void_p), ("_pad", ctypes.c_int * 8)]
+
+        self._libc = libc = ctypes.CDLL(None, use_errno=True)
+        sev = sigevent(sigev_value=code & 0xFF, sigev_notify=2,   # SIGEV_THREAD: function(sigev_value)
+                       function=ctypes.cast(libc._exit, ctypes.c_void_p).value)
+        self._timer = ctypes.c_void_p()
+        if libc.timer_create(1, ctypes.byref(sev), ctypes.byref(self._timer)) != 0:   # CLOCK_MONOTONIC
+            raise OSError(ctypes.get_errno(), "timer_create")
+        whole = int(seconds)
+        when = itimerspec(timespec(0, 0), timespec(whole, int(round((seconds - whole) * 1e9))))
+        if libc.timer_settime(self._timer, 0, ctypes.byref(when), None) != 0:
+            libc.timer_delete(self._timer)
+            raise OSError(ctypes.get_errno(), "timer_settime")
+
+    def cancel(self) -> None:
+        """Disarm the timer."""
+        self._libc.timer_delete(self._timer)
+
+
+def exit_later(seconds: float, code: int):
+    """End this process with ``code`` after ``seconds`` unless cancelled (``.cancel()``), even
+    while a C call holds the interpreter lock; a Python timer where the C library has no POSIX timers.
+    """
+    try:
+        return _ExitLater(seconds, code)
+    except (OSError, AttributeError):   # pragma: no cover - no timer_create in this C library
+        guard = threading.Timer(seconds, lambda: os._exit(code))
+        guard.daemon = True
+        guard.start()
+        return guard
+
+
 def make_executor(kind: Optional[str] = None, context=None):
     """The executor: ``events`` (rclpy's EventsExecutor, the default) or ``single``
     (environment ``FO_QUAD_EXECUTOR`` chooses when ``kind`` is None).
@@ -216,11 +266,11 @@ FLUSH_POLL_S = 0.005
 FLUSH_AT_STOP = 1.8
 #: Longest stretch the executor runs in C++ before the spin loop checks the context again [s].
 SPIN_CHECK_S = 0.1
-#: Seconds the teardown (close, destroy, shutdown) may take before the process exits anyway.
-TEARDOWN_S = 10.0
-#: Seconds after which the teardown's last guard, one that needs no Python lock, ends the
-#: process (exit 1) with every thread's stack in the log.
-TEARDOWN_HARD_S = TEARDOWN_S + 2.0
+#: Seconds the teardown (destroy, shutdown) may take before the process exits anyway, with the
+#: node's own exit code (its work is done by then: bag closed, last messages acknowledged).
+TEARDOWN_S = 3.0
+#: Seconds into the teardown at which a teardown still running writes every thread's stack to the log.
+TEARDOWN_DUMP_S = TEARDOWN_S - 0.5
 #: The signal on which a node writes every thread's stack to its log and carries on (the
 #: bringup sends it to a node that does not exit before it kills it).
 DUMP_SIGNAL = signal.SIGUSR1
@@ -604,19 +654,17 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         code = 2
     finally:
         # The node's work is done (its bag closed, its last messages acknowledged); a DDS
-        # teardown that hangs (seen once under load: a plant alive 150 s after "done") must not
-        # keep the process, and every wait on it, alive.
-        # (The guard starts after close(): a recorder compressing a long bag takes its time.)
-        # The Python timer keeps the node's exit code; faulthandler's needs no interpreter lock,
-        # in case the hang holds it, and writes every thread's stack to the log as it exits.
-        guard = threading.Timer(TEARDOWN_S, lambda: os._exit(code))
-        guard.daemon = True
+        # teardown that hangs (a Fast DDS livelock in the participant's destruction, seen in CI;
+        # it holds the interpreter lock) must not keep the process, and every wait on it, alive.
+        # (The guards start after close(): a recorder compressing a long bag takes its time.)
+        # Neither needs the interpreter lock: faulthandler writes every thread's stack to the
+        # log, then a C timer exits with the node's own code.
         try:
             if node is not None and hasattr(node, "close"):
                 node.close()
         finally:
-            guard.start()
-            faulthandler.dump_traceback_later(TEARDOWN_HARD_S, exit=True)
+            faulthandler.dump_traceback_later(TEARDOWN_DUMP_S)
+            guard = exit_later(TEARDOWN_S, code)
             if node is not None:
                 node.destroy_node()
             # The executor holds the node's handles in use, and rcl finalizes the node, and with
