@@ -213,12 +213,16 @@ def _tagged_pids(tag):
 
 
 def _alive(pid: int) -> bool:
-    """Whether ``pid`` still runs (a zombie has closed its descriptors: not alive)."""
+    """Whether process ``pid`` may still hold descriptors: it exists and is not a zombie whose
+    threads have all gone (a multi-threaded process's main thread turns zombie while its other
+    threads, which share its descriptors, may still be exiting).
+    """
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
+        threads = len(os.listdir(f"/proc/{pid}/task"))
     except OSError:
         return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+    return stat.rsplit(")", 1)[1].split()[0] != "Z" or threads > 1
 
 
 def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
