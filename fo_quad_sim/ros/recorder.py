@@ -302,9 +302,8 @@ class RecorderNode(FoQuadNode, Node):
         start, else the steps its first message's stamp lies after step 0 (one message a
         control step, ``control_dt`` from the scenario).
         """
-        if not self.counts[topic] or not self.first_ns.get(topic) or self.control_dt is None:
-            return 0
-        return int(round(self.first_ns[topic] * 1e-9 / self.control_dt))
+        first = self.first_ns.get(topic, 0)   # (none yet: nothing missed that can be told)
+        return 0 if not first or self.control_dt is None else int(round(first * 1e-9 / self.control_dt))
 
     def short_streams(self) -> dict:
         """The streams still short of the plant's final step count (those a late recorder
