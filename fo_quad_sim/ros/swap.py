@@ -73,6 +73,12 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
             clients[n] = AsyncParameterClient(node, _join(namespace, n))
             if not clients[n].wait_for_services(timeout_sec=timeout):
                 raise GraphError(f"{_join(namespace, n)}: parameter services not found within {timeout:g} s")
+            # One round trip first: a service's first answer can wait for its reply path to be
+            # discovered (a second or more), which the swap's lead must not have to cover.
+            fut = clients[n].get_parameters(["controller"])
+            ex.spin_until_future_complete(fut, timeout_sec=timeout)
+            if fut.result() is None:
+                raise GraphError(f"{_join(namespace, n)}: no answer to a parameter request within {timeout:g} s")
         for _ in range(20):
             ex.spin_once(timeout_sec=0.01)   # the newest odometry
         now = clock["t"] if clock["t"] is not None else 0.0   # no odometry yet: the run has not started
@@ -82,8 +88,9 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         before = {n: int(status[n].get("swaps", 0)) for n in LOOP_NODES}
         params = [Parameter("controller", value=law), Parameter("swap_at", value=float(when))]
         params += [Parameter(k, value=v) for k, v in (gains or {}).items()]
-        for n in LOOP_NODES:
-            fut = clients[n].set_parameters_atomically(params)
+        # both requests out at once: neither waits for the other's answer
+        futs = {n: clients[n].set_parameters_atomically(params) for n in LOOP_NODES}
+        for n, fut in futs.items():
             ex.spin_until_future_complete(fut, timeout_sec=timeout)
             if fut.result() is None:
                 raise GraphError(f"{_join(namespace, n)}: no answer to the parameter change within {timeout:g} s")
@@ -102,6 +109,11 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         if len(applied) < 2:
             raise GraphError(f"the swap at t = {when:.3f} s was accepted but not seen applied by "
                              f"{', '.join(n for n in LOOP_NODES if n not in applied)} (did the run end first?)")
+        times = {t for t in applied.values() if t is not None}
+        if len(times) > 1:
+            where = ", ".join(f"{n} t = {t:.3f} s" for n, t in applied.items())
+            raise GraphError(f"the loops swapped at different steps ({where}): the graph passed "
+                             f"t = {when:.3f} s before both had the change; a longer --lead helps")
         return {"at": when, "applied": applied, "law": law}
     finally:
         node.destroy_node()
