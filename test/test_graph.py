@@ -172,12 +172,22 @@ def _assert_derived_topics(bag, sc, run):
     assert [len(m.poses) for _, m in flown] == sorted(len(m.poses) for _, m in flown)
 
 
-def test_composed_graph_equals_in_process(tmp_path, ros_domain):
+@pytest.mark.parametrize("intra", [True, False], ids=["intra-process", "over-dds"])
+def test_composed_graph_equals_in_process(tmp_path, ros_domain, intra):
+    # --compose delivers the streams intra-process; FO_QUAD_INTRA_PROCESS=0 sends them over
+    # DDS in the one process: both equal the in-process run
     sc = Scenario(controller="fopid", duration=1.0, initial_yaw=np.pi, payload=4.0, tau=0.1)
     bag = tmp_path / "bag"
-    res = run_graph(sc, bag=str(bag), compose=True, domain=ros_domain)
+    res = run_graph(sc, bag=str(bag), compose=True, domain=ros_domain, intra_process=intra)
     assert res.ok, res.error
     _assert_matches_in_process(bag, sc)
+    if intra:
+        # fifteen deliveries a step: odometry to four readers, /clock to one, the reference,
+        # both commands and the attitude setpoint to two, the diagnostics to one each
+        steps = len(read_run(bag).t)
+        assert steps == 1000 and res.intra_process >= 15 * steps
+    else:
+        assert res.intra_process is None
 
 
 def test_graph_takes_the_scenario_beta(tmp_path, ros_domain):

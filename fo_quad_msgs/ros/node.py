@@ -32,6 +32,7 @@ from fo_quad_msgs.contract import BY_NAME, NODES, expected_subscribers
 from fo_quad_msgs.errors import FoQuadError
 from fo_quad_msgs.jsonio import strict_json
 from fo_quad_msgs.params import ParamSpec, spec_of
+from fo_quad_msgs.ros.intra import BusSubscription, bus_of, on_bus
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["prepare_environment", "shipped_profile", "exit_process", "FoQuadNode", "run_node",
@@ -358,6 +359,27 @@ class FoQuadNode:
             if peer not in (node_name, "plant"):
                 self.create_subscription(String, f"status/{peer}", self._peer_cb(peer), profile("latched"))
         self._stop_timer = self.wall_timer(0.05, self._check_stop)
+
+    # ---- streams: DDS, or the process's intra-process bus (fo_quad_msgs.ros.intra) ------
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """A publisher; a stream's goes through the bus when one is active in this context."""
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        bus = bus_of(self) if on_bus(topic) else None
+        return pub if bus is None else bus.publisher(self, topic, pub)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """A subscription; a raw stream subscription is the bus's when one is active."""
+        bus = bus_of(self) if on_bus(topic) and kwargs.get("raw") else None
+        if bus is None:
+            return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        return bus.subscribe(self, topic, callback)
+
+    def destroy_subscription(self, subscription) -> bool:
+        """Destroy a subscription (a bus subscription leaves the bus)."""
+        if isinstance(subscription, BusSubscription):
+            subscription.bus.unsubscribe(subscription)
+            return True
+        return super().destroy_subscription(subscription)
 
     def _check_undeclared_parameters(self, parameter_list) -> None:
         """Refuse a set of a parameter the node does not have, naming it (and its likely

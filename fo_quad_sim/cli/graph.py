@@ -325,10 +325,13 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         return _bench_live(args, sc, out)
     if args.realtime:
         return _bench_realtime(args, out)
-    for label, compose in (("processes", False), ("composed", True)):
+    # composed: streams intra-process (what --compose does); composed_dds: the same one
+    # process with every message over DDS, as before the bus
+    for label, compose, intra in (("processes", False, None), ("composed", True, True),
+                                  ("composed_dds", True, False)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
         try:
-            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose)
+            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra)
             if res.error:
                 raise RuntimeError(f"{label}: {res.error}")
             from fo_quad_sim.offline.analysis import read_run
@@ -349,6 +352,8 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         out["floor"] = fl
         out["processes_of_floor"] = round(out["processes_real_time_factor"] / fl["processes_floor_real_time_factor"], 3)
         out["composed_of_floor"] = round(out["composed_real_time_factor"] / fl["composed_floor_real_time_factor"], 3)
+        out["composed_dds_of_floor"] = round(out["composed_dds_real_time_factor"]
+                                             / fl["composed_floor_real_time_factor"], 3)
         # The same five processes, topics, fan-out and message bytes with nothing computed: the
         # floor of this graph's shape (the ping-pong above has one reader per message, the graph
         # up to four, and two more processes on the same two cores).
@@ -364,7 +369,9 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         print(f"separate processes: {out['processes_wall_s']:.2f} s wall, real-time factor "
               f"{out['processes_real_time_factor']:.2f}x")
         print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
-              f"{out['composed_real_time_factor']:.2f}x")
+              f"{out['composed_real_time_factor']:.2f}x (streams intra-process, as --compose runs)")
+        print(f"composed over DDS:  {out['composed_dds_wall_s']:.2f} s wall, real-time factor "
+              f"{out['composed_dds_real_time_factor']:.2f}x (FO_QUAD_INTRA_PROCESS=0)")
         print(f"composed / processes: {out['composed_over_processes']:.2f}")
         if "floor" in out:
             fl = out["floor"]
@@ -373,7 +380,8 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                   f"(RTF {fl['processes_floor_real_time_factor']:.2f}x); {fl['message_cost_us']:.1f} us a message "
                   f"in one process -> {fl['composed_floor_steps_per_s']:.0f} steps/s for eight "
                   f"(RTF {fl['composed_floor_real_time_factor']:.2f}x)")
-            print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f} "
+            print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f}, "
+                  f"composed over DDS {out['composed_dds_of_floor']:.2f} "
                   "(target >= 0.7 each; targets RTF >= 1.5x processes, >= 2.5x composed)")
             print(f"graph-shaped floor (five processes, the graph's topics, fan-out and bytes, nothing computed): "
                   f"{out['shaped_floor_steps_per_s']:.0f} steps/s (RTF {out['shaped_floor_real_time_factor']:.2f}x); "

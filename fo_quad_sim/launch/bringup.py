@@ -12,6 +12,7 @@ for this run (held by a lock file, so two runs at once never share one).
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import math
@@ -220,6 +221,8 @@ class GraphResult:
     stopped: List[str] = field(default_factory=list)
     #: Nodes that did not exit when asked and were killed (their logs, kept, hold their stacks).
     hung: List[str] = field(default_factory=list)
+    #: A composed run's messages delivered intra-process (None: the streams went over DDS).
+    intra_process: Optional[int] = None
 
     @property
     def ok(self) -> bool:
@@ -239,7 +242,7 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
               timeout: float = 5.0, domain: Optional[int] = None, log_dir: Optional[str] = None,
               progress: Union[bool, Callable[[float], None]] = False,
               on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
-              foxglove: Optional[int] = None) -> GraphResult:
+              foxglove: Optional[int] = None, intra_process: Optional[bool] = None) -> GraphResult:
     """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
 
     ``progress``: a callable gets the simulated time [s] the plant has reached, four times a
@@ -249,12 +252,16 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
     ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it); by default one is
     leased for the run.  ``on_start`` is called with the child processes once started.
     ``foxglove``: serve the run live on this port (the recorder does, see :mod:`fo_quad_sim.ros.live`).
+    ``intra_process`` (composed runs): deliver the streams intra-process (default: yes in
+    lockstep, see :func:`intra_process_wanted`); False: over DDS in the one process.
     """
     lease = DomainLease() if domain is None else None
     try:
         env = graph_env(lease.domain if lease else domain)
         params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout, foxglove=foxglove)
         if compose:
+            if intra_process is not None:
+                env["FO_QUAD_INTRA_PROCESS"] = "1" if intra_process else "0"
             return _run_composed(params, env, bag)
         # The children hold the domain's lock too (the same open lock file): if this process is
         # killed, the domain stays taken until the last of them has left.
@@ -408,8 +415,20 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
     return result
 
 
+def intra_process_wanted(params, env=None) -> bool:
+    """Whether a composed run delivers its streams intra-process: lockstep runs, unless the
+    environment says ``FO_QUAD_INTRA_PROCESS=0`` (then the nodes talk over DDS in one process).
+    """
+    env = os.environ if env is None else env
+    lockstep = params.get("plant", {}).get("mode", "lockstep") == "lockstep"
+    return lockstep and env.get("FO_QUAD_INTRA_PROCESS", "1") != "0"
+
+
 def _run_composed(params, env, bag) -> GraphResult:
-    """All nodes in this process under one executor (as ROS composition does)."""
+    """All nodes in this process under one executor (as ROS composition does), the streams
+    delivered intra-process (:mod:`fo_quad_msgs.ros.intra`; lockstep only) as rclcpp's
+    intra-process communication does.
+    """
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
                                             "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")})
     import rclpy
@@ -417,6 +436,7 @@ def _run_composed(params, env, bag) -> GraphResult:
 
     from fo_quad_control.ros.attitude import AttitudeControllerNode
     from fo_quad_control.ros.position import PositionControllerNode
+    from fo_quad_msgs.ros.intra import IntraProcessBus
     from fo_quad_msgs.ros.node import make_executor, spin
     from fo_quad_sim.ros.plant import PlantNode
     from fo_quad_sim.ros.recorder import RecorderNode
@@ -429,7 +449,9 @@ def _run_composed(params, env, bag) -> GraphResult:
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     nodes = {}
+    bus = IntraProcessBus(ctx) if intra_process_wanted(params, env) else contextlib.nullcontext()
     try:
+        bus.__enter__()
         ex = make_executor(context=ctx)
         for name in START_ORDER:
             if name not in params:
@@ -447,6 +469,9 @@ def _run_composed(params, env, bag) -> GraphResult:
             if hasattr(node, "close"):
                 node.close()
             node.destroy_node()
+        if isinstance(bus, IntraProcessBus):
+            result.intra_process = bus.delivered
+        bus.__exit__(None, None, None)
         rclpy.try_shutdown(context=ctx)
         result.wall_time = time.monotonic() - t0
     bad = {n: c for n, c in result.codes.items() if c not in (0, None) or (n == "plant" and c != 0)}
