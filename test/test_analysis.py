@@ -17,10 +17,10 @@ DT = 0.001
 
 
 def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=(),
-                     on_step=None):
+                     on_step=None, final=None):
     """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
     (the topics in ``skip`` left out, as a bag from another tool might); ``on_step(k, writer)``
-    runs after each step's messages.
+    runs after each step's messages; ``final``: the plant's last status (default done).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -73,7 +73,7 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
                                                            "geometry_msgs/msg/WrenchStamped"))
             if on_step is not None:
                 on_step(k, w)
-        st = {"state": "done", "steps": n}
+        st = final or {"state": "done", "steps": n}
         write(c["/status/plant"], (n - 1) * 1_000_000, ts.serialize_cdr(Str(json.dumps(st)), "std_msgs/msg/String"))
     return path
 
@@ -109,6 +109,23 @@ def test_cli_table_json_csv_and_plots(tmp_path, capsys):
     assert cli.main(["analyze", str(a)]) == 0
     table = capsys.readouterr().out
     assert "| a | lqr |" in table and "0.5000" in table
+
+
+def test_cli_table_says_how_a_run_ended(tmp_path, capsys):
+    # The table alone shows an interrupted run as stable with metrics: the line under it says
+    # it stopped early and over how many steps; a diverged run gets its cause, a complete none.
+    done = _write_known_bag(tmp_path / "done")
+    stopped = _write_known_bag(tmp_path / "stopped", n=700, final={
+        "state": "interrupted", "steps": 700, "error": "interrupted at t = 0.699 s (SIGINT)"})
+    bad = _write_known_bag(tmp_path / "bad", n=300, final={
+        "state": "error", "steps": 300, "error": "diverged at t = 0.299 s: |attitude| > 1.5 rad"})
+    assert cli.main(["analyze", str(done), str(stopped), str(bad)]) == 0
+    out = capsys.readouterr().out
+    assert "| stopped | lqr | 0.5 | 2 | 0.05 | yes | 0.5000 |" in out
+    assert "| bad | lqr | 0.5 | 2 | 0.05 | NO | – |" in out
+    assert "\nstopped: interrupted at t = 0.699 s (SIGINT); metrics of the 700 steps recorded\n" in out
+    assert "\nbad: diverged at t = 0.299 s: |attitude| > 1.5 rad; no metrics\n" in out
+    assert "done:" not in out
 
 
 def test_track_plot_spans_the_helix(tmp_path):

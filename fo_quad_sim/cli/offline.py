@@ -13,7 +13,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """``fo-quad analyze``: table of metrics, optional CSV and figures."""
     import csv
 
-    from fo_quad_sim.offline.analysis import analyze, format_realtime, format_segments, format_table, read_run
+    from fo_quad_sim.offline.analysis import (analyze, format_outcome, format_realtime, format_segments, format_table,
+                                              read_run)
 
     window = parse_window(args.window)
     check_output(args.csv, "--csv", folder=False)
@@ -45,6 +46,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(strict_json(rows[0] if len(rows) == 1 else rows))
     else:
         print(format_table(rows))
+        for r in rows:
+            if format_outcome(r):
+                print(f"{Path(str(r['bag'])).name}: {format_outcome(r)}")
         for r in rows:
             if format_realtime(r):
                 print(f"{Path(str(r['bag'])).name}: {format_realtime(r)}")

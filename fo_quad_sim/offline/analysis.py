@@ -424,6 +424,18 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
     return out
 
 
+def format_outcome(r: Dict[str, Any]) -> Optional[str]:
+    """One line on how a run ended when it did not run its course (its ``cause``: interrupted,
+    diverged, truncated), with the steps the metrics cover; None for a complete run.
+    """
+    cause = r.get("cause")
+    if not cause:
+        return None
+    if r.get("rmse") is not None and "metrics of the steps recorded" not in cause:
+        return f"{cause}; metrics of the {r.get('steps')} steps recorded"
+    return cause if r.get("rmse") is not None else f"{cause}; no metrics"
+
+
 def format_realtime(r: Dict[str, Any]) -> Optional[str]:
     """One line on a realtime run's timing (None for lockstep)."""
     rt = r.get("realtime")
