@@ -106,6 +106,28 @@ def test_a_client_that_subscribes_late_gets_the_latched_topics():
     assert client.wait_closed(10)
 
 
+def test_close_lets_the_server_send_what_it_queued():
+    # The server has no flush and its stop drops what it still holds for a client: a run that
+    # ended right after its last message lost the tail of it (141 odometry messages once, in
+    # CI).  Stopped at once, this client got 484-718 of the 800 messages (ten tries); close()
+    # lets the server send them first, counted from the last message sent.
+    live = LiveView(typestore(), port=0)
+    client = LiveClient(live.url).start()
+    n = 800   # within the server's backlog of 1024: none dropped for a slow client
+    try:
+        live.add_topic("/odom", "nav_msgs/msg/Odometry")
+        end = time.monotonic() + 10
+        while not live._channels["/odom"].has_sinks() and time.monotonic() < end:   # the server has the client
+            time.sleep(0.01)
+        for k in range(n):
+            live.log("/odom", k, b"\x00\x01\x00\x00" + bytes(8000))
+    finally:
+        live.close()
+    assert client.wait_closed(10)
+    assert client.counts.get("/odom", 0) == n
+    assert [ns for t, ns, _ in client.messages if t == "/odom"] == list(range(n))
+
+
 def test_a_port_in_use_is_refused_before_anything_starts(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -17,6 +17,7 @@ recorder already receives every message, so live viewing costs no extra DDS traf
 from __future__ import annotations
 
 import threading
+import time
 from typing import Dict, Set
 
 from fo_quad_msgs.errors import ConfigError
@@ -25,6 +26,12 @@ __all__ = ["LiveView", "check_port", "DEFAULT_PORT"]
 
 #: The Foxglove app's default port for a "Foxglove WebSocket" connection.
 DEFAULT_PORT = 8765
+
+#: How long :meth:`LiveView.close` lets the server send what it queued for its clients
+#: (counted from the last message logged to one) before stopping it: the server drops its
+#: clients' queues on stop, and on a loaded machine a client was seen 141 odometry messages
+#: behind at the end of a run.
+CLOSE_LINGER_S = 1.0
 
 
 def check_port(port: int, what: str = "foxglove port") -> int:
@@ -58,6 +65,7 @@ class LiveView:
         self._resend: Set[int] = set()           # channel ids a client subscribed to since the last flush
         self._lock = threading.Lock()
         self.subscribed = 0
+        self._last_sent = None                   # monotonic time of the last message a client was sent
         view = self
 
         class _Listener(ServerListener):
@@ -95,6 +103,7 @@ class LiveView:
             self._latched[topic] = (ns, raw)
         if ch.has_sinks():
             ch.log(raw, log_time=int(ns))
+            self._last_sent = time.monotonic()
 
     def tick(self, ns: int) -> None:
         """Broadcast the simulated time ``ns`` and resend latched messages to new subscribers."""
@@ -108,8 +117,15 @@ class LiveView:
         if self.server is not None:
             self.server.broadcast_time(int(ns))
 
-    def close(self) -> None:
-        """Stop the server (clients see the connection close); safe to call twice."""
+    def close(self, linger: float = CLOSE_LINGER_S) -> None:
+        """Stop the server (clients see the connection close); safe to call twice.
+
+        When a client was sent messages, the server first gets until ``linger`` seconds after
+        the last of them to deliver what it still holds for its clients (the server has no
+        flush: its stop drops those queues).
+        """
         srv, self.server = getattr(self, "server", None), None
         if srv is not None:
+            if self._last_sent is not None:
+                time.sleep(max(0.0, self._last_sent + linger - time.monotonic()))
             srv.stop()

@@ -361,8 +361,6 @@ class RecorderNode(FoQuadNode, Node):
             # The bag takes no more messages: the other nodes, which stay until then (their
             # unread messages vanish with them), may leave.
             self.publish_status(done_recording=True)
-            if self.live is not None:
-                self.live.close()
             self.writer.close()
             if self.compression != "none":
                 try:
