@@ -431,9 +431,11 @@ def format_outcome(r: Dict[str, Any]) -> Optional[str]:
     cause = r.get("cause")
     if not cause:
         return None
-    if r.get("rmse") is not None and "metrics of the steps recorded" not in cause:
-        return f"{cause}; metrics of the {r.get('steps')} steps recorded"
-    return cause if r.get("rmse") is not None else f"{cause}; no metrics"
+    if r.get("rmse") is None:
+        return f"{cause}; no metrics"
+    if "metrics of the steps recorded" in cause:   # (the cause of a killed plant or a cut bag says so)
+        return cause
+    return f"{cause}; metrics of the {r.get('steps')} steps recorded"
 
 
 def format_realtime(r: Dict[str, Any]) -> Optional[str]:
