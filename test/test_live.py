@@ -174,11 +174,12 @@ def test_the_foxglove_node_serves_a_graph_and_leaves_with_it(tmp_path, ros_domai
         client.stop()
     assert client.error is None, client.error
     steps = _assert_states(client, simulate(sc), sc.control_dt)
-    # The viewer is not in the graph: it subscribes once it discovers each topic, so it can miss
-    # the first steps (38 in one CI run); from its first step on it is best effort, and on
-    # loopback nearly everything arrives.
+    # The viewer is not in the graph: nobody waits for its readers to match the graph's writers,
+    # so it can miss the first steps (38 in one CI run, 248 in another, the graph then running
+    # at about 1.6x real time); from its first step on it is best effort, and on loopback nearly
+    # everything arrives.
     first = min(steps)
-    assert first < 200, first
+    assert first < 1000, first
     assert len(steps) > 0.9 * (2000 - first), (first, len(steps))
     assert client.counts.get("/scenario") == 1 and client.counts.get("/reference_path") == 1
     assert client.counts.get("/tf", 0) >= 50
