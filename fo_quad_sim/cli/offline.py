@@ -46,12 +46,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(strict_json(rows[0] if len(rows) == 1 else rows))
     else:
         print(format_table(rows))
-        for r in rows:
-            if format_outcome(r):
-                print(f"{Path(str(r['bag'])).name}: {format_outcome(r)}")
-        for r in rows:
-            if format_realtime(r):
-                print(f"{Path(str(r['bag'])).name}: {format_realtime(r)}")
+        for fmt in (format_outcome, format_realtime):
+            for r in rows:
+                if line := fmt(r):
+                    print(f"{Path(str(r['bag'])).name}: {line}")
         segs = format_segments(rows)
         if segs:
             print("\nrun-time swaps (segments):\n" + segs)
