@@ -264,6 +264,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from std_msgs.msg import String
 
     from fo_quad_control.contract import diagnostics_layout
+    from fo_quad_msgs.ros.node import release_context
     from fo_quad_msgs.ros.qos import profile
 
     sc = Scenario(controller="lqr", duration=9.0, tau=0.0, payload=0.0)
@@ -312,8 +313,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         while clock["t"] < t_both + 0.1 and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
     # 3. fo-quad swap: both loops, a gain with it (YAML 1.2 numbers: 5e0 is 5.0), one command
     exe = Path(sys.prefix) / "bin" / "fo-quad"
     out = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5e0", "--json"], capture_output=True,
@@ -521,3 +521,43 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
     assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
     assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,
                                                                     abs=1e-3)
+
+
+def test_a_released_context_leaves_no_reader_behind(ros_domain):
+    # The floors and the composed graph build one context after another in one process. A
+    # context that is only shut down keeps its DDS participant until the garbage collector
+    # runs, and its readers stay matched: a later publisher on the same topic delivers to them
+    # too (five ping-pongs in a row fell from 2 800 to 720 round trips/s).
+    import gc
+
+    import rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import String
+
+    from fo_quad_msgs.ros.node import make_executor, release_context
+    from fo_quad_msgs.ros.qos import profile
+
+    gc.disable()   # what keeps a leaked context alive is a reference cycle
+    try:
+        old = Context()
+        rclpy.init(context=old)
+        reader = rclpy.create_node("fo_quad_old_reader", context=old)
+        reader.create_subscription(String, "leak_probe", lambda m: None, profile("control"))
+        ex = make_executor(context=old)
+        ex.add_node(reader)
+        ex.spin_once(timeout_sec=0.05)
+        release_context(old, ex, [reader])
+
+        new = Context()
+        rclpy.init(context=new)
+        writer = rclpy.create_node("fo_quad_new_writer", context=new)
+        pub = writer.create_publisher(String, "leak_probe", profile("control"))
+        try:
+            end = time.monotonic() + 3.0   # ample for two participants on one host to match
+            while time.monotonic() < end and pub.get_subscription_count() == 0:
+                time.sleep(0.05)
+            assert pub.get_subscription_count() == 0
+        finally:
+            release_context(new, None, [writer])
+    finally:
+        gc.enable()

@@ -167,6 +167,8 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
     # What the bringup sends a node that does not exit before it kills it: the node's threads'
     # stacks go to its log (from a handler that needs no interpreter lock), and it runs on.
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
@@ -178,6 +180,7 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
                          stdout=open(log, "w"), stderr=subprocess.STDOUT)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
+    node = ex = None
     try:
         node = rclpy.create_node("fo_quad_test_client", context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
@@ -191,7 +194,7 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
         p.send_signal(signal.SIGUSR1)
         assert p.wait(timeout=60) == 1          # it went on, to its own startup timeout
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
         _stop_all({"reference": p})
     text = log.read_text()
     # (the signal may land on a DDS thread, and then no Python thread is the "Current" one)
@@ -207,6 +210,8 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
     import json
 
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -222,6 +227,7 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
     p = subprocess.Popen(args, stdout=open(log, "w"), stderr=subprocess.STDOUT)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
+    node = ex = None
     try:
         node = rclpy.create_node("plant", context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
@@ -258,7 +264,7 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
         waited = time.monotonic() - t_last     # since the last step it could have seen
         assert p.returncode == 1, log.read_text()
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
         _stop_all({who: p})
     text = log.read_text()
     assert "the plant has not stepped for " in text and "(stall_timeout 2 s)" in text

@@ -35,6 +35,8 @@ def _bus_nodes(*names):
     the first; yields ``(bus, nodes, publisher, executor)``.
     """
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -44,16 +46,15 @@ def _bus_nodes(*names):
 
     ctx = Context()
     rclpy.init(context=ctx)
+    nodes, ex = [], None
     try:
         with IntraProcessBus(ctx) as bus:
             nodes = _nodes(ctx, *names)
             pub = nodes[0].create_publisher(Odometry, "odom", profile("control"))
             ex = EventsExecutor(context=ctx)
             yield bus, nodes, pub, ex
-            for n in nodes:
-                n.destroy_node()
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, nodes)
 
 
 def _spin_until(ex, cond, timeout=10.0):
@@ -125,6 +126,8 @@ def test_the_bus_delivers_after_the_callback_in_publish_order(ros_domain):
 @pytest.mark.ros
 def test_a_reader_outside_the_process_hears_a_bus_stream(ros_domain):
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -136,6 +139,7 @@ def test_a_reader_outside_the_process_hears_a_bus_stream(ros_domain):
     inside, outside = Context(), Context()
     rclpy.init(context=inside)
     rclpy.init(context=outside)
+    a = ext = ex_in = ex_out = None
     try:
         with IntraProcessBus(inside):
             (a,) = _nodes(inside, "bus_pub")
@@ -159,11 +163,9 @@ def test_a_reader_outside_the_process_hears_a_bus_stream(ros_domain):
                 pub.publish(_odom_bytes(sec))
                 ex_out.spin_once(timeout_sec=0.05)
             assert heard and heard[0][0] >= 1 and heard[0][1] == "world"
-            a.destroy_node()
-            ext.destroy_node()
     finally:
-        rclpy.try_shutdown(context=inside)
-        rclpy.try_shutdown(context=outside)
+        release_context(inside, ex_in, [a])
+        release_context(outside, ex_out, [ext])
 
 
 def test_the_bus_serves_lockstep_composed_runs_only():

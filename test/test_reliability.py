@@ -126,6 +126,8 @@ def test_two_graphs_at_once_are_isolated(tmp_path):
 
 def test_rejected_parameter_keeps_old_value(ros_domain):
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -134,6 +136,7 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
+    node = ex = None
     try:
         node = PositionControllerNode(context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
@@ -154,15 +157,16 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
                 assert after == before
         ok = node.set_parameters([Parameter("controller", value="fopid")])[0]
         assert ok.successful and node.get_parameter("controller").value == "fopid"
-        node.destroy_node()
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
 
 
 def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain):
     # set_parameters (non-atomic) calls the node's check once per parameter: each change must
     # build on the accepted ones before it, or the law would run without the earlier ones.
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
@@ -171,6 +175,7 @@ def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain)
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
+    node = ex = None
     try:
         node = PositionControllerNode(context=ctx, parameter_overrides=[Parameter("controller", value="lqr")])
         ref = RefSample((0.0, 4.0, 0.0), (2.0, 0.0, 0.2), (0.0, -1.0, 0.0), (0.0, 0.0, 0.0), 3.14159)
@@ -195,9 +200,8 @@ def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain)
         assert res[0].successful and not res[1].successful and "k_pos" in res[1].reason
         node.apply_pending(0.003, x, ref)
         assert node.law.cfg.k_att == 10.0 and node.law.cfg.k_pos == 3.0
-        node.destroy_node()
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
 
 
 def _tagged_pids(tag):

@@ -164,6 +164,8 @@ def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
 @pytest.mark.ros
 def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
     import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -176,6 +178,7 @@ def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
                             env=dict(os.environ))
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
+    me = ex = None
     try:
         me = rclpy.create_node("gains_reader", context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
@@ -189,9 +192,7 @@ def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
         vals = fut.result().values
         assert vals[0].string_value == "lqr" and vals[1].double_value == 7.25
         assert list(vals[2].double_array_value) == [500.0, 10.0, 50.0]
-        ex.shutdown()
-        me.destroy_node()
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [me])
         node.terminate()
         node.wait(10)

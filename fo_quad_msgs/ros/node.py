@@ -36,7 +36,7 @@ from fo_quad_msgs.ros.intra import BusSubscription, bus_of, on_bus
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["prepare_environment", "shipped_profile", "exit_process", "FoQuadNode", "run_node",
-           "declare_dataclass", "param_value", "make_executor"]
+           "declare_dataclass", "param_value", "make_executor", "release_context"]
 
 #: Environment variables naming a Fast DDS XML profile (Jazzy's Fast DDS 2.x reads the first).
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
@@ -155,6 +155,25 @@ def make_executor(kind: Optional[str] = None, context=None):
     if kind == "events":
         return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
+
+
+def release_context(ctx, ex=None, nodes=()) -> None:
+    """End an rclpy context built in-process: its nodes, its executor, then the context itself.
+
+    A context that is only shut down keeps its DDS participant (threads, shared-memory ports,
+    matched readers) until the garbage collector breaks the cycles that keep the context object
+    alive (an executor and its nodes refer to each other).  Until then its readers stay matched:
+    a process that builds contexts one after the other (``bench-graph``, the floors, a test
+    session) had every later publisher on the same topics deliver to every earlier reader
+    (five ping-pongs in a row fell from 2 800 to 720 round trips/s).
+    """
+    for node in nodes:
+        if node is not None:
+            node.destroy_node()
+    if ex is not None:
+        ex.shutdown(timeout_sec=1.0)
+    rclpy.try_shutdown(context=ctx)
+    ctx.destroy()
 
 
 def _ros_type(value: Any):

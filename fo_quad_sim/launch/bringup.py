@@ -437,7 +437,7 @@ def _run_composed(params, env, bag) -> GraphResult:
     from fo_quad_control.ros.attitude import AttitudeControllerNode
     from fo_quad_control.ros.position import PositionControllerNode
     from fo_quad_msgs.ros.intra import IntraProcessBus
-    from fo_quad_msgs.ros.node import make_executor, spin
+    from fo_quad_msgs.ros.node import make_executor, release_context, spin
     from fo_quad_sim.ros.plant import PlantNode
     from fo_quad_sim.ros.recorder import RecorderNode
     from fo_quad_sim.ros.reference import ReferenceNode
@@ -449,6 +449,7 @@ def _run_composed(params, env, bag) -> GraphResult:
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     nodes = {}
+    ex = None
     bus = IntraProcessBus(ctx) if intra_process_wanted(params, env) else contextlib.nullcontext()
     try:
         bus.__enter__()
@@ -468,11 +469,10 @@ def _run_composed(params, env, bag) -> GraphResult:
         for node in nodes.values():
             if hasattr(node, "close"):
                 node.close()
-            node.destroy_node()
         if isinstance(bus, IntraProcessBus):
             result.intra_process = bus.delivered
         bus.__exit__(None, None, None)
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, nodes.values())
         result.wall_time = time.monotonic() - t0
     bad = {n: c for n, c in result.codes.items() if c not in (0, None) or (n == "plant" and c != 0)}
     if bad and not result.error:

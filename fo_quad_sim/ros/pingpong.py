@@ -27,7 +27,7 @@ from rclpy.task import Future
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
-from fo_quad_msgs.ros.node import make_executor, prepare_environment
+from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "graph_shaped_floor", "SHAPE"]
@@ -114,6 +114,7 @@ def two_process_round_trips(seconds: float = 3.0, executor: Optional[str] = None
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
+    node = ex = None
     try:
         node, pub, state, send = _ping_node(ctx)
         ex = make_executor(executor, context=ctx)
@@ -125,7 +126,7 @@ def two_process_round_trips(seconds: float = 3.0, executor: Optional[str] = None
             pong.wait(timeout=10)
         except subprocess.TimeoutExpired:
             pong.kill()
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
 
 
 def one_process_message_cost(seconds: float = 3.0, executor: Optional[str] = None) -> float:
@@ -133,6 +134,7 @@ def one_process_message_cost(seconds: float = 3.0, executor: Optional[str] = Non
     prepare_environment()
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
+    node = other = ex = None
     try:
         node, pub, state, send = _ping_node(ctx)
         other = _pong_node(ctx)
@@ -142,7 +144,7 @@ def one_process_message_cost(seconds: float = 3.0, executor: Optional[str] = Non
         rate = _measure(ex, node, pub, state, send, seconds)   # round trips: two messages each
         return 1.0 / (2.0 * rate)
     finally:
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node, other])
 
 
 def floor(seconds: float = 3.0, control_dt: float = 0.001, executor: Optional[str] = None) -> Dict[str, float]:
@@ -265,6 +267,7 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
                for role in ("reference", "position", "attitude", "recorder")]
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
+    node = ex = None
     try:
         state = {"steps": 0}
         node, pubs, subs, send = _shape_node(ctx, "plant", state)
@@ -310,7 +313,7 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
                 h.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 h.kill()
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
 
 
 def _serve(make_node) -> None:

@@ -18,7 +18,7 @@ from std_msgs.msg import String
 
 from fo_quad_msgs.contract import TOPICS
 from fo_quad_msgs.errors import GraphError
-from fo_quad_msgs.ros.node import prepare_environment
+from fo_quad_msgs.ros.node import prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.analysis import BagError, _open_reader, _salvage
@@ -137,6 +137,7 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("fo_quad_replay", context=ctx)
+    ex = None
     published = 0
     try:
         pubs = {}
@@ -189,6 +190,5 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     finally:
         if reader is not None:
             reader.close()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
     return published

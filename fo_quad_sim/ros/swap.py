@@ -23,7 +23,7 @@ from std_msgs.msg import String
 
 from fo_quad_msgs.convert import stamp_to_ns
 from fo_quad_msgs.errors import GraphError
-from fo_quad_msgs.ros.node import prepare_environment
+from fo_quad_msgs.ros.node import prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["swap_both", "LOOP_NODES"]
@@ -116,5 +116,4 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
                              f"t = {when:.3f} s before both had the change; a longer --lead helps")
         return {"at": when, "applied": applied, "law": law}
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        release_context(ctx, ex, [node])
