@@ -40,7 +40,7 @@ PURE = {
 }
 ROS = {
     "run": ["run", "--controller", "lqr", "--duration", "0.3", "--bag", "{tmp}/bag"],
-    "bench-graph": ["bench-graph", "--duration", "0.3", "--no-floor"],
+    "bench-graph": ["bench-graph", "--duration", "0.3", "--no-floor", "--repeat", "2"],
     "soak": ["soak", "--duration", "0.5"],
 }
 # Needs a running graph to talk to: test_graph.py's swap test parses its output with strict_loads.
@@ -96,3 +96,21 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     res = _check(ROS[command], tmp_path, env=env)
     assert isinstance(res, dict) and res
+    if command == "bench-graph":   # two rounds, and the top level holds their medians
+        rounds = res["rounds"]
+        assert len(rounds) == 2
+        for key in ("processes_real_time_factor", "composed_real_time_factor", "composed_over_processes"):
+            assert res[key] == pytest.approx(sum(r[key] for r in rounds) / 2, abs=1e-3)
+
+
+def test_bench_graph_medians_take_each_ratio_within_its_round():
+    from fo_quad_sim.cli.graph import _median_round
+
+    rounds = [{"processes_real_time_factor": 1.0, "processes_of_floor": 0.5, "floor": {"round_trips_per_s": 3000.0}},
+              {"processes_real_time_factor": 2.0, "processes_of_floor": 0.9, "floor": {"round_trips_per_s": 2000.0}},
+              {"processes_real_time_factor": 1.5, "processes_of_floor": 0.6, "floor": {"round_trips_per_s": 2500.0}}]
+    med = _median_round(rounds)
+    assert med == {"processes_real_time_factor": 1.5, "processes_of_floor": 0.6,
+                   "floor": {"round_trips_per_s": 2500.0}}
+    # not the ratio of the medians: 1.5 / (2500 * 2 / 3 / 1000) = 0.9
+    assert med["processes_of_floor"] != pytest.approx(1.5 / (2500.0 * 2 / 3 / 1000))

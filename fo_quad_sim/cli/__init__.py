@@ -93,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--controller", default="lqr")
     bench.add_argument("--no-floor", action="store_true", help="skip the bare rclpy floor (ping-pong) and its ratios")
+    bench.add_argument("--repeat", type=int, default=1, metavar="N",
+                       help="N rounds (each: the three graph runs, then the floors); prints every round "
+                            "and the medians (each ratio within its round)")
     bench.add_argument("--foxglove", type=int, default=0, metavar="PAIRS",
                        help="instead: PAIRS runs over processes without and with the live view (run --foxglove) "
                             "and a client subscribed to every topic, alternating; prints the slowdown")

@@ -80,7 +80,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from contextlib import redirect_stdout
         buf = io.StringIO()
         with redirect_stdout(buf):
-            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True, no_floor=False,
+            cmd_bench_graph(argparse.Namespace(duration=10.0, controller="lqr", json=True, no_floor=False, repeat=1,
                                                foxglove=0, realtime=0, control_dt=0.004))
         out["graph"] = json.loads(buf.getvalue())
     if args.json:

@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.cli.common import check_output, format_summary, scenario_from_args, strict_json
@@ -308,23 +308,17 @@ def cmd_soak(args: argparse.Namespace) -> int:
     return 0 if not res.error and all(v == 0 for v in out["dropped"].values()) else 1
 
 
-def cmd_bench_graph(args: argparse.Namespace) -> int:
-    """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
+def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
+    """One round of ``bench-graph``: the graph over processes, composed and composed over DDS,
+    then (unless ``--no-floor``) the floors, measured right after the runs they are compared with.
+    """
     import shutil
     import tempfile
 
     from fo_quad_sim.launch.bringup import run_graph
-    from fo_quad_sim.model.scenario import Scenario
+    from fo_quad_sim.offline.analysis import read_run
 
-    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
-    # follows the reference (a soak is about the plumbing, not about a 100 m box).
-    sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
-                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
-    out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
-    if args.foxglove:
-        return _bench_live(args, sc, out)
-    if args.realtime:
-        return _bench_realtime(args, out)
+    out: Dict[str, Any] = {}
     # composed: streams intra-process (what --compose does); composed_dds: the same one
     # process with every message over DDS, as before the bus
     for label, compose, intra in (("processes", False, None), ("composed", True, True),
@@ -334,8 +328,6 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
             res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra)
             if res.error:
                 raise RuntimeError(f"{label}: {res.error}")
-            from fo_quad_sim.offline.analysis import read_run
-
             stepping = float(read_run(f"{tmp}/bag").plant_status.get("wall_s") or res.wall_time)
             out[f"{label}_wall_s"] = round(stepping, 3)
             out[f"{label}_total_wall_s"] = round(res.wall_time, 3)
@@ -361,11 +353,73 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         out["shaped_floor_steps_per_s"] = round(shaped, 1)
         out["shaped_floor_real_time_factor"] = round(shaped * sc.control_dt, 3)
         out["processes_of_shaped_floor"] = round(out["processes_real_time_factor"] / (shaped * sc.control_dt), 3)
+    return out
+
+
+def _print_rounds(rounds: List[Dict[str, Any]]) -> None:
+    """One line per round: real-time factors and, with the floors, the ratios of that round."""
+    floors = "floor" in rounds[0]
+    head = f"{'round':>5s} {'processes':>9s} {'composed':>8s} {'over DDS':>8s}"
+    if floors:
+        head += f" {'pp floor':>8s} {'proc/floor':>10s} {'comp/floor':>10s} {'shaped':>6s} {'proc/shaped':>11s}"
+    print(head)
+    for i, r in enumerate(rounds, 1):
+        line = (f"{i:5d} {r['processes_real_time_factor']:8.2f}x {r['composed_real_time_factor']:7.2f}x "
+                f"{r['composed_dds_real_time_factor']:7.2f}x")
+        if floors:
+            line += (f" {r['floor']['processes_floor_real_time_factor']:7.2f}x {r['processes_of_floor']:10.2f} "
+                     f"{r['composed_of_floor']:10.2f} {r['shaped_floor_real_time_factor']:5.2f}x "
+                     f"{r['processes_of_shaped_floor']:11.2f}")
+        print(line)
+
+
+def _median_round(rounds: List[Dict[str, Any]]) -> Dict[str, Any]:
+    """Every number of the rounds as its median (a ratio: the median of the rounds' ratios,
+    each taken within its round, so that a machine that drifts between rounds moves both sides).
+    """
+    import statistics
+
+    def med(values):
+        if isinstance(values[0], dict):
+            return {k: med([v[k] for v in values]) for k in values[0]}
+        m = statistics.median(values)
+        return round(m, 3) if isinstance(m, float) else m
+
+    return {k: med([r[k] for r in rounds]) for k in rounds[0]}
+
+
+def cmd_bench_graph(args: argparse.Namespace) -> int:
+    """Lockstep real-time factor of the graph, separate processes and composed, recorder on."""
+    from fo_quad_sim.model.scenario import Scenario
+
+    # The helix climbs 0.2 m/s: past 500 s it leaves the default 100 m bound by design, so the bound
+    # follows the reference (a soak is about the plumbing, not about a 100 m box).
+    sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
+                  divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
+    out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
+    if args.foxglove:
+        return _bench_live(args, sc, out)
+    if args.realtime:
+        return _bench_realtime(args, out)
+    repeat = int(getattr(args, "repeat", 1) or 1)
+    if repeat < 1:
+        raise SystemExit("fo-quad bench-graph: --repeat must be at least 1")
+    rounds = []
+    for i in range(repeat):
+        if repeat > 1 and not args.json:
+            print(f"round {i + 1} of {repeat} ...", file=sys.stderr, flush=True)
+        rounds.append(_bench_round(args, sc))
+    out.update(_median_round(rounds))
+    if repeat > 1:
+        out["rounds"] = rounds
     if args.json:
         print(strict_json(out))
     else:
+        if repeat > 1:
+            _print_rounds(rounds)
         print(f"lockstep at {out['control_rate_hz']} Hz, {args.duration:g} s simulated, recorder on "
-              "(wall time from the plant's first to last step; start-up excluded)")
+              "(wall time from the plant's first to last step; start-up excluded)"
+              + (f"; medians of {repeat} rounds" if repeat > 1 else ""))
         print(f"separate processes: {out['processes_wall_s']:.2f} s wall, real-time factor "
               f"{out['processes_real_time_factor']:.2f}x")
         print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
