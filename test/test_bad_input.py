@@ -37,6 +37,8 @@ def _strict(text):
     (["run", "--timeout", "0"], "--timeout must be in (0, 3600] s"),
     (["bench", "--batch-seconds", "nan", "--no-graph", "--no-paper"], "--batch-seconds must be in (0, 600] s"),
     (["bench", "--batch-seconds", "inf", "--no-graph", "--no-paper"], "--batch-seconds must be in (0, 600] s"),
+    (["bench-graph", "--repeat", "0"], "--repeat must be at least 1, got 0"),
+    (["bench-graph", "--repeat", "-2", "--no-floor"], "--repeat must be at least 1, got -2"),
     (["swap", "pid9000"], "LAW must be one of"),
     (["swap", "lqr", "--set", "r=5"], "--set takes LAW.FIELD=VALUE"),
 ])

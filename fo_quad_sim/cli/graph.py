@@ -401,9 +401,9 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         return _bench_live(args, sc, out)
     if args.realtime:
         return _bench_realtime(args, out)
-    repeat = int(getattr(args, "repeat", 1) or 1)
+    repeat = getattr(args, "repeat", 1)
     if repeat < 1:
-        raise SystemExit("fo-quad bench-graph: --repeat must be at least 1")
+        raise ConfigError(f"--repeat must be at least 1, got {repeat}")
     rounds = []
     for i in range(repeat):
         if repeat > 1 and not args.json:
