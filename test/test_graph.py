@@ -221,8 +221,13 @@ def _set(node, ex, target, name, value):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    client = AsyncParameterClient(node, target)
-    assert client.wait_for_services(timeout_sec=20.0)
+    # One client per target for the whole test: a new client's first answer waits for its reply
+    # path to be discovered, which made four back-to-back sets outlast a 1 s swap lead in CI.
+    clients = node.__dict__.setdefault("_test_param_clients", {})
+    if target not in clients:
+        clients[target] = AsyncParameterClient(node, target)
+        assert clients[target].wait_for_services(timeout_sec=20.0)
+    client = clients[target]
     fut = client.set_parameters([Parameter(name, value=value)])
     ex.spin_until_future_complete(fut, timeout_sec=20.0)
     res = fut.result().results[0]
@@ -267,7 +272,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from fo_quad_msgs.ros.node import release_context
     from fo_quad_msgs.ros.qos import profile
 
-    sc = Scenario(controller="lqr", duration=9.0, tau=0.0, payload=0.0)
+    sc = Scenario(controller="lqr", duration=12.0, tau=0.0, payload=0.0)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     th, box = _run_in_thread(sc, bag, ros_domain, logs)
     rclpy, ctx, node, ex = _ros_client(ros_domain)
@@ -304,7 +309,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         # 2. both loops at one step the ros2 param way: swap_at on both, then the law on both
         for _ in range(5):
             ex.spin_once(timeout_sec=0.05)
-        t_both = round(clock["t"] + 1.0, 3)
+        t_both = round(clock["t"] + 1.5, 3)
         for name, value in (("swap_at", t_both), ("controller", "lqr")):
             for target in ("position_controller", "attitude_controller"):
                 ok = _set(node, ex, target, name, value)
