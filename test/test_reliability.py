@@ -81,6 +81,38 @@ def test_signal_to_bringup_stops_children_and_finalizes_bag(tmp_path, ros_domain
     assert "real-time factor n/a: the run did not reach its end" in out
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_a_composed_run_stops_its_nodes_between_callbacks(tmp_path, ros_domain, sig):
+    # One process, five nodes: the signal is noted and every node stops at its next timer, as in
+    # a process of its own. It used to raise KeyboardInterrupt inside whichever callback ran
+    # (a FATAL "Exception in 'timers' callback" from the recorder's bag writer, mid-chunk), and
+    # the bag then said the plant had stopped "without a final status (killed?)".
+    bag = tmp_path / "bag"
+    exe = Path(sys.prefix) / "bin" / "fo-quad"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err_file:
+        proc = subprocess.Popen([str(exe), "run", "--compose", "--controller", "lqr", "--duration", "120",
+                                 "--bag", str(bag)], env=env, stdout=subprocess.PIPE, stderr=err_file, text=True,
+                                start_new_session=True)
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and "progress t=" not in err_path.read_text():
+            time.sleep(0.05)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=120)
+    err = err_path.read_text()
+    name = signal.Signals(sig).name
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Exception in" not in err, err
+    assert "interrupted at t = " in err and f"({name})" in err, err
+    assert "graph       interrupted" in out
+    assert (bag / "metadata.yaml").exists()
+    res = analyze(bag)
+    assert res["interrupted"] and res["cause"].startswith("interrupted at t = ") and res["cause"].endswith(f"({name})")
+    run = read_run(bag)
+    assert run.warning is None and len(run.t) == res["steps"] > 500
+
+
 def test_diverging_graph_run_exits_nonzero_with_cause(tmp_path, ros_domain):
     exe = Path(sys.prefix) / "bin" / "fo-quad"
     bag = tmp_path / "bag"

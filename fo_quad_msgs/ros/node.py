@@ -5,6 +5,7 @@ Imports rclpy; the core never imports this module.
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import json
 import os
@@ -36,7 +37,7 @@ from fo_quad_msgs.ros.intra import BusSubscription, bus_of, on_bus
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["prepare_environment", "shipped_profile", "exit_process", "FoQuadNode", "run_node",
-           "declare_dataclass", "param_value", "make_executor", "release_context"]
+           "declare_dataclass", "param_value", "make_executor", "release_context", "stop_signals_in_process"]
 
 #: Environment variables naming a Fast DDS XML profile (Jazzy's Fast DDS 2.x reads the first).
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
@@ -170,6 +171,8 @@ def release_context(ctx, ex=None, nodes=()) -> None:
     for node in nodes:
         if node is not None:
             node.destroy_node()
+            if node in _NODES:   # (kept there for a node process's stop-signal watcher)
+                _NODES.remove(node)
     if ex is not None:
         ex.shutdown(timeout_sec=1.0)
     rclpy.try_shutdown(context=ctx)
@@ -254,8 +257,9 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 #: A node process that has not finished this long after a stop signal exits anyway.
 STOP_GRACE_S = 5.0
-#: What a stop-signal watcher saw: the signal's number, or None.
-_STOP: Dict[str, Any] = {"sig": None}
+#: What a stop-signal watcher saw: the signal's number, or None; ``only``: the one node name
+#: that acts on it (None: every node; see :func:`stop_signals_in_process`).
+_STOP: Dict[str, Any] = {"sig": None, "only": None}
 #: The fo_quad nodes of this process (the stop-signal watcher reads their exit codes).
 _NODES: List[Any] = []
 
@@ -337,6 +341,41 @@ def take_stop_signals() -> None:
             timer.start()
 
     threading.Thread(target=watch, name="fo_quad-stop-signals", daemon=True).start()
+
+
+@contextlib.contextmanager
+def stop_signals_in_process(only: Optional[str] = None):
+    """SIGINT and SIGTERM of a process that runs the nodes in-process (``fo-quad run --compose``).
+
+    The first signal is noted, and the node named ``only`` (None: every node) stops at its next
+    timer, between two callbacks, as in a node's own process (:func:`take_stop_signals`).  With
+    ``only="plant"`` the plant ends the run ("interrupted at t = ... (SIGINT)") and the others
+    leave on its final status, the recorder after closing its bag.  A second signal raises
+    KeyboardInterrupt.  Without this, Ctrl-C raised KeyboardInterrupt inside whichever callback
+    ran, the recorder's bag writer included.  Yields ``{"sig": number or None}``; the previous
+    handlers come back at the end.  Off the main thread (where Python takes no signals) it does
+    nothing.
+    """
+    seen: Dict[str, Any] = {"sig": None}
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+
+    def handler(signum, frame):
+        if _STOP["sig"] is not None:
+            raise KeyboardInterrupt
+        _STOP["only"] = only
+        _STOP["sig"] = seen["sig"] = signum
+
+    old = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, handler)
+    try:
+        yield seen
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+        _STOP.update(sig=None, only=None)   # the next graph of this process starts afresh
 
 
 class FoQuadNode:
@@ -443,7 +482,7 @@ class FoQuadNode:
         if self.finishing:
             return
         sig = _STOP["sig"]
-        if sig is not None:
+        if sig is not None and _STOP["only"] in (None, self.get_name()):
             self.on_stop(signal.Signals(sig).name)
             return
         if self.run_started() and self._plant_state not in FINAL_STATES and self._watches_plant:

@@ -437,7 +437,7 @@ def _run_composed(params, env, bag) -> GraphResult:
     from fo_quad_control.ros.attitude import AttitudeControllerNode
     from fo_quad_control.ros.position import PositionControllerNode
     from fo_quad_msgs.ros.intra import IntraProcessBus
-    from fo_quad_msgs.ros.node import make_executor, release_context, spin
+    from fo_quad_msgs.ros.node import make_executor, release_context, spin, stop_signals_in_process
     from fo_quad_sim.ros.plant import PlantNode
     from fo_quad_sim.ros.recorder import RecorderNode
     from fo_quad_sim.ros.reference import ReferenceNode
@@ -461,8 +461,13 @@ def _run_composed(params, env, bag) -> GraphResult:
             nodes[name] = factories[name](parameter_overrides=overrides, context=ctx)
             ex.add_node(nodes[name])
         # the run ends with the plant, the bag with the recorder: events run in C++ until then
-        spin(ex, *[nodes[n] for n in ("plant", "recorder") if n in nodes])
+        # (Ctrl-C: the plant stops between two callbacks and ends the run; the others follow it)
+        with stop_signals_in_process(only="plant") as stop:
+            spin(ex, *[nodes[n] for n in ("plant", "recorder") if n in nodes])
         result.codes = {n: (node.exit_code if node.finished else None) for n, node in nodes.items()}
+        if stop["sig"] is not None:
+            result.error = "interrupted"
+            result.stopped = sorted(nodes)
     except KeyboardInterrupt:
         result.error = "interrupted"
     finally:
