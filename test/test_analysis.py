@@ -556,3 +556,38 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
 
     assert yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"] == \
         {"fo_quad.test": "kept"}
+
+
+def test_diagnostics_read_from_their_bytes_equal_a_full_decode():
+    # analyze reads a stream's diagnostics from the bytes after the layout it has seen; every
+    # message must give what a full decode gives, layout changes and unlabelled values included.
+    from rosbags.typesys import Stores, get_typestore
+
+    from fo_quad_msgs.convert import diagnostics_from_msg
+    from fo_quad_sim.offline.analysis import _DiagnosticsReader
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    typ = "std_msgs/msg/Float64MultiArray"
+    rng = np.random.default_rng(7)
+
+    def message(labels, n):
+        dims = [T["std_msgs/msg/MultiArrayDimension"](label=lab, size=1, stride=1) for lab in labels]
+        data = rng.normal(size=n) * 10.0 ** rng.integers(-6, 6, size=n)
+        return bytes(ts.serialize_cdr(T[typ](layout=T["std_msgs/msg/MultiArrayLayout"](dim=dims, data_offset=0),
+                                             data=data), typ))
+
+    a, b = ["t", "law", "x.z1", "u1"], ["t", "law", "y.z1", "u1", "extra"]
+    stream = ([message(a, 4) for _ in range(5)] + [message(b, 5) for _ in range(4)]
+              + [message(a[:3], 4), message(a, 4), message(a, 4), message(["t", "t"], 2)])
+    calls = []
+
+    def deserialize(raw, mt):
+        calls.append(mt)
+        return ts.deserialize_cdr(raw, mt)
+
+    read = _DiagnosticsReader(deserialize)
+    for raw in stream:
+        assert read(raw, typ) == diagnostics_from_msg(ts.deserialize_cdr(raw, typ))
+    # full decodes: the first of a, of b, the unlabelled one, a again, the repeated label
+    assert len(calls) == 5
