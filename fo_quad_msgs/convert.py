@@ -14,7 +14,8 @@ previous state so the angles stay continuous (the core's state is not wrapped).
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional, Sequence
+import struct
+from typing import Any, Callable, Dict, Optional, Sequence
 
 from fo_quad_msgs.codec import decode_state, encode_state, euler_to_quat, near, quat_to_euler
 from fo_quad_msgs.reference import RefSample
@@ -23,7 +24,7 @@ __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
     "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
     "reference_from_values",
-    "diagnostics_from_msg",
+    "diagnostics_from_msg", "DiagnosticsReader",
 ]
 
 WORLD_FRAME = "world"
@@ -124,3 +125,53 @@ def reference_from_values(v: Sequence[float], prev_yaw: Optional[float] = None):
 def diagnostics_from_msg(msg: Any) -> Dict[str, float]:
     """The labelled values of a diagnostics message."""
     return {d.label: float(v) for d, v in zip(msg.layout.dim, msg.data)}
+
+
+class DiagnosticsReader:
+    """The labelled values of one diagnostics stream's messages (serialized bytes), each as
+    :func:`diagnostics_from_msg` reads it; ``deserialize(raw, msgtype)`` decodes one in full.
+
+    A stream keeps one layout, so its messages share every byte before their data (labels,
+    sizes, the data length); the doubles of ``data`` end the CDR buffer.  After one full
+    decode, a message of the same size that starts with those bytes is read from its last
+    ``8 n`` bytes.  Any other message is decoded in full (and its layout becomes the one to
+    match).  Decoding the 50-60 labels of every message was most of the recorder's work and
+    of ``analyze``'s time.
+    """
+
+    def __init__(self, deserialize: Callable[[bytes, str], Any]):  # noqa: D107
+        self._deserialize = deserialize
+        self._prefix: Optional[bytes] = None
+        self._size = 0
+        self._labels: list = []
+        self._index: Dict[str, int] = {}
+        self._values: Optional[struct.Struct] = None
+
+    def _same_layout(self, raw: bytes) -> bool:
+        return self._prefix is not None and len(raw) == self._size and raw.startswith(self._prefix)
+
+    def _decode(self, raw: bytes, msgtype: str) -> Dict[str, float]:
+        msg = self._deserialize(raw, msgtype)
+        labels, n = [d.label for d in msg.layout.dim], len(msg.data)
+        if n and len(labels) == n and len(raw) >= 8 * n + 4:
+            self._prefix, self._size, self._labels = raw[:len(raw) - 8 * n], len(raw), labels
+            self._index = {label: i for i, label in enumerate(labels)}   # (a repeated label: its last value)
+            self._values = struct.Struct(("<" if raw[1] == 1 else ">") + f"{n}d")
+        else:
+            self._prefix = None
+        return diagnostics_from_msg(msg)
+
+    def __call__(self, raw: bytes, msgtype: str) -> Dict[str, float]:
+        """Every labelled value of the message ``raw``."""
+        if self._same_layout(raw):
+            return dict(zip(self._labels, self._values.unpack_from(raw, len(self._prefix))))
+        return self._decode(raw, msgtype)
+
+    def value(self, raw: bytes, msgtype: str, label: str) -> Optional[float]:
+        """The value labelled ``label`` of the message ``raw`` (None when it has none)."""
+        if self._same_layout(raw):
+            i = self._index.get(label)
+            if i is None:
+                return None
+            return struct.unpack_from(self._values.format[0] + "d", raw, len(self._prefix) + 8 * i)[0]
+        return self._decode(raw, msgtype).get(label)

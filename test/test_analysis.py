@@ -563,8 +563,7 @@ def test_diagnostics_read_from_their_bytes_equal_a_full_decode():
     # message must give what a full decode gives, layout changes and unlabelled values included.
     from rosbags.typesys import Stores, get_typestore
 
-    from fo_quad_msgs.convert import diagnostics_from_msg
-    from fo_quad_sim.offline.analysis import _DiagnosticsReader
+    from fo_quad_msgs.convert import DiagnosticsReader, diagnostics_from_msg
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types
@@ -586,7 +585,7 @@ def test_diagnostics_read_from_their_bytes_equal_a_full_decode():
         calls.append(mt)
         return ts.deserialize_cdr(raw, mt)
 
-    read = _DiagnosticsReader(deserialize)
+    read = DiagnosticsReader(deserialize)
     for raw in stream:
         assert read(raw, typ) == diagnostics_from_msg(ts.deserialize_cdr(raw, typ))
     # full decodes: the first of a, of b, the unlabelled one, a again, the repeated label

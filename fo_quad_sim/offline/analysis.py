@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from fo_quad_msgs.convert import diagnostics_from_msg, odometry_to_state, stamp_to_ns
+from fo_quad_msgs.convert import DiagnosticsReader, odometry_to_state, stamp_to_ns
 from fo_quad_msgs.errors import BagError, ConfigError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
@@ -258,37 +257,6 @@ def _messages(path: Path):
     return msgs, (lambda raw, typ: ts.deserialize_cdr(raw, typ)), custom, None
 
 
-class _DiagnosticsReader:
-    """The labelled values of one diagnostics stream's messages, each as
-    :func:`~fo_quad_msgs.convert.diagnostics_from_msg` reads it.
-
-    A stream keeps one layout, so its messages share every byte before their data (labels,
-    sizes, the data length); the doubles of ``data`` end the CDR buffer.  After one full
-    decode, a message of the same size that starts with those bytes is read from its last
-    ``8 n`` bytes.  Any other message is decoded in full (and its layout becomes the one to
-    match).  Decoding the 50-60 labels of every message was most of ``analyze``'s time.
-    """
-
-    def __init__(self, deserialize):  # noqa: D107
-        self._deserialize = deserialize
-        self._prefix: Optional[bytes] = None
-        self._size = 0
-        self._labels: list = []
-        self._values: Optional[struct.Struct] = None
-
-    def __call__(self, raw: bytes, msgtype: str) -> Dict[str, float]:
-        if self._prefix is not None and len(raw) == self._size and raw.startswith(self._prefix):
-            return dict(zip(self._labels, self._values.unpack_from(raw, len(self._prefix))))
-        msg = self._deserialize(raw, msgtype)
-        labels, n = [d.label for d in msg.layout.dim], len(msg.data)
-        if n and len(labels) == n and len(raw) >= 8 * n + 4:
-            self._prefix, self._size, self._labels = raw[:len(raw) - 8 * n], len(raw), labels
-            self._values = struct.Struct(("<" if raw[1] == 1 else ">") + f"{n}d")
-        else:
-            self._prefix = None
-        return diagnostics_from_msg(msg)
-
-
 def _salvaged(path: Path):
     msgs, des, warning = _salvage(path)
     return msgs, des, None, warning
@@ -308,7 +276,7 @@ def read_run(path: str | Path) -> RunData:
     status: Dict[str, Any] = {}
     loop_status: Dict[str, Dict[int, Dict[str, Any]]] = {}
     counts: Dict[str, int] = {}
-    diag_readers: Dict[str, _DiagnosticsReader] = {}
+    diag_readers: Dict[str, DiagnosticsReader] = {}
     try:
         for topic, mt, raw in msgs:
             counts[topic] = counts.get(topic, 0) + 1
@@ -330,7 +298,7 @@ def read_run(path: str | Path) -> RunData:
                 torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
             elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
                 if topic not in diag_readers:
-                    diag_readers[topic] = _DiagnosticsReader(deserialize)
+                    diag_readers[topic] = DiagnosticsReader(deserialize)
                 vals = diag_readers[topic](raw, mt)
                 key = topic.rsplit("diagnostics/", 1)[1]
                 diags.setdefault(key, {})[int(round(vals.get("t", 0.0) * 1e9))] = vals

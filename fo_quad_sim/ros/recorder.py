@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import struct
 import time
 from typing import Any, Callable, List, Optional, Sequence
 
@@ -30,7 +29,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS, TopicSpec
-from fo_quad_msgs.convert import diagnostics_from_msg
+from fo_quad_msgs.convert import DiagnosticsReader
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
@@ -41,33 +40,6 @@ from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
 __all__ = ["RecorderNode", "main"]
-
-
-class _DiagStamp:
-    """Stamp of a diagnostics message: its value labelled ``t`` (the step it describes).
-
-    A stream keeps one layout for the whole run, so every message shares the bytes before
-    its data (labels, sizes, the data length): after one full decode the value of ``t`` is
-    read straight from its offset while that prefix matches (decoding 60 labels every step
-    was most of the recorder's work).  The doubles of ``data`` end the CDR buffer.
-    """
-
-    def __init__(self):  # noqa: D107
-        self.prefix: Optional[bytes] = None
-        self.offset = 0
-
-    def __call__(self, data) -> Optional[int]:
-        raw = bytes(data)
-        if self.prefix is not None and len(raw) > self.offset and raw.startswith(self.prefix):
-            return int(round(struct.unpack_from("<d" if raw[1] == 1 else ">d", raw, self.offset)[0] * 1e9))
-        msg = deserialize_message(raw, Float64MultiArray)
-        vals = diagnostics_from_msg(msg)
-        t = vals.get("t")
-        labels = [d.label for d in msg.layout.dim]
-        if t is not None and len(labels) == len(msg.data):
-            start = len(raw) - 8 * len(msg.data)
-            self.prefix, self.offset = raw[:start], start + 8 * labels.index("t")
-        return None if t is None else int(round(t * 1e9))
 
 
 class SimClock:
@@ -85,7 +57,8 @@ class SimClock:
         run starts) is the same message: passed on once.
         """
         stamped = typ in STAMPED_TYPES
-        diag_ns = _DiagStamp() if typ == "std_msgs/msg/Float64MultiArray" else None
+        diag = (DiagnosticsReader(lambda raw, _t: deserialize_message(raw, Float64MultiArray))
+                if typ == "std_msgs/msg/Float64MultiArray" else None)
         last = [None]
 
         def cb(data):
@@ -96,7 +69,8 @@ class SimClock:
                 last[0] = raw
                 ns = cdr_stamp_ns(data)
             else:
-                ns = diag_ns(data) if diag_ns is not None else None
+                t = diag.value(raw, typ, "t") if diag is not None else None
+                ns = None if t is None else int(round(t * 1e9))
             if ns is None:
                 ns = self.last_ns
             elif ns > self.last_ns:
