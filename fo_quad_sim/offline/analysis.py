@@ -20,9 +20,11 @@ from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from fo_quad_msgs.convert import DiagnosticsReader, odometry_to_state, stamp_to_ns
+from fo_quad_msgs.codec import decode_state
+from fo_quad_msgs.convert import DiagnosticsReader
 from fo_quad_msgs.errors import BagError, ConfigError
-from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY
+from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, typestore
+from fo_quad_sim.offline.columns import read_columns
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
 
 __all__ = ["BagError", "RunData", "read_run", "analyze", "export_csv", "format_table", "format_segments",
@@ -266,36 +268,28 @@ def read_run(path: str | Path) -> RunData:
     """Read a bag written by the recorder into aligned arrays (salvaging an unclosed one)."""
     path = Path(path)
     msgs, deserialize, custom, warning = _messages(path)
-    odom: Dict[int, Any] = {}
-    truth: Dict[int, Any] = {}   # ground_truth/odom: the true state of a run with measurement noise
-    refs: Dict[int, Tuple[float, float, float, float]] = {}
-    thrust: Dict[int, float] = {}
-    torque: Dict[int, Tuple[float, float, float]] = {}
     diags: Dict[str, Dict[int, Dict[str, float]]] = {}
     scenario: Dict[str, Any] = json.loads(custom) if custom else {}
     status: Dict[str, Any] = {}
     loop_status: Dict[str, Dict[int, Dict[str, Any]]] = {}
     counts: Dict[str, int] = {}
     diag_readers: Dict[str, DiagnosticsReader] = {}
+    # The per-step streams are read as columns once all their messages are in (columns.py):
+    # odom and ground_truth/odom (the true state of a run with measurement noise) give stamp ->
+    # the 13 numbers of _ODOMETRY_FIELDS, the reference stamp -> (x, y, z, yaw), the commands
+    # stamp -> u1 and stamp -> (u2, u3, u4).
+    per_step: Dict[str, list] = {"odom": [], "truth": [], "reference": [], "thrust": [], "torque": []}
     try:
         for topic, mt, raw in msgs:
             counts[topic] = counts.get(topic, 0) + 1
             if mt == "nav_msgs/msg/Odometry":
-                msg = deserialize(raw, mt)
-                (truth if topic.endswith("ground_truth/odom") else odom)[stamp_to_ns(msg.header.stamp)] = msg
+                per_step["truth" if topic.endswith("ground_truth/odom") else "odom"].append(raw)
             elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
-                msg = deserialize(raw, mt)
-                tf = msg.points[0].transforms[0]
-                q = tf.rotation
-                yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-                refs[stamp_to_ns(msg.header.stamp)] = (tf.translation.x, tf.translation.y, tf.translation.z, yaw)
+                per_step["reference"].append((mt, raw))
             elif topic.endswith("cmd/thrust"):
-                msg = deserialize(raw, mt)
-                thrust[stamp_to_ns(msg.header.stamp)] = msg.wrench.force.z
+                per_step["thrust"].append((mt, raw))
             elif topic.endswith("cmd/torque"):
-                msg = deserialize(raw, mt)
-                tq = msg.wrench.torque
-                torque[stamp_to_ns(msg.header.stamp)] = (tq.x, tq.y, tq.z)
+                per_step["torque"].append((mt, raw))
             elif mt == "std_msgs/msg/Float64MultiArray" and "diagnostics/" in topic:
                 if topic not in diag_readers:
                     diag_readers[topic] = DiagnosticsReader(deserialize)
@@ -313,6 +307,12 @@ def read_run(path: str | Path) -> RunData:
                 if "controller" in st:
                     loop = topic.rsplit("/", 1)[1].split("_", 1)[0]
                     loop_status.setdefault(loop, {})[int(st.get("swaps", 0))] = st
+        odom, truth = (_odometry_rows(per_step[k]) for k in ("odom", "truth"))
+        refs = {ns: (x, y, z, math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+                for ns, (x, y, z, qx, qy, qz, qw) in _stamped_rows(per_step["reference"], _REFERENCE_FIELDS)}
+        thrust = {ns: v[0] for ns, v in _stamped_rows(per_step["thrust"], ("wrench.force.z",))}
+        torque = {ns: tuple(v) for ns, v in _stamped_rows(
+            per_step["torque"], tuple(f"wrench.torque.{a}" for a in "xyz"))}
     except Exception as exc:
         raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
     if not odom:
@@ -334,30 +334,74 @@ def read_run(path: str | Path) -> RunData:
         raise BagError(f"{path}: no control step to analyse: {why} (a fo_quad run records all four)")
     xs, raw_rows, true_rows, prev = [], [], [], None
     for ns in stamps:
-        prev = odometry_to_state(truth.get(ns, odom[ns]) if truth else odom[ns], prev)
+        prev = decode_state(truth.get(ns, odom[ns]) if truth else odom[ns], prev)
         xs.append(prev)
-        raw_rows.append(_odometry_fields(odom[ns]))
+        raw_rows.append(odom[ns])
         if truth:
-            true_rows.append(_odometry_fields(truth.get(ns, odom[ns])))
+            true_rows.append(truth.get(ns, odom[ns]))
     n = len(stamps)
     ref = np.array([refs[ns] for ns in stamps]).reshape(n, 4)
     u = np.array([(thrust[ns],) + torque[ns] for ns in stamps]).reshape(n, 4)
     diag_arrays: Dict[str, Dict[str, np.ndarray]] = {}
     for key, per in diags.items():
-        keys = sorted({k for v in per.values() for k in v})
-        rows = [per[ns] for ns in sorted(per)]
-        diag_arrays[key] = {k: np.array([r.get(k, np.nan) for r in rows]) for k in keys}
+        diag_arrays[key] = _diagnostics_columns([per[ns] for ns in sorted(per)])
     return RunData(str(path), np.array(stamps, dtype=float) / 1e9 if n else np.zeros(0),
                    np.array(xs).reshape(n, 12), ref, u, np.array(raw_rows).reshape(n, 13), scenario, status,
                    counts, diag_arrays, warning, loop_status,
                    np.array(true_rows).reshape(len(true_rows), 13))
 
 
-def _odometry_fields(m) -> Tuple[float, ...]:
-    """Position, orientation quaternion, linear and angular velocity of an Odometry (13 floats)."""
-    p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-    return (p.x, p.y, p.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y, tw.linear.z,
-            tw.angular.x, tw.angular.y, tw.angular.z)
+#: The 13 numbers of an Odometry the analysis uses: position, orientation quaternion, linear
+#: and angular velocity (the order :func:`~fo_quad_msgs.codec.decode_state` takes).
+_ODOMETRY_FIELDS = (tuple(f"pose.pose.position.{a}" for a in "xyz")
+                    + tuple(f"pose.pose.orientation.{a}" for a in "xyzw")
+                    + tuple(f"twist.twist.linear.{a}" for a in "xyz")
+                    + tuple(f"twist.twist.angular.{a}" for a in "xyz"))
+_REFERENCE_FIELDS = (tuple(f"points.0.transforms.0.translation.{a}" for a in "xyz")
+                     + tuple(f"points.0.transforms.0.rotation.{a}" for a in "xyzw"))
+_STAMP_FIELDS = ("header.stamp.sec", "header.stamp.nanosec")
+
+
+def _diagnostics_columns(rows: list) -> Dict[str, np.ndarray]:
+    """``{label: column}`` of a stream's diagnostics rows (label -> value dicts), in label
+    order; NaN where a row has no such label.  Rows of one layout share their labels in one
+    order, so each layout's rows become one array at once.
+    """
+    layouts: Dict[tuple, list] = {}
+    for i, r in enumerate(rows):
+        layouts.setdefault(tuple(r), []).append(i)
+    cols: Dict[str, np.ndarray] = {}
+    for labels, idx in layouts.items():
+        block = np.array([list(rows[i].values()) for i in idx], dtype=float).reshape(len(idx), len(labels))
+        for j, label in enumerate(labels):
+            if label not in cols:
+                cols[label] = np.full(len(rows), np.nan)
+            cols[label][idx] = block[:, j]
+    return {k: cols[k] for k in sorted(cols)}
+
+
+def _stamped_rows(items: list, fields: Tuple[str, ...]) -> list:
+    """``(stamp ns, values)`` of each ``(msgtype, raw)`` in ``items``, in order: the header
+    stamp and ``fields``, read as columns (the same numbers a full decode gives).
+    """
+    by_type: Dict[str, list] = {}
+    for i, (mt, _raw) in enumerate(items):
+        by_type.setdefault(mt, []).append(i)
+    rows: list = [None] * len(items)
+    for mt, idx in by_type.items():
+        cols = read_columns([items[i][1] for i in idx], mt, _STAMP_FIELDS + fields, typestore())
+        stamps = (cols["header.stamp.sec"] * 1_000_000_000 + cols["header.stamp.nanosec"]).tolist()
+        vals = np.column_stack([cols[f] for f in fields]).tolist()
+        for i, ns, v in zip(idx, stamps, vals):
+            rows[i] = (ns, v)
+    return rows
+
+
+def _odometry_rows(raws: list) -> Dict[int, Tuple[float, ...]]:
+    """Stamp -> the :data:`_ODOMETRY_FIELDS` of each serialized Odometry (a later message of
+    the same stamp replaces an earlier one).
+    """
+    return {ns: tuple(v) for ns, v in _stamped_rows([("nav_msgs/msg/Odometry", r) for r in raws], _ODOMETRY_FIELDS)}
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
