@@ -90,7 +90,9 @@ def _assert_same(got, want):
         assert np.array_equal(got[p], want[p], equal_nan=True), p
 
 
-def test_columns_of_mixed_layouts_equal_a_full_decode(monkeypatch):
+@pytest.mark.parametrize("block", [columns.BLOCK, 7])
+def test_columns_of_mixed_layouts_equal_a_full_decode(monkeypatch, block):
+    monkeypatch.setattr(columns, "BLOCK", block)   # 7: a stream compared a few messages at a time
     rng = np.random.default_rng(11)
     stream = []
     for k in range(60):

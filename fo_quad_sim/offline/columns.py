@@ -24,6 +24,8 @@ __all__ = ["read_columns", "get_path"]
 
 #: How many layouts a stream may teach before the rest of it is decoded message by message.
 MAX_LAYOUTS = 4
+#: Messages compared at once (the temporaries are a few times this many messages' bytes).
+BLOCK = 1 << 16
 
 #: base type -> (struct code, numpy kind and size); other types are read by a full decode.
 _BASE = {"float64": ("d", "f8"), "float32": ("f", "f4"), "int32": ("i", "i4"), "uint32": ("I", "u4"),
@@ -196,20 +198,28 @@ def read_columns(raws: Sequence[bytes], msgtype: str, paths: Sequence[str], type
     by_size: Dict[int, List[int]] = {}
     for i, r in enumerate(raws):
         by_size.setdefault(len(r), []).append(i)
-    learned = 0
+    tries = 0
     for size, idx in by_size.items():
-        left = np.asarray(idx)
-        while fast and left.size and learned < MAX_LAYOUTS:
-            learned += 1
-            lay = _learn(raws[left[0]], msgtype, paths, typestore)
-            if lay is None:
-                break
+        known: List[_Layout] = []   # the layouts of this size learned so far
+        for b0 in range(0, len(idx) if fast else 0, BLOCK):   # bounded temporaries for long bags
+            left = np.asarray(idx[b0:b0 + BLOCK])
             rows = np.frombuffer(b"".join(raws[i] for i in left), dtype=np.uint8).reshape(left.size, size)
-            ok = lay.matches(rows)
-            for col, v in zip(cols, lay.values(rows[ok])):
-                col[left[ok]] = v
-            filled[left[ok]] = True
-            left = left[~ok]
+            j = 0
+            while left.size:
+                if j == len(known):
+                    if tries == MAX_LAYOUTS:
+                        break
+                    tries += 1
+                    lay = _learn(raws[left[0]], msgtype, paths, typestore)
+                    if lay is None:
+                        break
+                    known.append(lay)
+                ok = known[j].matches(rows)
+                for col, v in zip(cols, known[j].values(rows[ok])):
+                    col[left[ok]] = v
+                filled[left[ok]] = True
+                left, rows = left[~ok], rows[~ok]
+                j += 1
     for i in np.flatnonzero(~filled):
         msg = typestore.deserialize_cdr(raws[i], msgtype)
         for col, p in zip(cols, paths):
