@@ -3,11 +3,11 @@
 A bag's per-step streams repeat one layout: the same frame ids, the same sequence lengths,
 so every number sits at the same byte offset in every message.  :func:`read_columns` learns
 those offsets once per layout from the type's own serializer: it decodes one message, writes
-a distinct sentinel into each wanted field, serializes it again and finds each sentinel's
-bytes.  A message whose every other byte (encapsulation, lengths, strings, the fields not
-asked for, padding) equals the learning message's has that layout, so its numbers are read
-from their offsets, all such messages at once.  Any other message is decoded in full and read
-field by field: the result is what a full decode gives, for any input.
+a distinct sentinel into every number of it, serializes it again and finds each sentinel's
+bytes.  A message of the same size whose other bytes (the encapsulation, string and sequence
+lengths, characters, padding) equal the learning message's has that layout, so its numbers
+are read from their offsets, all such messages at once.  Any other message is decoded in full
+and read field by field: the result is what a full decode gives, for any input.
 
 Decoding the 100 000 odometry, reference and command messages of a 25 s bag one by one was
 most of ``fo-quad analyze``'s time.  No ROS runtime is needed (rosbags' type store).
@@ -20,7 +20,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["read_columns", "get_path"]
+__all__ = ["read_columns", "get_path", "base_type"]
 
 #: How many layouts a stream may teach before the rest of it is decoded message by message.
 MAX_LAYOUTS = 4
