@@ -276,7 +276,7 @@ def read_run(path: str | Path) -> RunData:
     diag_readers: Dict[str, DiagnosticsReader] = {}
     # The per-step streams are read as columns once all their messages are in (columns.py):
     # odom and ground_truth/odom (the true state of a run with measurement noise) give stamp ->
-    # the 13 numbers of _ODOMETRY_FIELDS, the reference stamp -> (x, y, z, yaw), the commands
+    # the 13 numbers of ODOMETRY_FIELDS, the reference stamp -> (x, y, z, yaw), the commands
     # stamp -> u1 and stamp -> (u2, u3, u4).
     per_step: Dict[str, list] = {"odom": [], "truth": [], "reference": [], "thrust": [], "torque": []}
     try:
@@ -309,7 +309,7 @@ def read_run(path: str | Path) -> RunData:
                     loop_status.setdefault(loop, {})[int(st.get("swaps", 0))] = st
         odom, truth = (_odometry_rows(per_step[k]) for k in ("odom", "truth"))
         refs = {ns: (x, y, z, math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
-                for ns, (x, y, z, qx, qy, qz, qw) in _stamped_rows(per_step["reference"], _REFERENCE_FIELDS)}
+                for ns, (x, y, z, qx, qy, qz, qw) in _stamped_rows(per_step["reference"], REFERENCE_FIELDS)}
         thrust = {ns: v[0] for ns, v in _stamped_rows(per_step["thrust"], ("wrench.force.z",))}
         torque = {ns: tuple(v) for ns, v in _stamped_rows(
             per_step["torque"], tuple(f"wrench.torque.{a}" for a in "xyz"))}
@@ -353,13 +353,13 @@ def read_run(path: str | Path) -> RunData:
 
 #: The 13 numbers of an Odometry the analysis uses: position, orientation quaternion, linear
 #: and angular velocity (the order :func:`~fo_quad_msgs.codec.decode_state` takes).
-_ODOMETRY_FIELDS = (tuple(f"pose.pose.position.{a}" for a in "xyz")
+ODOMETRY_FIELDS = (tuple(f"pose.pose.position.{a}" for a in "xyz")
                     + tuple(f"pose.pose.orientation.{a}" for a in "xyzw")
                     + tuple(f"twist.twist.linear.{a}" for a in "xyz")
                     + tuple(f"twist.twist.angular.{a}" for a in "xyz"))
-_REFERENCE_FIELDS = (tuple(f"points.0.transforms.0.translation.{a}" for a in "xyz")
+REFERENCE_FIELDS = (tuple(f"points.0.transforms.0.translation.{a}" for a in "xyz")
                      + tuple(f"points.0.transforms.0.rotation.{a}" for a in "xyzw"))
-_STAMP_FIELDS = ("header.stamp.sec", "header.stamp.nanosec")
+STAMP_FIELDS = ("header.stamp.sec", "header.stamp.nanosec")
 
 
 def _diagnostics_columns(rows: list) -> Dict[str, np.ndarray]:
@@ -389,7 +389,7 @@ def _stamped_rows(items: list, fields: Tuple[str, ...]) -> list:
         by_type.setdefault(mt, []).append(i)
     rows: list = [None] * len(items)
     for mt, idx in by_type.items():
-        cols = read_columns([items[i][1] for i in idx], mt, _STAMP_FIELDS + fields, typestore())
+        cols = read_columns([items[i][1] for i in idx], mt, STAMP_FIELDS + fields, typestore())
         stamps = (cols["header.stamp.sec"] * 1_000_000_000 + cols["header.stamp.nanosec"]).tolist()
         vals = np.column_stack([cols[f] for f in fields]).tolist()
         for i, ns, v in zip(idx, stamps, vals):
@@ -398,10 +398,10 @@ def _stamped_rows(items: list, fields: Tuple[str, ...]) -> list:
 
 
 def _odometry_rows(raws: list) -> Dict[int, Tuple[float, ...]]:
-    """Stamp -> the :data:`_ODOMETRY_FIELDS` of each serialized Odometry (a later message of
+    """Stamp -> the :data:`ODOMETRY_FIELDS` of each serialized Odometry (a later message of
     the same stamp replaces an earlier one).
     """
-    return {ns: tuple(v) for ns, v in _stamped_rows([("nav_msgs/msg/Odometry", r) for r in raws], _ODOMETRY_FIELDS)}
+    return {ns: tuple(v) for ns, v in _stamped_rows([("nav_msgs/msg/Odometry", r) for r in raws], ODOMETRY_FIELDS)}
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:
