@@ -324,7 +324,9 @@ def _start_recorder_late(tmp_path, duration):
 
 
 def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
-    procs, logs = _start_recorder_late(tmp_path, duration=6.0)
+    # 15 s simulated: a 6 s run (under 3 s of wall time) once ended, on a loaded machine,
+    # before the late recorder's readers had matched any writer but the plant's /clock.
+    procs, logs = _start_recorder_late(tmp_path, duration=15.0)
     try:
         _wait_all(procs, logs, 120)
     finally:
@@ -332,9 +334,9 @@ def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
     out = analyze(tmp_path / "bag")
     run = read_run(tmp_path / "bag")
     first = int(round(run.t[0] / 1e-3))
-    assert first > 0 and len(run.t) == 6000 - first
+    assert first > 0 and len(run.t) == 15000 - first
     assert f"the first {first} control steps were not recorded" in out["warning"]
-    assert f"{first} of 6000 control steps are missing" in out["warning"]
+    assert f"{first} of 15000 control steps are missing" in out["warning"]
     assert out["rmse"] is not None
     # what it missed at the start it does not wait for at the end
     assert "joined the run late" in logs["recorder"].read_text()
