@@ -78,6 +78,17 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
     return path
 
 
+def test_a_bag_with_a_final_status_but_no_odometry_says_the_recorder_came_too_late(tmp_path):
+    # a recorder started after the run's last step still hears the plant's latched final status
+    late = _write_known_bag(tmp_path / "late", skip=("/odom", "/reference", "/cmd/thrust", "/cmd/torque"))
+    with pytest.raises(BagError, match="no odometry but the plant's final status .'done'.: was the recorder "
+                                       "started after the run's last step"):
+        read_run(late)
+    other = _write_known_bag(tmp_path / "other", skip=("/odom", "/status/plant"))
+    with pytest.raises(BagError, match="holds no odometry .topic 'odom'.; is it a fo_quad run"):
+        read_run(other)
+
+
 def test_hand_built_bag_gives_hand_computed_metrics(tmp_path):
     bag = _write_known_bag(tmp_path / "known")
     out = analyze(bag)

@@ -316,6 +316,10 @@ def read_run(path: str | Path) -> RunData:
     except Exception as exc:
         raise BagError(f"{path}: cannot read messages ({type(exc).__name__}: {exc})") from None
     if not odom:
+        if status.get("state") in ("done", "error", "interrupted"):
+            # the plant's last status is latched: a recorder started after the run hears it
+            raise BagError(f"{path}: the bag holds no odometry but the plant's final status "
+                           f"({status['state']!r}): was the recorder started after the run's last step?")
         raise BagError(f"{path}: the bag holds no odometry (topic 'odom'); is it a fo_quad run?")
     applied = diags.get("plant") or {}
     if applied and all(f"u{i}" in next(iter(applied.values())) for i in range(1, 5)):
