@@ -272,7 +272,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from fo_quad_msgs.ros.node import release_context
     from fo_quad_msgs.ros.qos import profile
 
-    sc = Scenario(controller="lqr", duration=12.0, tau=0.0, payload=0.0)
+    sc = Scenario(controller="lqr", duration=25.0, tau=0.0, payload=0.0)
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     th, box = _run_in_thread(sc, bag, ros_domain, logs)
     rclpy, ctx, node, ex = _ros_client(ros_domain)
@@ -280,8 +280,10 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         state, clock = {}, {"t": 0.0}
         node.create_subscription(String, "status/plant", lambda m: state.update(json.loads(m.data)),
                                  profile("latched"))
+        # the newest odometry only: through the graph's deep reliable queue, this node's clock
+        # fell 14 s behind the graph on a loaded machine, and the run ended before step 3
         node.create_subscription(Odometry, "odom", lambda m: clock.update(
-            t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), profile("control"))
+            t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), profile("latest"))
         t_end = time.monotonic() + 60
         while state.get("state") != "running" and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.1)
@@ -309,7 +311,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         # 2. both loops at one step the ros2 param way: swap_at on both, then the law on both
         for _ in range(5):
             ex.spin_once(timeout_sec=0.05)
-        t_both = round(clock["t"] + 1.5, 3)
+        t_both = round(clock["t"] + 3.0, 3)   # four sets: 1.5 s of lead was once too little under load
         for name, value in (("swap_at", t_both), ("controller", "lqr")):
             for target in ("position_controller", "attitude_controller"):
                 ok = _set(node, ex, target, name, value)
@@ -328,6 +330,12 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     swapped = strict_loads(out.stdout)
     assert swapped["applied"]["position_controller"] == swapped["applied"]["attitude_controller"]
     assert swapped["applied"]["position_controller"] >= swapped["at"] - 1e-9
+    # the same again: both loops already run it, with those gains; nothing to wait for, no new segment
+    again = subprocess.run([str(exe), "swap", "lqr", "--set", "lqr.r=5"], capture_output=True, text=True,
+                           timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.splitlines() == [f"{n}: already lqr with these gains" for n in
+                                         ("position_controller", "attitude_controller")]
     _graph_result(th, box, logs)
 
     # Every diagnostics message of a loop has the loop's one fixed layout.

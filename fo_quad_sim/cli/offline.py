@@ -119,5 +119,6 @@ def cmd_swap(args: argparse.Namespace) -> int:
         print(strict_json(res))
     else:
         for n, t in res["applied"].items():
-            print(f"{n}: {'already ' + args.law if t is None else f'{args.law} from t = {t:.3f} s'}")
+            already = f"already {args.law}" + (" with these gains" if gains else "")
+            print(f"{n}: {already if t is None else f'{args.law} from t = {t:.3f} s'}")
     return 0

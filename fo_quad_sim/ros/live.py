@@ -30,8 +30,16 @@ DEFAULT_PORT = 8765
 #: How long :meth:`LiveView.close` lets the server send what it queued for its clients
 #: (counted from the last message logged to one) before stopping it: the server drops its
 #: clients' queues on stop, and on a loaded machine a client was seen 141 odometry messages
-#: behind at the end of a run.
-CLOSE_LINGER_S = 1.0
+#: behind at the end of a run with the default backlog; with :data:`BACKLOG_MESSAGES` one was
+#: 537 steps behind 1 s after the last message (one busy core beside the run).  Only a run
+#: with a client connected waits.
+CLOSE_LINGER_S = 3.0
+
+#: Messages the server holds for each client before it drops the oldest (foxglove-sdk's
+#: default is 1024, about 80 steps of the graph at 1 kHz): a client connected for a whole run
+#: on a loaded machine lost 4 steps of odometry in a row mid-run, twice in two runs, with the
+#: default.  16 384 messages are about 1.3 s of the graph, some 10 MB at the most.
+BACKLOG_MESSAGES = 1 << 14
 
 
 def check_port(port: int, what: str = "foxglove port") -> int:
@@ -76,7 +84,8 @@ class LiveView:
 
         try:
             self.server = foxglove.start_server(name=name, host=host, port=port, context=self._ctx,
-                                                capabilities=[Capability.Time], server_listener=_Listener())
+                                                capabilities=[Capability.Time], server_listener=_Listener(),
+                                                message_backlog_size=BACKLOG_MESSAGES)
         except RuntimeError as exc:
             raise ConfigError(f"live view: cannot serve on {host}:{port}: {exc}") from exc
         self.host, self.port = host, int(self.server.port)

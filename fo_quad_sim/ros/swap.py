@@ -36,6 +36,27 @@ def _join(ns: str, name: str) -> str:
     return f"{ns}/{name}"
 
 
+def _unchanged(status: Dict[str, Any], law: str, gains: Optional[Dict[str, Any]]) -> bool:
+    """Whether a node whose status is ``status`` already runs ``law`` with every gain of
+    ``gains`` (``{"lqr.r": 5.0}``) at the value given (a gain of another law changes the node).
+    """
+    if status.get("controller") != law:
+        return False
+    running = status.get("gains") or {}
+    for key, value in (gains or {}).items():
+        name, _, field = key.partition(".")
+        if name != law or field not in running or _plain(running[field]) != _plain(value):
+            return False
+    return True
+
+
+def _plain(value: Any) -> Any:
+    """A gain as JSON carries it (tuples as lists), for comparison."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[float] = None,
               lead: float = 0.5, namespace: str = "", timeout: float = 20.0, log=print) -> Dict[str, Any]:
     """Swap both loops to ``law`` (with ``gains``, ``{"lqr.r": 5.0, ...}``) at one step.
@@ -55,8 +76,10 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
     try:
         clock = {"t": None}
         status: Dict[str, Dict[str, Any]] = {}
+        # the newest sample only: a deep reliable queue, worked through one by one on a loaded
+        # machine, put the clock read here seconds behind the graph's
         node.create_subscription(Odometry, _join(namespace, "odom"),
-                                 lambda m: clock.update(t=stamp_to_ns(m.header.stamp) / 1e9), profile("control"))
+                                 lambda m: clock.update(t=stamp_to_ns(m.header.stamp) / 1e9), profile("latest"))
         for n in LOOP_NODES:
             node.create_subscription(String, _join(namespace, f"status/{n}"),
                                      lambda m, n=n: status.__setitem__(n, json.loads(m.data)), profile("latched"))
@@ -98,9 +121,9 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
             if not res.successful:
                 raise GraphError(f"{_join(namespace, n)} rejected the change: {res.reason}")
         log(f"both loops -> {law} at t = {when:.3f} s (graph at t = {now:.3f} s)")
-        # A loop already running ``law`` with no gains given has nothing to swap.
-        applied: Dict[str, Optional[float]] = {n: None for n in LOOP_NODES
-                                               if status[n].get("controller") == law and not gains}
+        # A loop already running ``law`` with the gains given (or none) has nothing to swap:
+        # the node keeps its law and counts no swap (a repeated `fo-quad swap` waited for one).
+        applied: Dict[str, Optional[float]] = {n: None for n in LOOP_NODES if _unchanged(status[n], law, gains)}
         while len(applied) < 2 and time.monotonic() < end + timeout:
             ex.spin_once(timeout_sec=0.05)
             for n in LOOP_NODES:
