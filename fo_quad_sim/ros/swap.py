@@ -108,6 +108,9 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         when = now + lead if at is None else float(at)
         if when < now:
             raise GraphError(f"--at {when:g} s is already past: the graph is at t = {now:.3f} s")
+        if all(_unchanged(status[n], law, gains) for n in LOOP_NODES):
+            log(f"both loops already run {law}{' with these gains' if gains else ''}: nothing to swap")
+            return {"at": when, "applied": {n: None for n in LOOP_NODES}, "law": law}
         before = {n: int(status[n].get("swaps", 0)) for n in LOOP_NODES}
         params = [Parameter("controller", value=law), Parameter("swap_at", value=float(when))]
         params += [Parameter(k, value=v) for k, v in (gains or {}).items()]
