@@ -123,7 +123,7 @@ def bench_bag_reading(n: int) -> Dict[str, Any]:
 
     from fo_quad_sim.offline.analysis import ODOMETRY_FIELDS, STAMP_FIELDS
     from fo_quad_sim.offline.bagio import typestore
-    from fo_quad_sim.offline.columns import get_path, read_columns
+    from fo_quad_sim.offline.columns import get_path, read_columns, set_path
 
     ts = typestore()
     typ = "nav_msgs/msg/Odometry"
@@ -142,8 +142,7 @@ def bench_bag_reading(n: int) -> Dict[str, Any]:
     raws = []
     for k in range(n):
         for p, v in zip(ODOMETRY_FIELDS, rng.normal(size=len(ODOMETRY_FIELDS))):
-            parent, leaf = p.rsplit(".", 1)
-            setattr(get_path(msg, parent), leaf, float(v))
+            set_path(msg, p, float(v))
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
         raws.append(bytes(ts.serialize_cdr(msg, typ)))
     t0 = time.perf_counter()

@@ -283,7 +283,7 @@ def read_run(path: str | Path) -> RunData:
         for topic, mt, raw in msgs:
             counts[topic] = counts.get(topic, 0) + 1
             if mt == "nav_msgs/msg/Odometry":
-                per_step["truth" if topic.endswith("ground_truth/odom") else "odom"].append(raw)
+                per_step["truth" if topic.endswith("ground_truth/odom") else "odom"].append((mt, raw))
             elif mt == "trajectory_msgs/msg/MultiDOFJointTrajectory":
                 per_step["reference"].append((mt, raw))
             elif topic.endswith("cmd/thrust"):
@@ -401,11 +401,11 @@ def _stamped_rows(items: list, fields: Tuple[str, ...]) -> list:
     return rows
 
 
-def _odometry_rows(raws: list) -> Dict[int, Tuple[float, ...]]:
-    """Stamp -> the :data:`ODOMETRY_FIELDS` of each serialized Odometry (a later message of
-    the same stamp replaces an earlier one).
+def _odometry_rows(items: list) -> Dict[int, Tuple[float, ...]]:
+    """Stamp -> the :data:`ODOMETRY_FIELDS` of each ``(msgtype, raw)`` Odometry (a later
+    message of the same stamp replaces an earlier one).
     """
-    return {ns: tuple(v) for ns, v in _stamped_rows([("nav_msgs/msg/Odometry", r) for r in raws], ODOMETRY_FIELDS)}
+    return {ns: tuple(v) for ns, v in _stamped_rows(items, ODOMETRY_FIELDS)}
 
 
 def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> Dict[str, Any]:

@@ -20,7 +20,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["read_columns", "get_path", "base_type"]
+__all__ = ["read_columns", "get_path", "set_path", "base_type"]
 
 #: How many layouts a stream may teach before the rest of it is decoded message by message.
 MAX_LAYOUTS = 4
@@ -38,19 +38,21 @@ def _split(path: str) -> List[Any]:
     return [int(p) if p.isdigit() else p for p in path.split(".")]
 
 
+def _walk(msg: Any, parts: Sequence[Any]) -> Any:
+    for p in parts:
+        msg = msg[p] if isinstance(p, int) else getattr(msg, p)
+    return msg
+
+
 def get_path(msg: Any, path: str) -> Any:
     """The value at the dotted ``path`` of ``msg`` (an integer part indexes a sequence)."""
-    v = msg
-    for p in _split(path):
-        v = v[p] if isinstance(p, int) else getattr(v, p)
-    return v
+    return _walk(msg, _split(path))
 
 
-def _set_path(msg: Any, path: str, value: Any) -> None:
+def set_path(msg: Any, path: str, value: Any) -> None:
+    """Set the field at the dotted ``path`` of ``msg`` (as :func:`get_path` reads it) to ``value``."""
     parts = _split(path)
-    parent = msg
-    for p in parts[:-1]:
-        parent = parent[p] if isinstance(p, int) else getattr(parent, p)
+    parent = _walk(msg, parts[:-1])
     if isinstance(parts[-1], int):
         parent[parts[-1]] = value
     else:
@@ -156,7 +158,7 @@ def _learn(raw: bytes, msgtype: str, paths: Sequence[str], typestore) -> Optiona
     packed = []
     for i, (path, base) in enumerate(numbers):
         value = _sentinel(i, base)
-        _set_path(msg, path, value)
+        set_path(msg, path, value)
         packed.append(struct.pack(order + _BASE[base][0], value))
         at_path[path] = i
     if any(p not in at_path for p in paths):

@@ -108,7 +108,8 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         when = now + lead if at is None else float(at)
         if when < now:
             raise GraphError(f"--at {when:g} s is already past: the graph is at t = {now:.3f} s")
-        if all(_unchanged(status[n], law, gains) for n in LOOP_NODES):
+        same = {n: _unchanged(status[n], law, gains) for n in LOOP_NODES}
+        if all(same.values()):
             log(f"both loops already run {law}{' with these gains' if gains else ''}: nothing to swap")
             return {"at": when, "applied": {n: None for n in LOOP_NODES}, "law": law}
         before = {n: int(status[n].get("swaps", 0)) for n in LOOP_NODES}
@@ -126,7 +127,7 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         log(f"both loops -> {law} at t = {when:.3f} s (graph at t = {now:.3f} s)")
         # A loop already running ``law`` with the gains given (or none) has nothing to swap:
         # the node keeps its law and counts no swap (a repeated `fo-quad swap` waited for one).
-        applied: Dict[str, Optional[float]] = {n: None for n in LOOP_NODES if _unchanged(status[n], law, gains)}
+        applied: Dict[str, Optional[float]] = {n: None for n in LOOP_NODES if same[n]}
         while len(applied) < 2 and time.monotonic() < end + timeout:
             ex.spin_once(timeout_sec=0.05)
             for n in LOOP_NODES:
