@@ -436,6 +436,9 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     res = run_graph(sc, bag=str(bag), mode="realtime", domain=ros_domain, log_dir=str(logs))
     assert res.ok, res.error
+    # the recorder, in a process of its own, gives the loops the first claim on the cores
+    assert "runs at lower priority (nice +10): realtime plant" in (logs / "recorder.log").read_text()
+    assert "lower priority" not in (logs / "position_controller.log").read_text()
     run = read_run(bag)
     status = run.plant_status
     steps = int(round(sc.duration / sc.control_dt))
@@ -484,6 +487,17 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
         np.testing.assert_allclose(plant.x, run.x[k], rtol=1e-9, atol=1e-9, err_msg=f"step {k}")
         for _ in range(every):
             assert plant.step([d[c][k] for c in ("u1", "u2", "u3", "u4")])
+
+
+def test_a_composed_realtime_run_leaves_the_process_priority_alone(tmp_path, ros_domain):
+    # The recorder lowers its priority with a realtime plant only in a process of its own: a
+    # composed recorder once niced the whole process, its control loops (and this test session).
+    sc = Scenario(controller="lqr", gains={"r": 3e5}, duration=1.0, control_dt=0.004)
+    nice = os.nice(0)
+    res = run_graph(sc, bag=str(tmp_path / "bag"), mode="realtime", compose=True, domain=ros_domain)
+    assert res.ok, res.error
+    assert read_run(tmp_path / "bag").plant_status["state"] == "done"
+    assert os.nice(0) == nice
 
 
 def test_a_realtime_divergence_says_how_old_the_commands_were(tmp_path, ros_domain):

@@ -49,6 +49,11 @@ def _wait_running(logs, timeout=60.0, after=0):
     raise AssertionError("the plant never made progress:\n" + logs["plant"].read_text())
 
 
+def _niceness(pid):
+    """The nice value of a running process (field 19 of /proc/PID/stat)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])
+
+
 def _wait_all(procs, logs, timeout):
     """Wait for every process; one still running at ``timeout`` fails the test with its
     threads' stacks (SIGUSR1) and every node's log, so a hang says where it hangs."""
@@ -149,6 +154,18 @@ def test_node_help_prints_usage_and_starts_nothing():
     assert out.returncode == 0
     assert out.stdout.startswith("usage: ros2 run fo_quad plant [--ros-args")
     assert "integrates Eq. 11" in out.stdout
+
+
+@pytest.mark.parametrize("node, param, says", [
+    ("reference", "startup_timeout:=-5", "expecting type 'DOUBLE'"),
+    ("plant", "startup_timeout:=-5.0", "startup_timeout out of range Min: 0.0"),
+])
+def test_a_bad_parameter_value_ends_the_node_with_the_reason(tmp_path, ros_domain, node, param, says):
+    out = subprocess.run([str(LIB / node), "--ros-args", "-p", param], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 2
+    assert f"{node}: bad parameter: " in out.stderr + out.stdout and says in out.stderr + out.stdout
+    assert "Traceback" not in out.stderr
 
 
 def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
@@ -296,10 +313,15 @@ def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_doma
     # anywhere: the recorder is found on its status topic and waited for.
     procs, logs = _start(tmp_path, order, duration=2.0, graph=None, pause=0.5, law=None)
     try:
+        t_end = time.monotonic() + 60
+        while "starting:" not in logs["plant"].read_text() and time.monotonic() < t_end:
+            time.sleep(0.02)
+        nice = {n: _niceness(p.pid) for n, p in procs.items()}
         _wait_all(procs, logs, 120)
     finally:
         _stop_all(procs)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in order}
+    assert nice == {n: 0 for n in order}   # lockstep: every node at the priority it was started with
     assert "recorder found in the graph" in logs["plant"].read_text()
     run = read_run(tmp_path / "bag")
     assert run.plant_status["state"] == "done" and len(run.t) == 2000

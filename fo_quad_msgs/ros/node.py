@@ -22,6 +22,7 @@ from rcl_interfaces.msg import ParameterType as T
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -37,7 +38,8 @@ from fo_quad_msgs.ros.intra import BusSubscription, bus_of, on_bus
 from fo_quad_msgs.ros.qos import profile
 
 __all__ = ["prepare_environment", "shipped_profile", "exit_process", "FoQuadNode", "run_node",
-           "declare_dataclass", "param_value", "make_executor", "release_context", "stop_signals_in_process"]
+           "declare_dataclass", "param_value", "make_executor", "release_context", "stop_signals_in_process",
+           "lower_priority"]
 
 #: Environment variables naming a Fast DDS XML profile (Jazzy's Fast DDS 2.x reads the first).
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
@@ -298,6 +300,30 @@ TEARDOWN_DUMP_S = TEARDOWN_S - 0.5
 #: The signal on which a node writes every thread's stack to its log and carries on (the
 #: bringup sends it to a node that does not exit before it kills it).
 DUMP_SIGNAL = signal.SIGUSR1
+
+
+#: Niceness the recorder takes with a realtime plant: on two cores the plant and the loops,
+#: which have a deadline, then win each wake-up against it.
+NICE_OFF_PATH = 10
+
+#: Whether this process runs one node (``run_node``); a composed process shares its priority.
+_PROCESS = {"own": False, "niced": False}
+
+
+def lower_priority(node, why: str) -> bool:
+    """Lower this process's priority by :data:`NICE_OFF_PATH` (once), when ``node`` runs in a
+    process of its own (``ros2 run``, the bringup's processes): never in a composed process,
+    whose other nodes share the priority.  Logs ``why``; True when lowered now.
+    """
+    if not _PROCESS["own"] or _PROCESS["niced"]:
+        return False
+    _PROCESS["niced"] = True
+    try:
+        os.nice(NICE_OFF_PATH)
+    except OSError:
+        return False
+    node.get_logger().info(f"runs at lower priority (nice +{NICE_OFF_PATH}): {why}")
+    return True
 
 
 def take_stop_signals() -> None:
@@ -721,6 +747,7 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         return 2
     node = ex = None
     code = 0
+    _PROCESS["own"] = True
     try:
         node = factory()
         ex = make_executor(executor_kind)
@@ -731,6 +758,9 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         code = 130
     except FoQuadError as exc:  # a node rejects its parameters at start-up
         rclpy.logging.get_logger("fo_quad").error(str(exc))
+        code = 2
+    except ParameterException as exc:   # a -p value of the wrong type or out of its declared range
+        rclpy.logging.get_logger("fo_quad").error(f"{name or 'node'}: bad parameter: {exc}")
         code = 2
     finally:
         # The node's work is done (its bag closed, its last messages acknowledged); a DDS

@@ -212,9 +212,9 @@ def _shape_node(ctx, role: str, state: Optional[dict] = None):
     step = 1_000_000
 
     def send(ns: int) -> None:
-        if role == "plant":
-            pubs["clock"].publish(pk["clock"](ns))
+        if role == "plant":   # odometry first, as the plant sends it
             pubs["odom"].publish(pk["odom"](ns, [0.0] * 12))
+            pubs["clock"].publish(pk["clock"](ns))
         elif role == "reference":
             pubs["reference"].publish(pk["reference"](ns + step, ref))
         elif role == "position":

@@ -31,7 +31,7 @@ from std_msgs.msg import Float64MultiArray, String
 from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS, TopicSpec
 from fo_quad_msgs.convert import DiagnosticsReader
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, run_node
+from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, lower_priority, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag,
@@ -168,7 +168,6 @@ class RecorderNode(FoQuadNode, Node):
         self._stopping = None   # wall time of a stop signal
         self._stop_code = 0
         self.done_at = None
-        self._niced = False
         self.last_rx = time.monotonic()
         self._flushed_at = time.monotonic()
         self.publish_status(ready=False, bag=os.path.abspath(self.bag),
@@ -222,15 +221,11 @@ class RecorderNode(FoQuadNode, Node):
     def on_plant_status(self, st):
         """The run is over: note how many steps the plant ran; the bag closes once they are in."""
         rt = "diagnostics/plant"
-        if st.get("mode") == "realtime" and not self._niced:
+        if st.get("mode") == "realtime":
             # The control loops come first on a busy machine: the recorder has deep queues and
-            # catches up afterwards, a late loop cannot.
-            self._niced = True
-            try:
-                os.nice(10)
-                self.get_logger().info("realtime plant: recorder runs at lower priority (nice +10)")
-            except OSError:
-                pass
+            # catches up afterwards, a late loop cannot.  (In lockstep the same made no
+            # difference that the machine's spread did not hide: docs/node_graph.md.)
+            lower_priority(self, "realtime plant: the control loops come first")
         if st.get("mode") == "realtime" and rt in self.counts and rt not in self.stream:
             # Realtime: the plant's streams (and the reference's) have one message per step;
             # the controllers skip steps when they fall behind, so they are not counted.
