@@ -168,6 +168,18 @@ def test_a_bad_parameter_value_ends_the_node_with_the_reason(tmp_path, ros_domai
     assert "Traceback" not in out.stderr
 
 
+def test_a_parameter_the_node_does_not_have_is_named_at_start(tmp_path, ros_domain):
+    # rclpy ignores such an override without a word: -p duraton:=5 would run the default 30 s
+    out = subprocess.run([str(LIB / "reference"), "--ros-args", "-p", "duraton:=5.0", "-p", "zzz:=1",
+                          "-p", "startup_timeout:=0.5"], capture_output=True, text=True, timeout=60)
+    text = out.stdout + out.stderr
+    assert out.returncode == 1 and "startup timeout after 0.5 s" in text
+    assert "parameter 'duraton' given at start is ignored: reference has no such parameter " \
+           "(did you mean 'duration'?)" in text
+    assert "parameter 'zzz' given at start is ignored" in text and "`ros2 param list /reference` lists the" in text
+    assert "'startup_timeout' given" not in text
+
+
 def test_a_lone_node_gives_up_naming_what_it_waited_for(tmp_path, ros_domain):
     log = tmp_path / "position_controller.log"
     t0 = time.monotonic()

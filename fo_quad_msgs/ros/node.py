@@ -482,6 +482,23 @@ class FoQuadNode:
                 f"{', '.join(hints)}: {self.get_name()} has no such parameter; `ros2 param list "
                 f"{self.get_fully_qualified_name()}` lists its {len(known)} parameters")
 
+    def warn_unknown_overrides(self) -> List[str]:
+        """Warn of each parameter given at start (``-p``, ``--params-file``) that the node does
+        not have, with its likely intended name: rclpy ignores such a value without a word, so
+        ``-p duraton:=5`` would run the default.  Returns the names.
+        """
+        import difflib
+
+        known = sorted(self._parameters)
+        unknown = sorted(n for n in self._parameter_overrides if n not in self._parameters)
+        for n in unknown:
+            m = difflib.get_close_matches(n, known, n=1)
+            self.get_logger().warning(
+                f"parameter {n!r} given at start is ignored: {self.get_name()} has no such parameter"
+                + (f" (did you mean {m[0]!r}?)" if m
+                   else f"; `ros2 param list {self.get_fully_qualified_name()}` lists the {len(known)} it has"))
+        return unknown
+
     def wall_timer(self, period: float, callback):
         """A timer on the steady clock: it runs with ``use_sim_time`` too, where a ROS-time
         timer would wait for a ``/clock`` that only starts once every node is ready.
@@ -750,6 +767,7 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
     _PROCESS["own"] = True
     try:
         node = factory()
+        node.warn_unknown_overrides()
         ex = make_executor(executor_kind)
         ex.add_node(node)
         spin(ex, node)
