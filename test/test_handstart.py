@@ -333,7 +333,8 @@ def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_doma
     finally:
         _stop_all(procs)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in order}
-    assert nice == {n: 0 for n in order}   # lockstep: every node at the priority it was started with
+    # lockstep: every node at the priority it was started with (this session's)
+    assert nice == {n: os.nice(0) for n in order}
     assert "recorder found in the graph" in logs["plant"].read_text()
     run = read_run(tmp_path / "bag")
     assert run.plant_status["state"] == "done" and len(run.t) == 2000
