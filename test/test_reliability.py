@@ -193,6 +193,43 @@ def test_rejected_parameter_keeps_old_value(ros_domain):
         release_context(ctx, ex, [node])
 
 
+def test_parameters_read_at_start_refuse_a_set_and_keep_their_value(ros_domain, tmp_path):
+    # The reference and the recorder read their parameters once: a set must say so, not
+    # report a change that never happens.  The timeouts are read when used: they take a set.
+    import rclpy
+
+    from fo_quad_msgs.ros.node import release_context
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from fo_quad_sim.ros.recorder import RecorderNode
+    from fo_quad_sim.ros.reference import ReferenceNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    nodes = []
+    try:
+        nodes.append(ReferenceNode(context=ctx))
+        nodes.append(RecorderNode(context=ctx, parameter_overrides=[Parameter("bag", value=str(tmp_path / "bag"))]))
+        for node, name, value in ((nodes[0], "duration", 5.0), (nodes[0], "trajectory", "hover"),
+                                  (nodes[0], "control_dt", 0.004), (nodes[1], "bag", str(tmp_path / "other")),
+                                  (nodes[1], "compression", "none"), (nodes[1], "finish_grace", 1.0)):
+            before = node.get_parameter(name).value
+            res = node.set_parameters([Parameter(name, value=value)])[0]
+            who = node.get_name()
+            assert not res.successful and res.reason == f"{name} is fixed for a run; restart the {who} to change it"
+            assert node.get_parameter(name).value == before
+        for node in nodes:
+            res = node.set_parameters([Parameter("startup_timeout", value=7.0)])[0]
+            assert res.successful and node.get_parameter("startup_timeout").value == 7.0
+            assert node._startup_timeout == 7.0   # what the node's own start-up check reads
+    finally:
+        for node in nodes:
+            if hasattr(node, "close"):
+                node.close()
+        release_context(ctx, None, nodes)
+
+
 def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain):
     # set_parameters (non-atomic) calls the node's check once per parameter: each change must
     # build on the accepted ones before it, or the law would run without the earlier ones.

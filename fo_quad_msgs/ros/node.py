@@ -19,6 +19,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType as T
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
@@ -255,6 +256,9 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
     return out
 
 
+#: Parameters of every node that take effect when set on a running node (read when used).
+LIVE_PARAMETERS = frozenset({"startup_timeout", "stall_timeout", "use_sim_time"})
+
 #: The signals that stop a node: Ctrl-C and SIGTERM.
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 #: A node process that has not finished this long after a stop signal exits anyway.
@@ -481,6 +485,19 @@ class FoQuadNode:
             raise ParameterNotDeclaredException(
                 f"{', '.join(hints)}: {self.get_name()} has no such parameter; `ros2 param list "
                 f"{self.get_fully_qualified_name()}` lists its {len(known)} parameters")
+
+    def refuse_fixed_parameters(self) -> None:
+        """Reject a set (``ros2 param set``) of every parameter but :data:`LIVE_PARAMETERS`,
+        with the reason: the node reads them once, at start, so rclpy's default acceptance
+        would report a change that never happens.  Call it after the last ``declare``.
+        """
+        def check(params):
+            for p in params:
+                if p.name not in LIVE_PARAMETERS:
+                    return SetParametersResult(successful=False, reason=(
+                        f"{p.name} is fixed for a run; restart the {self.get_name()} to change it"))
+            return SetParametersResult(successful=True)
+        self.add_on_set_parameters_callback(check)
 
     def warn_unknown_overrides(self) -> List[str]:
         """Warn of each parameter given at start (``-p``, ``--params-file``) that the node does

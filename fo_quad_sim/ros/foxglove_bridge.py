@@ -67,6 +67,7 @@ class FoxgloveNode(FoQuadNode, Node):
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.publish_status(ready=True, foxglove=self.live.url)
         self.wall_timer(0.05, lambda: self.live.tick(self.clock.last_ns))
+        self.refuse_fixed_parameters()
 
     def _sink(self, topic, name):
         live = self.live

@@ -173,6 +173,7 @@ class RecorderNode(FoQuadNode, Node):
         self.publish_status(ready=False, bag=os.path.abspath(self.bag),
                             **({"foxglove": self.live.url} if self.live else {}))
         self.wall_timer(0.05, self._tick)
+        self.refuse_fixed_parameters()
 
     def _sink(self, topic, name, conn):
         live = self.live

@@ -65,6 +65,7 @@ class ReferenceNode(FoQuadNode, Node):
         self.last_sent = -1
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
         self.wall_timer(0.02, self._tick)
+        self.refuse_fixed_parameters()
 
     def _send(self, ns: int):
         if ns >= self.end_ns or ns <= self.last_sent:
