@@ -314,20 +314,27 @@ NICE_OFF_PATH = 10
 _PROCESS = {"own": False, "niced": False}
 
 
-def lower_priority(node, why: str) -> bool:
+def lower_priority(node, why: str) -> None:
     """Lower this process's priority by :data:`NICE_OFF_PATH` (once), when ``node`` runs in a
     process of its own (``ros2 run``, the bringup's processes): never in a composed process,
-    whose other nodes share the priority.  Logs ``why``; True when lowered now.
+    whose other nodes share the priority.  Logs ``why``.
     """
     if not _PROCESS["own"] or _PROCESS["niced"]:
-        return False
+        return
     _PROCESS["niced"] = True
     try:
         os.nice(NICE_OFF_PATH)
     except OSError:
-        return False
+        return
     node.get_logger().info(f"runs at lower priority (nice +{NICE_OFF_PATH}): {why}")
-    return True
+
+
+def _did_you_mean(name: str, known: Sequence[str]) -> str:
+    """`` (did you mean 'x'?)`` for the known name closest to a mistyped ``name``, or ``""``."""
+    import difflib
+
+    m = difflib.get_close_matches(name, known, n=1)
+    return f" (did you mean {m[0]!r}?)" if m else ""
 
 
 def take_stop_signals() -> None:
@@ -475,46 +482,39 @@ class FoQuadNode:
         """
         unknown = [p.name for p in parameter_list if p.name not in self._parameters]
         if unknown and not self._allow_undeclared_parameters:
-            import difflib
-
             from rclpy.exceptions import ParameterNotDeclaredException
 
             known = sorted(self._parameters)
-            hints = [f"{n!r} (did you mean {m[0]!r}?)" if (m := difflib.get_close_matches(n, known, n=1))
-                     else repr(n) for n in unknown]
+            hints = [repr(n) + _did_you_mean(n, known) for n in unknown]
             raise ParameterNotDeclaredException(
                 f"{', '.join(hints)}: {self.get_name()} has no such parameter; `ros2 param list "
                 f"{self.get_fully_qualified_name()}` lists its {len(known)} parameters")
 
-    def refuse_fixed_parameters(self) -> None:
-        """Reject a set (``ros2 param set``) of every parameter but :data:`LIVE_PARAMETERS`,
-        with the reason: the node reads them once, at start, so rclpy's default acceptance
-        would report a change that never happens.  Call it after the last ``declare``.
+    def refuse_fixed_parameters(self, live: frozenset = LIVE_PARAMETERS) -> None:
+        """Reject a set (``ros2 param set``) of every parameter but ``live``, with the reason:
+        the node reads them once, at start, so rclpy's default acceptance would report a change
+        that never happens.  Call it after the last ``declare``; a live parameter's own value
+        check is a callback of the node's.
         """
         def check(params):
             for p in params:
-                if p.name not in LIVE_PARAMETERS:
+                if p.name not in live:
                     return SetParametersResult(successful=False, reason=(
                         f"{p.name} is fixed for a run; restart the {self.get_name()} to change it"))
             return SetParametersResult(successful=True)
         self.add_on_set_parameters_callback(check)
 
-    def warn_unknown_overrides(self) -> List[str]:
+    def warn_unknown_overrides(self) -> None:
         """Warn of each parameter given at start (``-p``, ``--params-file``) that the node does
         not have, with its likely intended name: rclpy ignores such a value without a word, so
-        ``-p duraton:=5`` would run the default.  Returns the names.
+        ``-p duraton:=5`` would run the default.
         """
-        import difflib
-
         known = sorted(self._parameters)
-        unknown = sorted(n for n in self._parameter_overrides if n not in self._parameters)
-        for n in unknown:
-            m = difflib.get_close_matches(n, known, n=1)
+        for n in sorted(n for n in self._parameter_overrides if n not in self._parameters):
             self.get_logger().warning(
                 f"parameter {n!r} given at start is ignored: {self.get_name()} has no such parameter"
-                + (f" (did you mean {m[0]!r}?)" if m
-                   else f"; `ros2 param list {self.get_fully_qualified_name()}` lists the {len(known)} it has"))
-        return unknown
+                + (_did_you_mean(n, known)
+                   or f"; `ros2 param list {self.get_fully_qualified_name()}` lists the {len(known)} it has"))
 
     def wall_timer(self, period: float, callback):
         """A timer on the steady clock: it runs with ``use_sim_time`` too, where a ROS-time

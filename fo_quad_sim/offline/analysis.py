@@ -13,14 +13,13 @@ No ROS runtime is needed.  :func:`read_run` aligns the streams by stamp:
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from fo_quad_msgs.codec import decode_state
+from fo_quad_msgs.codec import decode_state, quat_to_euler
 from fo_quad_msgs.convert import DiagnosticsReader
 from fo_quad_msgs.errors import BagError, ConfigError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, typestore
@@ -308,7 +307,7 @@ def read_run(path: str | Path) -> RunData:
                     loop = topic.rsplit("/", 1)[1].split("_", 1)[0]
                     loop_status.setdefault(loop, {})[int(st.get("swaps", 0))] = st
         odom, truth = (_odometry_rows(per_step[k]) for k in ("odom", "truth"))
-        refs = {ns: (x, y, z, math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+        refs = {ns: (x, y, z, quat_to_euler(qx, qy, qz, qw)[2])
                 for ns, (x, y, z, qx, qy, qz, qw) in _stamped_rows(per_step["reference"], REFERENCE_FIELDS)}
         thrust = {ns: v[0] for ns, v in _stamped_rows(per_step["thrust"], ("wrench.force.z",))}
         torque = {ns: tuple(v) for ns, v in _stamped_rows(

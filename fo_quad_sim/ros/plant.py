@@ -98,6 +98,7 @@ class PlantNode(FoQuadNode, Node):
         except (ConfigError, ValueError) as exc:
             raise ConfigError(f"plant: bad parameters: {exc}") from None
         self.add_on_set_parameters_callback(self._on_set)
+        self.refuse_fixed_parameters(live=frozenset({"timeout"}))
         self.plant = Plant(self.sc)
         # A throwaway step loads the compiled integrator now, not at the run's first step.
         Plant(self.sc).step([self.plant.params.m * self.plant.params.g, 0.0, 0.0, 0.0])
@@ -148,14 +149,12 @@ class PlantNode(FoQuadNode, Node):
 
     # ---- parameters -------------------------------------------------
     def _on_set(self, params):
+        """The one parameter a running plant takes (every other is refused: ``refuse_fixed_parameters``)."""
         for p in params:
             if p.name == "timeout":
                 if not (isinstance(p.value, float) and TIMEOUT.contains(p.value)):
                     return SetParametersResult(successful=False, reason=f"timeout must be {TIMEOUT.range_text()} s")
                 self.timeout = p.value
-                continue
-            return SetParametersResult(successful=False,
-                                       reason=f"{p.name} is fixed for a run; restart the plant to change it")
         return SetParametersResult(successful=True)
 
     # ---- readiness and start ---------------------------------------------
