@@ -431,7 +431,10 @@ def test_use_sim_time_on_every_node(tmp_path, ros_domain):
 def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ros_domain):
     # Two graphs, namespaces /uav1 and /uav2, started by hand and interleaved in one domain.
     # Each vehicle's time is its own plant's odometry; neither plant in a namespace publishes
-    # the global /clock.  Each bag must equal its own in-process run.
+    # the global /clock.  Each bag must equal its own in-process run.  Ten processes start at
+    # once on two cores, so each plant names its five nodes: a recorder it has not yet heard
+    # of when the others are ready would join late, as the README says (the late-recorder test
+    # covers that case).
     import numpy as np
 
     from fo_quad_msgs.codec import encode_state
@@ -445,7 +448,7 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
     procs, logs = {}, {}
     for name in NODES:
         for ns, (sc, law) in vehicles.items():
-            args = [str(LIB / name), "--ros-args", "-r", f"__ns:=/{ns}"]
+            args = [str(LIB / name), "--ros-args", "-r", f"__ns:=/{ns}", "-p", GRAPH]
             if name in ("position_controller", "attitude_controller"):
                 args += law
             if name == "plant":
