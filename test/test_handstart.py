@@ -358,6 +358,35 @@ def _start_recorder_late(tmp_path, duration):
     return procs, logs
 
 
+def test_a_plant_without_graph_nodes_holds_the_start_for_a_recorder_still_coming_up(tmp_path, ros_domain):
+    # No graph_nodes anywhere: the reference, both loops and the plant, then the recorder only
+    # once the plant says it is holding the start (as when a script starts the five together
+    # and the recorder is the slowest to come up).  Within its join_window the plant takes the
+    # recorder in, so the bag holds every step.  (The window is 2 s by default; 10 s here,
+    # so that a slow machine cannot close it before the recorder is up.)
+    procs, logs = _start(tmp_path, NODES[1:4], duration=1.0, graph=None)
+    try:
+        _launch(procs, logs, "plant", [str(LIB / "plant"), "--ros-args", "-p",
+                                       "duration:=1.0", "-p", "join_window:=10.0"], tmp_path / "plant.log")
+        t_end = time.monotonic() + 60
+        while "the graph is ready; starting in" not in logs["plant"].read_text():
+            assert time.monotonic() < t_end and procs["plant"].poll() is None, logs["plant"].read_text()
+            time.sleep(0.02)
+        assert "starting:" not in logs["plant"].read_text()
+        rec, rec_logs = _start(tmp_path, ("recorder",), graph=None)
+        procs.update(rec)
+        logs.update(rec_logs)
+        _wait_all(procs, logs, 120)
+    finally:
+        _stop_all(procs)
+    assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in procs}
+    assert "recorder found in the graph" in logs["plant"].read_text()
+    assert "joined the run late" not in logs["recorder"].read_text()
+    run = read_run(tmp_path / "bag")
+    assert run.plant_status["state"] == "done" and len(run.t) == 1000 and run.t[0] == 0.0
+    assert run.counts["/odom"] == run.counts["/reference"] == run.counts["/cmd/torque"] == 1000
+
+
 def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
     # 15 s simulated: a 6 s run (under 3 s of wall time) once ended, on a loaded machine,
     # before the late recorder's readers had matched any writer but the plant's /clock.

@@ -20,7 +20,10 @@ step was applied on the wall clock.  The final status sums them up; ``fo-quad an
 turns them into the effective delay.
 
 The plant starts once every node of ``graph_nodes`` reports ready on its status topic
-and its own publishers have matched their subscribers (never a fixed sleep).
+and its own publishers have matched their subscribers (never a fixed sleep).  With
+``graph_nodes`` not given at start it also lets ``join_window`` (2 s from its own start) pass
+unless a recorder is already in the graph: a recorder started together with the others but
+slower to come up then records from step 0.
 Exit codes: 0 done, 1 error (timeout, startup), 3 the run diverged.
 """
 
@@ -42,7 +45,7 @@ from std_msgs.msg import Float64MultiArray, String
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.params import spec_of
+from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
@@ -54,6 +57,12 @@ from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
 TIMEOUT = LOCKSTEP_TIMEOUT
+#: ``join_window``: with ``graph_nodes`` left at its default, the plant starts no earlier than
+#: this long after it came up (unless the recorder is already in the graph), so that a
+#: recorder started together with the others, but slower to come up, records from step 0.
+JOIN_WINDOW = ParamSpec("with graph_nodes not given: wall time after the plant comes up during which it "
+                        "waits for a recorder still starting (0: start once the graph_nodes are ready)", "s",
+                        lo=0.0, hi=60.0)
 #: A gap between two of the plant's 20 ms housekeeping ticks longer than this [s] means the
 #: plant process itself was paused.
 PAUSE_S = 1.0
@@ -75,6 +84,9 @@ class PlantNode(FoQuadNode, Node):
         self.timeout = declare(self, "timeout", 5.0, spec=TIMEOUT)
         self.startup_timeout = declare(self, "startup_timeout", 30.0, spec=STARTUP_TIMEOUT)
         graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes that must be ready before the start")
+        # Nodes found on the status topic join; a list given at start is complete (the bringup's).
+        window = declare(self, "join_window", 2.0, spec=JOIN_WINDOW)
+        self.join_window = 0.0 if "graph_nodes" in self._parameter_overrides else window
         vals = {f: declare(self, f, getattr(d, f), spec=spec_of(Scenario, f))
                 for f in PLANT_FIELDS}
         dist = declare(self, "disturbances", "[]", "extra disturbances as a JSON/YAML list")
@@ -131,6 +143,7 @@ class PlantNode(FoQuadNode, Node):
         self.ready_nodes: Dict[str, bool] = {}
         self._pack_clock, self._pack_odom = clock_packer(), odometry_packer()   # bytes from templates
         self.started = False
+        self._said_joining = False
         self.t_wall0 = time.monotonic()
         self.last_publish = time.monotonic()
         self.control_steps = 0
@@ -193,6 +206,8 @@ class PlantNode(FoQuadNode, Node):
         if not self.started:
             waiting = [n for n in self.others if not self.ready_nodes.get(n)]
             if not waiting and self.publishers_matched():
+                if self._joining(now):
+                    return
                 self._start()
             elif now - self.t_wall0 > self.startup_timeout:
                 self._fail(f"startup timeout after {self.startup_timeout:g} s: not ready: "
@@ -204,6 +219,17 @@ class PlantNode(FoQuadNode, Node):
                        if not have]
             self._fail(f"lockstep timeout: no message on {', '.join(self.resolve_topic_name(t) for t in missing)} "
                        f"for t={self.plant.t:.6g} s within {self.timeout:g} s", 1)
+
+    def _joining(self, now: float) -> bool:
+        """Whether a ready graph still waits out ``join_window`` for a recorder not yet heard of."""
+        left = self.t_wall0 + self.join_window - now
+        if left <= 0 or "recorder" in self.others:
+            return False
+        if not self._said_joining:
+            self._said_joining = True
+            self.get_logger().info(f"the graph is ready; starting in {left:.1f} s unless a recorder shows up "
+                                   f"first (join_window; -p join_window:=0.0 starts at once)")
+        return True
 
     def _start(self):
         self.started = True
