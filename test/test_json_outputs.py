@@ -8,6 +8,7 @@ from the parser itself: a new command with ``--json`` and no entry here fails th
 import json
 import os
 import subprocess
+import time
 import sys
 from pathlib import Path
 
@@ -101,6 +102,36 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
         assert len(rounds) == 2
         for key in ("processes_real_time_factor", "composed_real_time_factor", "composed_over_processes"):
             assert res[key] == pytest.approx(sum(r[key] for r in rounds) / 2, abs=1e-3)
+        # each node process's CPU while the plant stepped, and their sum
+        from fo_quad_msgs.contract import NODES
+
+        for r in rounds:
+            cpu = r["processes_cpu_percent"]
+            assert set(cpu) == set(NODES) | {"total"}
+            assert cpu["total"] == pytest.approx(sum(v for n, v in cpu.items() if n != "total"), abs=0.2)
+            assert 0 < cpu["plant"] and cpu["total"] <= 100 * os.cpu_count() + 5
+
+
+def test_cpu_seconds_of_a_process_match_its_own_clock():
+    # /proc's user + system time of this process against Python's own process clock, over a
+    # spell of work (the bench's CPU shares come from cpu_seconds)
+    from fo_quad_sim.cli.graph import cpu_seconds
+
+    a, pa = cpu_seconds(os.getpid()), time.process_time()
+    x = 0
+    while time.process_time() - pa < 0.3:
+        x += 1
+    b, pb = cpu_seconds(os.getpid()), time.process_time()
+    assert b - a == pytest.approx(pb - pa, abs=0.03) and b - a > 0.25
+    assert cpu_seconds(2 ** 22 + 1) is None   # above Linux's largest pid: no such process
+
+
+def test_bench_graph_medians_keep_a_key_only_some_rounds_have():
+    from fo_quad_sim.cli.graph import _median_round
+
+    rounds = [{"x": 1.0, "cpu": {"plant": 40.0, "total": 100.0}}, {"x": 3.0},
+              {"x": 2.0, "cpu": {"plant": 50.0, "total": 120.0}}]
+    assert _median_round(rounds) == {"x": 2.0, "cpu": {"plant": 45.0, "total": 110.0}}
 
 
 def test_bench_graph_medians_take_each_ratio_within_its_round():

@@ -253,6 +253,85 @@ def _rss_kib(pid: int) -> Optional[int]:
     return None
 
 
+def cpu_seconds(pid: int) -> Optional[float]:
+    """CPU time [s] process ``pid`` has used so far (user and system, all its threads), from
+    ``/proc/PID/stat``; None when it is gone (or on a system without ``/proc``).
+    """
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields_ = fh.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class SteppingCpu:
+    """Each node process's CPU while the plant steps, in % of one core: its CPU time from the
+    plant's log saying ``starting:`` to its saying ``done:`` (read every 20 ms, the last
+    reading with every process alive), over the wall time between the two readings.
+
+    ``on_start`` is :func:`~fo_quad_sim.launch.bringup.run_graph`'s hook (with ``log_dir``);
+    :meth:`result` is None when the run never got from one line to the other.
+    """
+
+    def __init__(self, log_dir: str):  # noqa: D107
+        import threading
+
+        self.log = os.path.join(log_dir, "plant.log")
+        self.stop = threading.Event()
+        self.marks: List[tuple] = []
+        self.thread = None
+
+    def on_start(self, procs) -> None:  # noqa: D102
+        import threading
+
+        self.thread = threading.Thread(target=self._watch, args=(dict(procs),), daemon=True)
+        self.thread.start()
+
+    def _watch(self, procs) -> None:
+        pos, text = 0, ""
+
+        def said(line: str) -> bool:
+            nonlocal pos, text
+            try:
+                with open(self.log, "rb") as fh:
+                    fh.seek(pos)
+                    new = fh.read()
+            except OSError:
+                return False
+            pos += len(new)
+            text = text[-100:] + new.decode("utf-8", "replace")
+            return line in text
+
+        def sample():
+            return time.monotonic(), {n: cpu_seconds(p.pid) for n, p in procs.items()}
+
+        while not said("starting:"):
+            if procs["plant"].poll() is not None or self.stop.wait(0.005):
+                return
+        self.marks = [sample()]
+        text = text[text.index("starting:"):]
+        while True:
+            done = said("done:") or procs["plant"].poll() is not None or self.stop.is_set()
+            now = sample()
+            if all(v is not None for v in now[1].values()):
+                self.marks[1:] = [now]   # the last reading with every process still there
+            if done or self.stop.wait(0.02):
+                return
+
+    def result(self) -> Optional[Dict[str, float]]:  # noqa: D102
+        self.stop.set()
+        if self.thread is not None:
+            self.thread.join(timeout=5.0)
+        if len(self.marks) < 2:
+            return None
+        (t0, a), (t1, b) = self.marks
+        out = {n: round(100.0 * (b[n] - a[n]) / (t1 - t0), 1) for n in a
+               if a[n] is not None and b.get(n) is not None}
+        out["total"] = round(sum(out.values()), 1)
+        return out
+
+
 def cmd_soak(args: argparse.Namespace) -> int:
     """Long lockstep run with the recorder: RSS of every process at start and end, dropped steps."""
     import tempfile
@@ -325,7 +404,14 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
                                   ("composed_dds", True, False)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")
         try:
-            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra)
+            # over processes: where the CPU goes while the plant steps
+            cpu = None if compose else SteppingCpu(f"{tmp}/logs")
+            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra,
+                            **({} if cpu is None else {"log_dir": f"{tmp}/logs", "on_start": cpu.on_start}))
+            if cpu is not None:
+                shares = cpu.result()
+                if shares is not None:
+                    out["processes_cpu_percent"] = shares
             if res.error:
                 raise RuntimeError(f"{label}: {res.error}")
             stepping = float(read_run(f"{tmp}/bag").plant_status.get("wall_s") or res.wall_time)
@@ -381,11 +467,15 @@ def _median_round(rounds: List[Dict[str, Any]]) -> Dict[str, Any]:
 
     def med(values):
         if isinstance(values[0], dict):
-            return {k: med([v[k] for v in values]) for k in values[0]}
+            return each(values)
         m = statistics.median(values)
         return round(m, 3) if isinstance(m, float) else m
 
-    return {k: med([r[k] for r in rounds]) for k in rounds[0]}
+    def each(dicts):   # a key some rounds lack (a CPU share not measured): the median of the others
+        keys = list(dict.fromkeys(k for d in dicts for k in d))
+        return {k: med([d[k] for d in dicts if k in d]) for k in keys}
+
+    return each(rounds)
 
 
 def cmd_bench_graph(args: argparse.Namespace) -> int:
@@ -427,6 +517,12 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         print(f"composed over DDS:  {out['composed_dds_wall_s']:.2f} s wall, real-time factor "
               f"{out['composed_dds_real_time_factor']:.2f}x (FO_QUAD_INTRA_PROCESS=0)")
         print(f"composed / processes: {out['composed_over_processes']:.2f}")
+        cpu = out.get("processes_cpu_percent")
+        if cpu:
+            nodes = ", ".join(f"{n} {v:.0f} %" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1])
+                              if n != "total")
+            print(f"CPU while stepping, separate processes (% of one core): {nodes}; together {cpu['total']:.0f} % "
+                  f"of this machine's {100 * (os.cpu_count() or 1)} %")
         if "floor" in out:
             fl = out["floor"]
             print(f"floor (bare rclpy, same types, QoS and executor): {fl['round_trips_per_s']:.0f} round trips/s "
