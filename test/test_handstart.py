@@ -112,22 +112,23 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
         procs[victim].send_signal(signal.SIGINT)
         # The whole graph, the recorder with its bag closed, is gone within 2 s (0.29-0.45 s
         # measured here, three tries of each victim).
-        for p in procs.values():
-            try:
-                p.wait(timeout=max(0.1, t0 + 2.0 - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                break
-        elapsed = time.monotonic() - t0
-        late = [n for n, p in procs.items() if p.poll() is None]
-        for p in procs.values():   # (late ones may still finish: their logs say where they were)
-            p.wait(timeout=30)
+        gone = {}
+        while len(gone) < len(procs) and time.monotonic() - t0 < 30:
+            for n, p in procs.items():
+                if n not in gone and p.poll() is not None:
+                    gone[n] = time.monotonic() - t0
+            time.sleep(0.01)
+        late = sorted(n for n in procs if gone.get(n, 99.0) >= 2.0)
+        elapsed = max(gone.values(), default=99.0)
     finally:
         _stop_all(procs)
     codes = {n: p.returncode for n, p in procs.items()}
     assert codes[victim] == 128 + signal.SIGINT
     assert all(c >= 0 for c in codes.values()), codes          # nobody killed, nobody crashed
     assert not any("Traceback" in log.read_text() for log in logs.values())
-    assert not late and elapsed < 2.0, f"still running 2 s after the signal: {late}"
+    assert not late and elapsed < 2.0, (f"still running 2 s after the signal: {late}; exits after "
+                                        f"{ {n: round(t, 2) for n, t in gone.items()} } s\n"
+                                        + "".join(f"--- {n}.log ---\n{logs[n].read_text()[-3000:]}" for n in late))
     assert (tmp_path / "bag" / "metadata.yaml").exists()
     out = analyze(tmp_path / "bag")
     assert out["interrupted"] is True and out["stable"] is True

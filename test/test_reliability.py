@@ -407,3 +407,36 @@ def test_the_teardown_exit_guard_keeps_the_code_while_a_c_call_holds_the_interpr
     cancelled = ("from fo_quad_msgs.ros.node import exit_later; import time; "
                  "g = exit_later(0.3, 7); g.cancel(); time.sleep(0.8)")
     assert subprocess.run([sys.executable, "-c", cancelled], timeout=60).returncode == 0
+
+
+@pytest.mark.parametrize("ending", ["its own signal", "another node stopped", "an error"])
+def test_a_plant_whose_run_is_stopped_waits_only_the_stop_window(ros_domain, ending):
+    # Ctrl-C on any node ends the graph within 2 s.  A plant whose run ends by a stop (its
+    # own Ctrl-C, or another node's) waits at most FLUSH_AT_STOP for its last messages to be
+    # taken, as every stopped node does; with the generic 2 s flush its teardown came after
+    # the 2 s.  A run that fails keeps the generic 2 s.
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from fo_quad_msgs.ros.node import FLUSH_AT_STOP, release_context
+    from fo_quad_sim.ros.plant import PlantNode
+
+    assert FLUSH_AT_STOP <= 1.5
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    node = None
+    try:
+        node = PlantNode(context=ctx, parameter_overrides=[Parameter("duration", value=1.0)])
+        t = time.monotonic()
+        if ending == "its own signal":
+            node.on_stop("SIGINT")
+        elif ending == "another node stopped":
+            node.on_peer_status("reference", {"state": "stopped", "reason": "SIGINT"})
+        else:
+            node._fail("test: an error", 1)
+        end = node._flush[0]   # when the flush gives up waiting
+        assert node.finished   # (no subscriber here: nothing to wait for)
+    finally:
+        release_context(ctx, None, [node] if node is not None else [])
+    assert end - t == pytest.approx(2.0 if ending == "an error" else FLUSH_AT_STOP, abs=0.1)

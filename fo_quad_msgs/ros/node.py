@@ -291,9 +291,10 @@ FLUSH_AT_END = 15.0
 PLANT_LOST_S = 5.0
 #: Seconds between two checks of a finishing node's acknowledgements.
 FLUSH_POLL_S = 0.005
-#: Seconds a node stopped by a signal waits for the same (its "stopped" status above all): the
-#: whole graph is to be gone within 2 s of a Ctrl-C.
-FLUSH_AT_STOP = 1.8
+#: Seconds a node stopped by a signal (or the plant, on another node's stop) waits for the same
+#: (its "stopped" status above all): the whole graph is to be gone within 2 s of a Ctrl-C,
+#: and the process still has its node, executor and DDS participant to take down after it.
+FLUSH_AT_STOP = 1.5
 #: Longest stretch the executor runs in C++ before the spin loop checks the context again [s].
 SPIN_CHECK_S = 0.1
 #: Seconds the teardown (destroy, shutdown) may take before the process exits anyway, with the

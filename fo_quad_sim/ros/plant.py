@@ -47,7 +47,8 @@ from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import FLUSH_AT_END, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process, run_node
+from fo_quad_msgs.ros.node import (FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process,
+                                   run_node)
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, thrust_codec, torque_codec
 from fo_quad_sim.model.noise import MeasurementNoise
@@ -393,7 +394,10 @@ class PlantNode(FoQuadNode, Node):
         self._end("error", reason, code)
 
     def _end(self, state: str, reason: str, code: int):
-        """End the run: the final status (``error`` or ``interrupted``) with its cause, flushed."""
+        """End the run: the final status (``error`` or ``interrupted``) with its cause, flushed
+        (an interrupted run within :data:`FLUSH_AT_STOP`, as every node stopped by a signal:
+        the whole graph is to be gone within 2 s of a Ctrl-C on any node).
+        """
         if state == "error":
             self.get_logger().error(reason)
         else:
@@ -402,7 +406,7 @@ class PlantNode(FoQuadNode, Node):
         if extra:
             self.get_logger().info(f"realtime: {extra['realtime']}")
         self.publish_status(state=state, error=reason, steps=self.control_steps, t=self.plant.t, **extra)
-        self.finish(code, flush=True)
+        self.finish(code, flush=True, **({"within": FLUSH_AT_STOP} if state == "interrupted" else {}))
 
     def on_stop(self, signame: str) -> None:
         """Stopped by a signal: tell the graph the run was interrupted (every node then leaves)."""
