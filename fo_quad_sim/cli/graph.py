@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Optional
 
@@ -275,16 +276,12 @@ class SteppingCpu:
     """
 
     def __init__(self, log_dir: str):  # noqa: D107
-        import threading
-
         self.log = os.path.join(log_dir, "plant.log")
         self.stop = threading.Event()
         self.marks: List[tuple] = []
         self.thread = None
 
     def on_start(self, procs) -> None:  # noqa: D102
-        import threading
-
         self.thread = threading.Thread(target=self._watch, args=(dict(procs),), daemon=True)
         self.thread.start()
 
@@ -335,7 +332,6 @@ class SteppingCpu:
 def cmd_soak(args: argparse.Namespace) -> int:
     """Long lockstep run with the recorder: RSS of every process at start and end, dropped steps."""
     import tempfile
-    import threading
 
     from fo_quad_sim.launch.bringup import run_graph
     from fo_quad_sim.model.scenario import Scenario

@@ -58,7 +58,7 @@ from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 __all__ = ["PlantNode", "main", "PLANT_FIELDS"]
 
 TIMEOUT = LOCKSTEP_TIMEOUT
-#: ``join_window``: with ``graph_nodes`` left at its default, the plant starts no earlier than
+#: ``join_window``: with ``graph_nodes`` not given at start, the plant starts no earlier than
 #: this long after it came up (unless the recorder is already in the graph), so that a
 #: recorder started together with the others, but slower to come up, records from step 0.
 JOIN_WINDOW = ParamSpec("with graph_nodes not given: wall time after the plant comes up during which it "
