@@ -110,6 +110,11 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
             assert set(cpu) == set(NODES) | {"total"}
             assert cpu["total"] == pytest.approx(sum(v for n, v in cpu.items() if n != "total"), abs=0.2)
             assert 0 < cpu["plant"] and cpu["total"] <= 100 * os.cpu_count() + 5
+            # the same shares as CPU a step, and what the cores allow at that cost
+            us, steps_per_s = r["processes_cpu_us_per_step"], r["processes_real_time_factor"] * 1000.0
+            assert us["plant"] == pytest.approx(cpu["plant"] / 100.0 / steps_per_s * 1e6, rel=0.01)
+            assert r["processes_cpu_bound_real_time_factor"] == pytest.approx(
+                os.cpu_count() / (us["total"] * 1e-6) / 1000.0, rel=0.01)
 
 
 def test_cpu_seconds_of_a_process_match_its_own_clock():
@@ -145,3 +150,75 @@ def test_bench_graph_medians_take_each_ratio_within_its_round():
                    "floor": {"round_trips_per_s": 2500.0}}
     # not the ratio of the medians: 1.5 / (2500 * 2 / 3 / 1000) = 0.9
     assert med["processes_of_floor"] != pytest.approx(1.5 / (2500.0 * 2 / 3 / 1000))
+
+
+def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_processes(monkeypatch, capsys):
+    # The order of a round and what it makes of its measurements, with every run and floor
+    # replaced by a stand-in that logs its call (the real ones are checked over DDS above and
+    # in test_graph.py). The machine's speed drifts by tens of percent within a minute, so the
+    # floor of the run over processes is taken on both sides of it.
+    import types
+
+    import fo_quad_sim.cli.graph as graph
+    import fo_quad_sim.launch.bringup as bringup
+    import fo_quad_sim.offline.analysis as analysis
+    import fo_quad_sim.ros.pingpong as pingpong
+
+    calls, pings = [], iter([3000.0, 1500.0])
+
+    def run_graph(sc, *, bag, compose=False, intra_process=None, **kw):
+        calls.append("composed" if compose else "processes")
+        return types.SimpleNamespace(error=None, wall_time=5.0)
+
+    class Cpu:
+        def __init__(self, _logs):
+            self.on_start = None
+
+        def result(self):
+            return {"plant": 50.0, "recorder": 25.0, "total": 75.0}
+
+    def ping_pong(seconds):
+        calls.append("ping-pong")
+        return next(pings)
+
+    def one_process(seconds):
+        calls.append("one-process")
+        return 50e-6
+
+    def shaped(seconds):
+        calls.append("shaped")
+        return 1200.0
+
+    monkeypatch.setattr(bringup, "run_graph", run_graph)
+    monkeypatch.setattr(analysis, "read_run", lambda _bag: types.SimpleNamespace(plant_status={"wall_s": 4.0}))
+    monkeypatch.setattr(graph, "SteppingCpu", Cpu)
+    monkeypatch.setattr(pingpong, "two_process_round_trips", ping_pong)
+    monkeypatch.setattr(pingpong, "one_process_message_cost", one_process)
+    monkeypatch.setattr(pingpong, "graph_shaped_floor", shaped)
+    args = types.SimpleNamespace(duration=2.0, no_floor=False)
+    out = graph._bench_round(args, types.SimpleNamespace(control_dt=0.001))
+
+    assert calls == ["ping-pong", "processes", "ping-pong", "composed", "composed", "one-process", "shaped"]
+    fl = out["floor"]
+    assert (fl["round_trips_per_s_before"], fl["round_trips_per_s_after"], fl["drift"]) == (3000.0, 1500.0, 0.5)
+    assert fl["round_trips_per_s"] == 2250.0 and fl["processes_floor_steps_per_s"] == 1500.0
+    assert out["processes_real_time_factor"] == 0.5                     # 2 s simulated in 4 s of stepping
+    assert out["processes_of_floor"] == pytest.approx(0.5 / 1.5, abs=1e-3)
+    assert fl["composed_floor_steps_per_s"] == 2500.0                   # 1 / (8 x 50 us)
+    # 500 steps a second: half a core is 1 ms of CPU a step
+    assert out["processes_cpu_us_per_step"] == {"plant": 1000.0, "recorder": 500.0, "total": 1500.0}
+    # at 1.5 ms of CPU a step, each core gives at most 667 steps a second
+    cores = os.cpu_count()
+    assert out["processes_cpu_bound_real_time_factor"] == pytest.approx(cores / 1.5, abs=1e-3)
+    assert out["processes_cpu_bound_of_floor"] == pytest.approx(cores / 1.5 / 1.5, abs=1e-3)
+
+    # the printed summary says the floor moved across the run
+    pings = iter([3000.0, 1500.0])
+    monkeypatch.setattr(pingpong, "two_process_round_trips", lambda seconds: next(pings))
+    graph.cmd_bench_graph(types.SimpleNamespace(duration=2.0, no_floor=False, controller="lqr", sets=None,
+                                                foxglove=None, realtime=None, repeat=1, json=False))
+    text = capsys.readouterr().out
+    assert "the mean of 3000 right before and 1500 right after the run over processes" in text
+    assert "the ping-pong after it ran 0.50x the one before" in text
+    assert "plant 50 % (1000 us a step)" in text
+    assert f"CPU bound: at 1500 us of CPU a step, {cores} cores allow at most RTF {cores / 1.5:.2f}x" in text

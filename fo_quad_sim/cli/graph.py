@@ -385,7 +385,11 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
     """One round of ``bench-graph``: the graph over processes, composed and composed over DDS,
-    then (unless ``--no-floor``) the floors, measured right after the runs they are compared with.
+    and (unless ``--no-floor``) the floors, each measured next to the run it is compared with:
+    the two-process ping-pong right before and right after the run over processes (their mean
+    is its floor; this machine's speed moves by tens of percent within a minute, and their
+    ratio, ``floor.drift``, says how much it moved across that run), the one-process floor
+    right after the composed runs, then the graph-shaped floor.
     """
     import shutil
     import tempfile
@@ -393,7 +397,12 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
     from fo_quad_sim.launch.bringup import run_graph
     from fo_quad_sim.offline.analysis import read_run
 
+    floors = not args.no_floor
+    if floors:
+        from fo_quad_sim.ros.pingpong import floor_of, graph_shaped_floor, one_process_message_cost, \
+            two_process_round_trips
     out: Dict[str, Any] = {}
+    round_trips = [two_process_round_trips(3.0)] if floors else []
     # composed: streams intra-process (what --compose does); composed_dds: the same one
     # process with every message over DDS, as before the bus
     for label, compose, intra in (("processes", False, None), ("composed", True, True),
@@ -414,18 +423,33 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
             out[f"{label}_wall_s"] = round(stepping, 3)
             out[f"{label}_total_wall_s"] = round(res.wall_time, 3)
             out[f"{label}_real_time_factor"] = round(args.duration / stepping, 3)
+            if label == "processes" and "processes_cpu_percent" in out:
+                # CPU a step: a share of one core over the steps made in each second
+                steps_per_s = args.duration / sc.control_dt / stepping
+                out["processes_cpu_us_per_step"] = us = {n: round(v / 100.0 / steps_per_s * 1e6, 1)
+                                                         for n, v in out["processes_cpu_percent"].items()}
+                # what the machine's cores allow at that cost, were every step's work spread over them
+                if us["total"] > 0:
+                    out["processes_cpu_bound_real_time_factor"] = round(
+                        (os.cpu_count() or 1) / (us["total"] * 1e-6) * sc.control_dt, 3)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+        if label == "processes" and floors:
+            round_trips.append(two_process_round_trips(3.0))
     out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
-    if not args.no_floor:
+    if floors:
         # The bare rclpy floor on this machine, now, with the graph's message types, QoS and
         # executor: what the graph's plumbing could reach, and how close it comes.
-        from fo_quad_sim.ros.pingpong import floor, graph_shaped_floor
-
-        fl = floor(seconds=3.0, control_dt=sc.control_dt)
+        before, after = round_trips
+        fl = floor_of((before + after) / 2.0, one_process_message_cost(3.0), sc.control_dt)
+        fl.update(round_trips_per_s_before=round(before, 1), round_trips_per_s_after=round(after, 1),
+                  drift=round(after / before, 3))
         out["floor"] = fl
         out["processes_of_floor"] = round(out["processes_real_time_factor"] / fl["processes_floor_real_time_factor"], 3)
         out["composed_of_floor"] = round(out["composed_real_time_factor"] / fl["composed_floor_real_time_factor"], 3)
+        if "processes_cpu_bound_real_time_factor" in out:
+            out["processes_cpu_bound_of_floor"] = round(out["processes_cpu_bound_real_time_factor"]
+                                                        / fl["processes_floor_real_time_factor"], 3)
         out["composed_dds_of_floor"] = round(out["composed_dds_real_time_factor"]
                                              / fl["composed_floor_real_time_factor"], 3)
         # The same five processes, topics, fan-out and message bytes with nothing computed: the
@@ -438,18 +462,25 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
     return out
 
 
+#: a ping-pong after the run over processes this many times faster or slower than the one before
+#: it gets a note under the ratios
+DRIFT_WARN = 1.25
+
+
 def _print_rounds(rounds: List[Dict[str, Any]]) -> None:
     """One line per round: real-time factors and, with the floors, the ratios of that round."""
     floors = "floor" in rounds[0]
     head = f"{'round':>5s} {'processes':>9s} {'composed':>8s} {'over DDS':>8s}"
     if floors:
-        head += f" {'pp floor':>8s} {'proc/floor':>10s} {'comp/floor':>10s} {'shaped':>6s} {'proc/shaped':>11s}"
+        head += (f" {'pp floor':>8s} {'drift':>5s} {'proc/floor':>10s} {'comp/floor':>10s} {'shaped':>6s} "
+                 f"{'proc/shaped':>11s}")
     print(head)
     for i, r in enumerate(rounds, 1):
         line = (f"{i:5d} {r['processes_real_time_factor']:8.2f}x {r['composed_real_time_factor']:7.2f}x "
                 f"{r['composed_dds_real_time_factor']:7.2f}x")
         if floors:
-            line += (f" {r['floor']['processes_floor_real_time_factor']:7.2f}x {r['processes_of_floor']:10.2f} "
+            line += (f" {r['floor']['processes_floor_real_time_factor']:7.2f}x {r['floor']['drift']:5.2f}"
+                     f" {r['processes_of_floor']:10.2f} "
                      f"{r['composed_of_floor']:10.2f} {r['shaped_floor_real_time_factor']:5.2f}x "
                      f"{r['processes_of_shaped_floor']:11.2f}")
         print(line)
@@ -515,17 +546,32 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
         print(f"composed / processes: {out['composed_over_processes']:.2f}")
         cpu = out.get("processes_cpu_percent")
         if cpu:
-            nodes = ", ".join(f"{n} {v:.0f} %" for n, v in sorted(cpu.items(), key=lambda kv: -kv[1])
-                              if n != "total")
+            us = out.get("processes_cpu_us_per_step", {})
+            nodes = ", ".join(f"{n} {v:.0f} %" + (f" ({us[n]:.0f} us a step)" if n in us else "")
+                              for n, v in sorted(cpu.items(), key=lambda kv: -kv[1]) if n != "total")
             print(f"CPU while stepping, separate processes (% of one core): {nodes}; together {cpu['total']:.0f} % "
                   f"of this machine's {100 * (os.cpu_count() or 1)} %")
+            if "processes_cpu_bound_real_time_factor" in out:
+                bound = out["processes_cpu_bound_real_time_factor"]
+                of = out.get("processes_cpu_bound_of_floor")
+                print(f"CPU bound: at {us['total']:.0f} us of CPU a step, {os.cpu_count() or 1} cores allow at most "
+                      f"RTF {bound:.2f}x over processes" + (f" ({of:.2f} of the floor below)" if of is not None else "")
+                      + ", were every step's work spread evenly over them")
         if "floor" in out:
             fl = out["floor"]
+            # one round: the two ping-pongs around its run (the table above has each round's drift)
+            around = (f" (the mean of {fl['round_trips_per_s_before']:.0f} right before and "
+                      f"{fl['round_trips_per_s_after']:.0f} right after the run over processes)" if repeat == 1 else "")
             print(f"floor (bare rclpy, same types, QoS and executor): {fl['round_trips_per_s']:.0f} round trips/s "
-                  f"between two processes -> {fl['processes_floor_steps_per_s']:.0f} steps/s for three hops "
+                  f"between two processes{around}"
+                  f" -> {fl['processes_floor_steps_per_s']:.0f} steps/s for three hops "
                   f"(RTF {fl['processes_floor_real_time_factor']:.2f}x); {fl['message_cost_us']:.1f} us a message "
                   f"in one process -> {fl['composed_floor_steps_per_s']:.0f} steps/s for eight "
                   f"(RTF {fl['composed_floor_real_time_factor']:.2f}x)")
+            if repeat == 1 and not 1 / DRIFT_WARN <= fl["drift"] <= DRIFT_WARN:
+                print(f"note: the machine's speed moved during the run over processes (the ping-pong after it ran "
+                      f"{fl['drift']:.2f}x the one before): its ratio to the floor is as much the machine's as the "
+                      "graph's; --repeat 5 gives medians")
             print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f}, "
                   f"composed over DDS {out['composed_dds_of_floor']:.2f} "
                   "(target >= 0.7 each; targets RTF >= 1.5x processes, >= 2.5x composed)")

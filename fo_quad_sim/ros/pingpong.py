@@ -30,7 +30,7 @@ from nav_msgs.msg import Odometry
 from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
 
-__all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "graph_shaped_floor", "SHAPE"]
+__all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "floor_of", "graph_shaped_floor", "SHAPE"]
 
 
 def _pong_node(ctx, name: str = "fo_quad_floor_pong"):
@@ -151,6 +151,13 @@ def floor(seconds: float = 3.0, control_dt: float = 0.001, executor: Optional[st
     """The lockstep floors as real-time factors at ``control_dt``: over processes and composed."""
     rt = two_process_round_trips(seconds, executor)
     cost = one_process_message_cost(seconds, executor)
+    return floor_of(rt, cost, control_dt)
+
+
+def floor_of(rt: float, cost: float, control_dt: float = 0.001) -> Dict[str, float]:
+    """The step floors of ``rt`` two-process round trips per second and ``cost`` seconds a
+    message in one process.
+    """
     steps_proc = rt * 2.0 / 3.0          # three hops a step, two a round trip
     steps_comp = 1.0 / (8.0 * cost)      # eight messages a step
     return {"round_trips_per_s": round(rt, 1), "message_cost_us": round(cost * 1e6, 2),
