@@ -440,3 +440,58 @@ def test_a_plant_whose_run_is_stopped_waits_only_the_stop_window(ros_domain, end
     finally:
         release_context(ctx, None, [node] if node is not None else [])
     assert end - t == pytest.approx(2.0 if ending == "an error" else FLUSH_AT_STOP, abs=0.1)
+
+
+def test_an_in_process_teardown_is_guarded_while_it_destroys_the_dds_participant(ros_domain):
+    # release_context (a composed graph, fo-quad swap and replay, the floors) destroys the
+    # context's DDS participant, where Fast DDS can deadlock holding the interpreter lock: the
+    # guards (a stack dump, then an exit that needs no interpreter lock) must be armed before
+    # that destruction and cancelled only after it.
+    script = ("import rclpy\n"
+              "from rclpy.context import Context\n"
+              "from std_msgs.msg import String\n"
+              "from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context\n"
+              "prepare_environment()\n"
+              "ctx = Context(); rclpy.init(context=ctx)\n"
+              "node = rclpy.create_node('fo_quad_release_probe', context=ctx)\n"
+              "pub = node.create_publisher(String, 'probe', 10)\n"
+              "sub = node.create_subscription(String, 'probe', lambda m: None, 10)\n"
+              "ex = make_executor(context=ctx); ex.add_node(node)\n"
+              "for _ in range(5):\n"
+              "    ex.spin_once(timeout_sec=0.01)\n"
+              "release_context(ctx, ex, [node])\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    out = subprocess.run(
+        ["gdb", "-batch", "-nx", "-ex", "set breakpoint pending on", "-ex", "set pagination off",
+         "-ex", "break timer_settime", "-ex", "break rmw_fastrtps_shared_cpp::destroy_participant",
+         "-ex", "break timer_delete",
+         "-ex", "run"] + ["-ex", "continue"] * 8 + ["--args", sys.executable, "-c", script],
+        capture_output=True, text=True, timeout=120, env=env)
+    hits = []
+    for ln in out.stdout.splitlines():
+        if " hit Breakpoint " in ln:
+            hits.append("participant" if "destroy_participant" in ln else
+                        "armed" if "timer_settime" in ln else "disarmed" if "timer_delete" in ln else ln)
+    assert "participant" in hits and "armed" in hits and "disarmed" in hits, out.stdout[-3000:]
+    assert hits.index("armed") < hits.index("participant") < hits.index("disarmed"), hits
+    assert hits.count("armed") == 1, hits   # nothing else here sets a POSIX timer
+
+
+def test_an_in_process_teardown_that_hangs_ends_the_process_with_the_stacks(ros_domain):
+    # A teardown stuck in a C call that keeps the interpreter lock (ctypes.PyDLL keeps it
+    # through libc's sleep), with the guards shortened: the stacks, then exit 70, not a wait.
+    script = ("import ctypes, rclpy\n"
+              "from rclpy.context import Context\n"
+              "import fo_quad_msgs.ros.node as n\n"
+              "n.RELEASE_S, n.RELEASE_DUMP_S = 2.0, 1.0\n"
+              "n.prepare_environment()\n"
+              "ctx = Context(); rclpy.init(context=ctx)\n"
+              "node = rclpy.create_node('fo_quad_hang_probe', context=ctx)\n"
+              "node.destroy_node = lambda: ctypes.PyDLL(None).sleep(30)\n"
+              "n.release_context(ctx, None, [node])\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, env=env)
+    assert out.returncode == 70, out.stderr[-2000:]
+    assert time.monotonic() - t0 < 20
+    assert "in release_context" in out.stderr and "in <lambda>" in out.stderr, out.stderr[-2000:]

@@ -170,16 +170,43 @@ def release_context(ctx, ex=None, nodes=()) -> None:
     a process that builds contexts one after the other (``bench-graph``, the floors, a test
     session) had every later publisher on the same topics deliver to every earlier reader
     (five ping-pongs in a row fell from 2 800 to 720 round trips/s).
+
+    The DDS participant is destroyed in here (once the executor lets go of the nodes), and
+    that destruction can deadlock inside Fast DDS while holding the interpreter lock (seen in
+    a node process, see ``run_node``).  So the same two guards, which need no interpreter
+    lock, are armed meanwhile: every thread's stack to stderr after RELEASE_DUMP_S, then exit
+    RELEASE_EXIT after RELEASE_S, rather than a process (a CLI command, a test session) that
+    never ends.
     """
-    for node in nodes:
-        if node is not None:
-            node.destroy_node()
-            if node in _NODES:   # (kept there for a node process's stop-signal watcher)
-                _NODES.remove(node)
-    if ex is not None:
-        ex.shutdown(timeout_sec=1.0)
-    rclpy.try_shutdown(context=ctx)
-    ctx.destroy()
+    dump = _real_stderr()
+    if dump is not None:
+        faulthandler.dump_traceback_later(RELEASE_DUMP_S, file=dump)
+    guard = exit_later(RELEASE_S, RELEASE_EXIT)
+    try:
+        for node in nodes:
+            if node is not None:
+                node.destroy_node()
+                if node in _NODES:   # (kept there for a node process's stop-signal watcher)
+                    _NODES.remove(node)
+        if ex is not None:
+            ex.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown(context=ctx)
+        ctx.destroy()
+    finally:
+        if dump is not None:
+            faulthandler.cancel_dump_traceback_later()
+        guard.cancel()
+
+
+def _real_stderr():
+    """A stderr that has a file descriptor for faulthandler (a test's captured stream may not)."""
+    for stream in (sys.stderr, sys.__stderr__):
+        try:
+            stream.fileno()
+            return stream
+        except Exception:
+            continue
+    return None
 
 
 def _ros_type(value: Any):
@@ -302,6 +329,13 @@ SPIN_CHECK_S = 0.1
 TEARDOWN_S = 3.0
 #: Seconds into the teardown at which a teardown still running writes every thread's stack to the log.
 TEARDOWN_DUMP_S = TEARDOWN_S - 0.5
+#: Seconds an in-process teardown (``release_context``: a composed graph, ``fo-quad swap``,
+#: ``replay``, the floors) may take before the process exits with RELEASE_EXIT; one that works
+#: takes well under a second.  Every thread's stack goes to stderr RELEASE_DUMP_S into it.
+RELEASE_S = 15.0
+RELEASE_DUMP_S = 10.0
+#: Exit code of a process whose in-process teardown hung (EX_SOFTWARE).
+RELEASE_EXIT = 70
 #: The signal on which a node writes every thread's stack to its log and carries on (the
 #: bringup sends it to a node that does not exit before it kills it).
 DUMP_SIGNAL = signal.SIGUSR1
