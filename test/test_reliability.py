@@ -442,6 +442,7 @@ def test_a_plant_whose_run_is_stopped_waits_only_the_stop_window(ros_domain, end
     assert end - t == pytest.approx(2.0 if ending == "an error" else FLUSH_AT_STOP, abs=0.1)
 
 
+@pytest.mark.skipif(__import__("shutil").which("gdb") is None, reason="needs gdb")
 def test_an_in_process_teardown_is_guarded_while_it_destroys_the_dds_participant(ros_domain):
     # release_context (a composed graph, fo-quad swap and replay, the floors) destroys the
     # context's DDS participant, where Fast DDS can deadlock holding the interpreter lock: the
