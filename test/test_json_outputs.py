@@ -222,3 +222,19 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert "the ping-pong after it ran 0.50x the one before" in text
     assert "plant 50 % (1000 us a step)" in text
     assert f"CPU bound: at 1500 us of CPU a step, {cores} cores allow at most RTF {cores / 1.5:.2f}x" in text
+    # and which speed targets this measured: 0.5x and 0.33 of the floor miss; the composed
+    # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2500 steps/s) = 0.2 of their floor
+    assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "
+            "processes / floor >= 0.7: missed (0.33); composed / floor >= 0.7: missed (0.20)") in text
+
+
+def test_bench_graph_says_which_targets_each_round_met():
+    from fo_quad_sim.cli.graph import _median_round, _targets
+
+    rounds = [{"processes_real_time_factor": 1.6, "processes_of_floor": 0.65, "composed_real_time_factor": 2.4},
+              {"processes_real_time_factor": 1.4, "processes_of_floor": 0.75, "composed_real_time_factor": 2.6},
+              {"processes_real_time_factor": 1.5, "processes_of_floor": 0.71, "composed_real_time_factor": 3.0}]
+    t = _targets(_median_round(rounds), rounds)
+    assert t == {"processes_real_time_factor": {"target": 1.5, "value": 1.5, "met": True, "rounds_met": 2},
+                 "composed_real_time_factor": {"target": 2.5, "value": 2.6, "met": True, "rounds_met": 2},
+                 "processes_of_floor": {"target": 0.7, "value": 0.71, "met": True, "rounds_met": 2}}

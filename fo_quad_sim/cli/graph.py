@@ -527,6 +527,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
             print(f"round {i + 1} of {repeat} ...", file=sys.stderr, flush=True)
         rounds.append(_bench_round(args, sc))
     out.update(_median_round(rounds))
+    out["targets"] = _targets(out, rounds)
     if repeat > 1:
         out["rounds"] = rounds
     if args.json:
@@ -578,4 +579,24 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
             print(f"graph-shaped floor (five processes, the graph's topics, fan-out and bytes, nothing computed): "
                   f"{out['shaped_floor_steps_per_s']:.0f} steps/s (RTF {out['shaped_floor_real_time_factor']:.2f}x); "
                   f"processes / shaped floor {out['processes_of_shaped_floor']:.2f}")
+        print("targets: " + "; ".join(
+            f"{TARGETS[k][1]} >= {t['target']:g}: {'met' if t['met'] else 'missed'} ({t['value']:.2f}"
+            + (f", met in {t['rounds_met']} of {repeat} rounds" if repeat > 1 else "") + ")"
+            for k, t in out["targets"].items()))
     return 0
+
+
+#: the speed targets of lockstep at 1 kHz with the recorder on: key -> (least value, what it is)
+TARGETS = {"processes_real_time_factor": (1.5, "RTF over processes"),
+           "composed_real_time_factor": (2.5, "RTF composed"),
+           "processes_of_floor": (0.7, "processes / floor"),
+           "composed_of_floor": (0.7, "composed / floor")}
+
+
+def _targets(out: Dict[str, Any], rounds: List[Dict[str, Any]]) -> Dict[str, Dict[str, Any]]:
+    """Each speed target this bench measured: its value (the median), whether that meets it,
+    and in how many rounds it was met.
+    """
+    return {k: {"target": least, "value": out[k], "met": out[k] >= least,
+                "rounds_met": sum(1 for r in rounds if r.get(k, -1.0) >= least)}
+            for k, (least, _what) in TARGETS.items() if k in out}
