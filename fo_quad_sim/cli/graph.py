@@ -574,8 +574,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                       f"{fl['drift']:.2f}x the one before): its ratio to the floor is as much the machine's as the "
                       "graph's; --repeat 5 gives medians")
             print(f"graph / floor: processes {out['processes_of_floor']:.2f}, composed {out['composed_of_floor']:.2f}, "
-                  f"composed over DDS {out['composed_dds_of_floor']:.2f} "
-                  "(target >= 0.7 each; targets RTF >= 1.5x processes, >= 2.5x composed)")
+                  f"composed over DDS {out['composed_dds_of_floor']:.2f}")
             print(f"graph-shaped floor (five processes, the graph's topics, fan-out and bytes, nothing computed): "
                   f"{out['shaped_floor_steps_per_s']:.0f} steps/s (RTF {out['shaped_floor_real_time_factor']:.2f}x); "
                   f"processes / shaped floor {out['processes_of_shaped_floor']:.2f}")
