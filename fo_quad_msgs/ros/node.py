@@ -178,11 +178,7 @@ def release_context(ctx, ex=None, nodes=()) -> None:
     RELEASE_EXIT after RELEASE_S, rather than a process (a CLI command, a test session) that
     never ends.
     """
-    dump = _real_stderr()
-    if dump is not None:
-        faulthandler.dump_traceback_later(RELEASE_DUMP_S, file=dump)
-    guard = exit_later(RELEASE_S, RELEASE_EXIT)
-    try:
+    with teardown_guard(RELEASE_DUMP_S, RELEASE_S, RELEASE_EXIT):
         for node in nodes:
             if node is not None:
                 node.destroy_node()
@@ -192,6 +188,20 @@ def release_context(ctx, ex=None, nodes=()) -> None:
             ex.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown(context=ctx)
         ctx.destroy()
+
+
+@contextlib.contextmanager
+def teardown_guard(dump_after: float, exit_after: float, code: int):
+    """Guard a teardown that may hang in a C call holding the interpreter lock: every thread's
+    stack to stderr after ``dump_after`` seconds (faulthandler), then ``_exit(code)`` after
+    ``exit_after`` (:func:`exit_later`); neither needs the lock.  Both are disarmed on leaving.
+    """
+    dump = _real_stderr()
+    if dump is not None:
+        faulthandler.dump_traceback_later(dump_after, file=dump)
+    guard = exit_later(exit_after, code)
+    try:
+        yield
     finally:
         if dump is not None:
             faulthandler.cancel_dump_traceback_later()
@@ -843,20 +853,17 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
             if node is not None and hasattr(node, "close"):
                 node.close()
         finally:
-            faulthandler.dump_traceback_later(TEARDOWN_DUMP_S)
-            guard = exit_later(TEARDOWN_S, code)
-            if node is not None:
-                node.destroy_node()
-            # The executor holds the node's handles in use, and rcl finalizes the node, and with
-            # it the DDS participant, only once they are released: so the executor goes here,
-            # inside the guards, not when this function returns (a teardown that deadlocked
-            # there, in Fast DDS's participant destruction, hung the process for good).
-            ex = None
-            rclpy.try_shutdown()
-            # the DDS participant goes now (its shared-memory files with it), not at exit
-            get_default_context().destroy()
-            faulthandler.cancel_dump_traceback_later()
-            guard.cancel()
+            with teardown_guard(TEARDOWN_DUMP_S, TEARDOWN_S, code):
+                if node is not None:
+                    node.destroy_node()
+                # The executor holds the node's handles in use, and rcl finalizes the node, and
+                # with it the DDS participant, only once they are released: so the executor goes
+                # here, inside the guards, not when this function returns (a teardown that
+                # deadlocked there, in Fast DDS's participant destruction, hung the process for good).
+                ex = None
+                rclpy.try_shutdown()
+                # the DDS participant goes now (its shared-memory files with it), not at exit
+                get_default_context().destroy()
     return code
 
 
