@@ -5,7 +5,12 @@
   * shared memory (machine-local by nature) carries data between local processes;
   * discovery is unicast to 127.0.0.1: no multicast locator is created;
   * writers send a heartbeat every 50 ms (Fast DDS's default is 3 s), so a node waiting at
-    the end of a run for its last messages to be acknowledged is not kept waiting seconds.
+    the end of a run for its last messages to be acknowledged is not kept waiting seconds;
+  * a reliable writer holds back repairs of a sample for 20 ms after sending it
+    (nackSupressionDuration; Fast DDS's default is 0).  With 0 it arms that timer for every
+    sample and every reader in another process, which woke Fast DDS's event thread about
+    three times per message sent; the graph spent about an eighth of its CPU a step on it.  A sample
+    lost in transport is resent at most 20 ms (plus a heartbeat) later.
   Used by `fo-quad run`, the tests and every node started by hand (unless a profile is named
   already) via FASTRTPS_DEFAULT_PROFILES_FILE, together with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 -->
@@ -27,6 +32,7 @@
     <data_writer profile_name="fo_quad_writer" is_default_profile="true">
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+        <nackSupressionDuration><sec>0</sec><nanosec>20000000</nanosec></nackSupressionDuration>
       </times>
     </data_writer>
     <participant profile_name="fo_quad_loopback" is_default_profile="true">

@@ -546,3 +546,68 @@ def test_a_hand_started_node_takes_the_shipped_profile_unless_one_is_named(tmp_p
     out = subprocess.run([sys.executable, "-c", code], env=dict(base, FASTRTPS_DEFAULT_PROFILES_FILE=str(mine)),
                          cwd=tmp_path, capture_output=True, text=True, check=True).stdout.split()
     assert out == [str(mine), "None"]   # a profile the user named is theirs: nothing is added
+
+
+#: Run in a child process (a Fast DDS profile is read when the process's first participant is
+#: made): the two-process ping-pong, and the context switches of this process's Fast DDS event
+#: threads (``dds.ev.*``) while it runs, per message this process sent.
+_EVENT_THREAD_PROBE = r"""
+import glob, json, sys, time
+import fo_quad_sim.ros.pingpong as pp
+
+def switches():
+    n = 0
+    for d in glob.glob("/proc/self/task/*"):
+        try:
+            if not open(d + "/comm").read().startswith("dds.ev"):
+                continue
+            n += sum(int(ln.split()[1]) for ln in open(d + "/status") if "ctxt_switches" in ln)
+        except OSError:
+            pass
+    return n
+
+measure, out = pp._measure, {}
+def counted(ex, node, pub, state, send, seconds, timeout=20.0):
+    before = switches()
+    rate = measure(ex, node, pub, state, send, seconds, timeout)
+    out.update(switches=switches() - before, sent=state["n"])
+    return rate
+pp._measure = counted
+pp.two_process_round_trips(1.5)
+print(json.dumps(out))
+"""
+
+
+def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample(ros_domain, tmp_path):
+    """With Fast DDS's default nack suppression (0 s), a reliable writer arms a timer on its
+    event thread for every sample to every reader in another process; the shipped profile's
+    20 ms lets one timer cover the samples of 20 ms.  The same ping-pong under a copy of the
+    profile without that element shows that the probe counts what it should.
+    """
+    import json
+    import xml.etree.ElementTree as ET
+
+    from fo_quad_msgs.ros.node import shipped_profile
+
+    shipped = shipped_profile()
+    ns = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
+    tree = ET.parse(shipped)
+    times = tree.getroot().find(f".//{ns}data_writer[@is_default_profile='true']/{ns}times")
+    nack = times.find(f"{ns}nackSupressionDuration")
+    assert (int(nack.find(f"{ns}sec").text), int(nack.find(f"{ns}nanosec").text)) == (0, 20_000_000)
+    times.remove(nack)
+    default = tmp_path / "default_nack.xml"
+    tree.write(default)
+
+    per_sample = {}
+    for name, prof in (("shipped", shipped), ("default", str(default))):
+        env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=prof, FASTDDS_DEFAULT_PROFILES_FILE=prof)
+        run = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], env=env, capture_output=True,
+                             text=True, timeout=120, cwd=Path(__file__).resolve().parents[1])
+        assert run.returncode == 0, run.stderr[-2000:]
+        out = json.loads(run.stdout.strip().splitlines()[-1])
+        assert out["sent"] > 200, out
+        per_sample[name] = out["switches"] / out["sent"]
+    # measured here: about 3 switches a sample with the default, 0.14 with the shipped profile
+    assert per_sample["default"] > 1.0, per_sample
+    assert per_sample["shipped"] < 0.5, per_sample
