@@ -115,6 +115,12 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
             assert us["plant"] == pytest.approx(cpu["plant"] / 100.0 / steps_per_s * 1e6, rel=0.01)
             assert r["processes_cpu_bound_real_time_factor"] == pytest.approx(
                 os.cpu_count() / (us["total"] * 1e-6) / 1000.0, rel=0.01)
+            # context switches a step of every node process (each takes at least one message a
+            # step, and its threads sleep between them), and their sum
+            sw = r["processes_switches_per_step"]
+            assert set(sw) == set(NODES) | {"total"}
+            assert sw["total"] == pytest.approx(sum(v for n, v in sw.items() if n != "total"), abs=0.3)
+            assert min(v for n, v in sw.items() if n != "total") > 0.5 and sw["total"] > 5
 
 
 def test_cpu_seconds_of_a_process_match_its_own_clock():
@@ -129,6 +135,46 @@ def test_cpu_seconds_of_a_process_match_its_own_clock():
     b, pb = cpu_seconds(os.getpid()), time.process_time()
     assert b - a == pytest.approx(pb - pa, abs=0.03) and b - a > 0.25
     assert cpu_seconds(2 ** 22 + 1) is None   # above Linux's largest pid: no such process
+
+
+_SLEEPER = """
+import json, os, threading, time
+from fo_quad_sim.cli.graph import context_switches
+slept, done = threading.Event(), threading.Event()
+def sleeper():
+    for _ in range(50):
+        time.sleep(0.002)
+    slept.set()
+    done.wait(10.0)
+a = context_switches(os.getpid())
+t = threading.Thread(target=sleeper)
+t.start()
+slept.wait(10.0)
+b = context_switches(os.getpid())
+with open(f"/proc/self/task/{t.native_id}/status") as fh:
+    own = sum(int(ln.split()[1]) for ln in fh if "ctxt_switches:" in ln)
+done.set()
+t.join()
+print(json.dumps([a, b, own]))
+"""
+
+
+def test_context_switches_of_a_process_count_every_thread():
+    # In a process of its own (a thread that ends takes its count out of /proc/PID/task, so
+    # the threads other tests leave behind must not end in between): a second thread sleeps
+    # 50 times, each sleep switching it out, and is read while it still waits.
+    import json
+    import subprocess
+    import sys
+
+    from fo_quad_sim.cli.graph import context_switches
+
+    run = subprocess.run([sys.executable, "-c", _SLEEPER], capture_output=True, text=True, timeout=60,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert run.returncode == 0, run.stderr
+    a, b, own = json.loads(run.stdout)
+    assert own >= 50 and b - a >= own
+    assert context_switches(2 ** 22 + 1) is None
 
 
 def test_bench_graph_medians_keep_a_key_only_some_rounds_have():
@@ -177,6 +223,9 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
         def result(self):
             return {"plant": 50.0, "recorder": 25.0, "total": 75.0}
 
+        def switch_rates(self):
+            return {"plant": 5000.0, "recorder": 2500.0, "total": 7500.0}
+
     def ping_pong(seconds):
         calls.append("ping-pong")
         return next(pings)
@@ -211,6 +260,8 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     cores = os.cpu_count()
     assert out["processes_cpu_bound_real_time_factor"] == pytest.approx(cores / 1.5, abs=1e-3)
     assert out["processes_cpu_bound_of_floor"] == pytest.approx(cores / 1.5 / 1.5, abs=1e-3)
+    # and 5 000 context switches a second are 10 a step
+    assert out["processes_switches_per_step"] == {"plant": 10.0, "recorder": 5.0, "total": 15.0}
 
     # the printed summary says the floor moved across the run
     pings = iter([3000.0, 1500.0])
@@ -222,6 +273,7 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert "the ping-pong after it ran 0.50x the one before" in text
     assert "plant 50 % (1000 us a step)" in text
     assert f"CPU bound: at 1500 us of CPU a step, {cores} cores allow at most RTF {cores / 1.5:.2f}x" in text
+    assert "context switches a step, separate processes" in text and "plant 10.0, recorder 5.0; together 15.0" in text
     # and which speed targets this measured: 0.5x and 0.33 of the floor miss; the composed
     # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2500 steps/s) = 0.2 of their floor
     assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "

@@ -266,10 +266,38 @@ def cpu_seconds(pid: int) -> Optional[float]:
     return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def context_switches(pid: int) -> Optional[int]:
+    """Context switches of process ``pid`` so far, voluntary and not, summed over all its
+    threads (``/proc/PID/task/TID/status``); None when it is gone.  A thread that has ended
+    is no longer listed, so its switches leave the sum (a node's threads live as long as it).
+    """
+    total, seen = 0, False
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return None
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/status") as fh:
+                total += sum(int(line.split()[1]) for line in fh
+                             if line.startswith(("voluntary_ctxt_switches:", "nonvoluntary_ctxt_switches:")))
+            seen = True
+        except (OSError, ValueError, IndexError):
+            continue   # a thread that ended between the listing and the read
+    return total if seen else None
+
+
+#: How often :class:`SteppingCpu` reads the threads' context switches [s] (each reading opens
+#: every thread's status file, a few dozen files, so less often than the CPU times).
+SWITCHES_EVERY_S = 0.25
+
+
 class SteppingCpu:
     """Each node process's CPU while the plant steps, in % of one core: its CPU time from the
     plant's log saying ``starting:`` to its saying ``done:`` (read every 20 ms, the last
-    reading with every process alive), over the wall time between the two readings.
+    reading with every process alive), over the wall time between the two readings.  Also
+    each process's context switches a second from ``starting:`` to ``done:`` (every thread,
+    read every :data:`SWITCHES_EVERY_S` and at ``done:``): :meth:`switch_rates`.
 
     ``on_start`` is :func:`~fo_quad_sim.launch.bringup.run_graph`'s hook (with ``log_dir``);
     :meth:`result` is None when the run never got from one line to the other.
@@ -279,6 +307,7 @@ class SteppingCpu:
         self.log = os.path.join(log_dir, "plant.log")
         self.stop = threading.Event()
         self.marks: List[tuple] = []
+        self.switch_marks: List[tuple] = []
         self.thread = None
 
     def on_start(self, procs) -> None:  # noqa: D102
@@ -300,19 +329,24 @@ class SteppingCpu:
             text = text[-100:] + new.decode("utf-8", "replace")
             return line in text
 
-        def sample():
-            return time.monotonic(), {n: cpu_seconds(p.pid) for n, p in procs.items()}
+        def sample(count=cpu_seconds):
+            return time.monotonic(), {n: count(p.pid) for n, p in procs.items()}
 
         while not said("starting:"):
             if procs["plant"].poll() is not None or self.stop.wait(0.005):
                 return
         self.marks = [sample()]
+        self.switch_marks = [sample(context_switches)]
         text = text[text.index("starting:"):]
         while True:
             done = said("done:") or procs["plant"].poll() is not None or self.stop.is_set()
             now = sample()
             if all(v is not None for v in now[1].values()):
                 self.marks[1:] = [now]   # the last reading with every process still there
+            if done or now[0] - self.switch_marks[-1][0] >= SWITCHES_EVERY_S:
+                sw = sample(context_switches)
+                if all(v is not None for v in sw[1].values()):
+                    self.switch_marks[1:] = [sw]
             if done or self.stop.wait(0.02):
                 return
 
@@ -326,6 +360,17 @@ class SteppingCpu:
         out = {n: round(100.0 * (b[n] - a[n]) / (t1 - t0), 1) for n in a
                if a[n] is not None and b.get(n) is not None}
         out["total"] = round(sum(out.values()), 1)
+        return out
+
+    def switch_rates(self) -> Optional[Dict[str, float]]:
+        """Each process's context switches a second while the plant stepped, and their sum
+        (call after :meth:`result`); None without two readings.
+        """
+        if len(self.switch_marks) < 2:
+            return None
+        (t0, a), (t1, b) = self.switch_marks
+        out = {n: (b[n] - a[n]) / (t1 - t0) for n in a if a[n] is not None and b.get(n) is not None}
+        out["total"] = sum(out.values())
         return out
 
 
@@ -432,6 +477,10 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
                 if us["total"] > 0:
                     out["processes_cpu_bound_real_time_factor"] = round(
                         (os.cpu_count() or 1) / (us["total"] * 1e-6) * sc.control_dt, 3)
+                # wake-ups a step: a count, which moves far less with the machine's speed than CPU time
+                rates = cpu.switch_rates()
+                if rates:
+                    out["processes_switches_per_step"] = {n: round(v / steps_per_s, 1) for n, v in rates.items()}
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         if label == "processes" and floors:
@@ -558,6 +607,11 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                 print(f"CPU bound: at {us['total']:.0f} us of CPU a step, {os.cpu_count() or 1} cores allow at most "
                       f"RTF {bound:.2f}x over processes" + (f" ({of:.2f} of the floor below)" if of is not None else "")
                       + ", were every step's work spread evenly over them")
+        sw = out.get("processes_switches_per_step")
+        if sw:
+            nodes = ", ".join(f"{n} {v:.1f}" for n, v in sorted(sw.items(), key=lambda kv: -kv[1]) if n != "total")
+            print(f"context switches a step, separate processes (every thread; a count of wake-ups, which moves "
+                  f"far less with the machine's speed than CPU time): {nodes}; together {sw['total']:.1f}")
         if "floor" in out:
             fl = out["floor"]
             # one round: the two ping-pongs around its run (the table above has each round's drift)
