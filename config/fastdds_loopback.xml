@@ -9,7 +9,7 @@
   * a reliable writer holds back repairs of a sample for 20 ms after sending it
     (nackSupressionDuration; Fast DDS's default is 0).  With 0 it arms that timer for every
     sample and every reader in another process, which woke Fast DDS's event thread about
-    three times per message sent; the graph spent about an eighth of its CPU a step on it.  A sample
+    three times per message sent; the graph spent about a tenth of its CPU a step on it.  A sample
     lost in transport is resent at most 20 ms (plus a heartbeat) later.
   Used by `fo-quad run`, the tests and every node started by hand (unless a profile is named
   already) via FASTRTPS_DEFAULT_PROFILES_FILE, together with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.

@@ -590,7 +590,9 @@ def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample
     from fo_quad_msgs.ros.node import shipped_profile
 
     shipped = shipped_profile()
-    ns = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
+    uri = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
+    ns = "{" + uri + "}"
+    ET.register_namespace("", uri)   # written back unprefixed: Fast DDS reads no prefixed tags
     tree = ET.parse(shipped)
     times = tree.getroot().find(f".//{ns}data_writer[@is_default_profile='true']/{ns}times")
     nack = times.find(f"{ns}nackSupressionDuration")
@@ -605,6 +607,8 @@ def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample
         run = subprocess.run([sys.executable, "-c", _EVENT_THREAD_PROBE], env=env, capture_output=True,
                              text=True, timeout=120, cwd=Path(__file__).resolve().parents[1])
         assert run.returncode == 0, run.stderr[-2000:]
+        # a profile Fast DDS cannot parse is dropped for its built-in defaults: say so, not measure them
+        assert "XMLPARSER" not in run.stdout + run.stderr, (name, run.stderr[-2000:])
         out = json.loads(run.stdout.strip().splitlines()[-1])
         assert out["sent"] > 200, out
         per_sample[name] = out["switches"] / out["sent"]

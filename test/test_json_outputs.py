@@ -177,6 +177,39 @@ def test_context_switches_of_a_process_count_every_thread():
     assert context_switches(2 ** 22 + 1) is None
 
 
+def test_stepping_switches_keep_what_a_thread_that_ended_had_made(monkeypatch, tmp_path):
+    # The readings of one process's threads, as a node tearing down gives them: thread 2 ends
+    # after the first reading and thread 3 starts. The sum over the threads still there falls
+    # from 150 to 130 and ends at 160; the counted switches add each thread's own increase.
+    import fo_quad_sim.cli.graph as graph
+
+    log = tmp_path / "plant.log"
+    log.write_text("[plant]: starting: 1 s in lockstep mode\n")
+    readings = iter([{11: 100, 12: 50}, {11: 130}, {11: 150, 13: 10}])
+    last = {}
+
+    def thread_switches(pid):
+        try:
+            last["r"] = next(readings)
+        except StopIteration:
+            log.write_text(log.read_text() + "[plant]: done: 1000 control steps\n")
+        return dict(last["r"])
+
+    class Proc:
+        pid = 2 ** 22 + 1   # no such process: its CPU time reads None
+
+        def poll(self):
+            return None
+
+    monkeypatch.setattr(graph, "thread_switches", thread_switches)
+    monkeypatch.setattr(graph, "SWITCHES_EVERY_S", 0.0)
+    cpu = graph.SteppingCpu(str(tmp_path))
+    cpu._watch({"plant": Proc()})
+    (t0, a), (t1, b) = cpu.switch_marks
+    assert a == {"plant": 0} and b == {"plant": 60}        # 30, then 20 + 10
+    assert cpu.switch_rates()["plant"] == pytest.approx(60 / (t1 - t0))
+
+
 def test_bench_graph_medians_keep_a_key_only_some_rounds_have():
     from fo_quad_sim.cli.graph import _median_round
 

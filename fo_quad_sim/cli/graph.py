@@ -266,12 +266,11 @@ def cpu_seconds(pid: int) -> Optional[float]:
     return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def context_switches(pid: int) -> Optional[int]:
-    """Context switches of process ``pid`` so far, voluntary and not, summed over all its
-    threads (``/proc/PID/task/TID/status``); None when it is gone.  A thread that has ended
-    is no longer listed, so its switches leave the sum (a node's threads live as long as it).
+def thread_switches(pid: int) -> Optional[Dict[int, int]]:
+    """Context switches so far, voluntary and not, of each thread of process ``pid``
+    (``/proc/PID/task/TID/status``), by thread id; None when the process is gone.
     """
-    total, seen = 0, False
+    out: Dict[int, int] = {}
     try:
         tids = os.listdir(f"/proc/{pid}/task")
     except OSError:
@@ -279,12 +278,19 @@ def context_switches(pid: int) -> Optional[int]:
     for tid in tids:
         try:
             with open(f"/proc/{pid}/task/{tid}/status") as fh:
-                total += sum(int(line.split()[1]) for line in fh
-                             if line.startswith(("voluntary_ctxt_switches:", "nonvoluntary_ctxt_switches:")))
-            seen = True
+                out[int(tid)] = sum(int(line.split()[1]) for line in fh
+                                    if line.startswith(("voluntary_ctxt_switches:", "nonvoluntary_ctxt_switches:")))
         except (OSError, ValueError, IndexError):
             continue   # a thread that ended between the listing and the read
-    return total if seen else None
+    return out or None
+
+
+def context_switches(pid: int) -> Optional[int]:
+    """Context switches of process ``pid`` so far, summed over the threads it has now (a thread
+    that has ended is no longer listed, and its count leaves the sum); None when it is gone.
+    """
+    counts = thread_switches(pid)
+    return None if counts is None else sum(counts.values())
 
 
 #: How often :class:`SteppingCpu` reads the threads' context switches [s] (each reading opens
@@ -336,17 +342,24 @@ class SteppingCpu:
             if procs["plant"].poll() is not None or self.stop.wait(0.005):
                 return
         self.marks = [sample()]
-        self.switch_marks = [sample(context_switches)]
+        # switches: each reading adds every thread's switches since the one before, so a thread
+        # that ends (a node tearing down at the end) takes nothing out of what was counted
+        t_sw, last = sample(thread_switches)
+        counted = {n: 0 for n in procs}
+        self.switch_marks = [(t_sw, dict(counted))]
         text = text[text.index("starting:"):]
         while True:
             done = said("done:") or procs["plant"].poll() is not None or self.stop.is_set()
             now = sample()
             if all(v is not None for v in now[1].values()):
                 self.marks[1:] = [now]   # the last reading with every process still there
-            if done or now[0] - self.switch_marks[-1][0] >= SWITCHES_EVERY_S:
-                sw = sample(context_switches)
-                if all(v is not None for v in sw[1].values()):
-                    self.switch_marks[1:] = [sw]
+            if last is not None and (done or now[0] - t_sw >= SWITCHES_EVERY_S):
+                t_new, cur = sample(thread_switches)
+                if all(v is not None for v in cur.values()) and all(v is not None for v in last.values()):
+                    for n, threads in cur.items():
+                        counted[n] += sum(max(0, c - last[n].get(tid, 0)) for tid, c in threads.items())
+                    t_sw, last = t_new, cur
+                    self.switch_marks[1:] = [(t_sw, dict(counted))]
             if done or self.stop.wait(0.02):
                 return
 
