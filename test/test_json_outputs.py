@@ -137,44 +137,34 @@ def test_cpu_seconds_of_a_process_match_its_own_clock():
     assert cpu_seconds(2 ** 22 + 1) is None   # above Linux's largest pid: no such process
 
 
-_SLEEPER = """
-import json, os, threading, time
-from fo_quad_sim.cli.graph import context_switches
-slept, done = threading.Event(), threading.Event()
-def sleeper():
-    for _ in range(50):
-        time.sleep(0.002)
-    slept.set()
-    done.wait(10.0)
-a = context_switches(os.getpid())
-t = threading.Thread(target=sleeper)
-t.start()
-slept.wait(10.0)
-b = context_switches(os.getpid())
-with open(f"/proc/self/task/{t.native_id}/status") as fh:
-    own = sum(int(ln.split()[1]) for ln in fh if "ctxt_switches:" in ln)
-done.set()
-t.join()
-print(json.dumps([a, b, own]))
-"""
+def test_thread_switches_read_each_thread_of_a_process():
+    # A second thread sleeps 50 times (each sleep switches it out), then waits, and is read
+    # while it is still there, by its id, against its own status file and the main thread's.
+    import threading
 
+    from fo_quad_sim.cli.graph import thread_switches
 
-def test_context_switches_of_a_process_count_every_thread():
-    # In a process of its own (a thread that ends takes its count out of /proc/PID/task, so
-    # the threads other tests leave behind must not end in between): a second thread sleeps
-    # 50 times, each sleep switching it out, and is read while it still waits.
-    import json
-    import subprocess
-    import sys
+    slept, done = threading.Event(), threading.Event()
 
-    from fo_quad_sim.cli.graph import context_switches
+    def sleeper():
+        for _ in range(50):
+            time.sleep(0.002)
+        slept.set()
+        done.wait(10.0)
 
-    run = subprocess.run([sys.executable, "-c", _SLEEPER], capture_output=True, text=True, timeout=60,
-                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    assert run.returncode == 0, run.stderr
-    a, b, own = json.loads(run.stdout)
-    assert own >= 50 and b - a >= own
-    assert context_switches(2 ** 22 + 1) is None
+    t = threading.Thread(target=sleeper)
+    t.start()
+    try:
+        assert slept.wait(10.0)
+        counts = thread_switches(os.getpid())
+        with open(f"/proc/self/task/{t.native_id}/status") as fh:
+            own = sum(int(ln.split()[1]) for ln in fh if "ctxt_switches:" in ln)
+    finally:
+        done.set()
+        t.join()
+    assert {os.getpid(), t.native_id} <= set(counts)
+    assert 50 <= counts[t.native_id] <= own    # read first, so at most what it has a moment later
+    assert thread_switches(2 ** 22 + 1) is None
 
 
 def test_stepping_switches_keep_what_a_thread_that_ended_had_made(monkeypatch, tmp_path):

@@ -285,14 +285,6 @@ def thread_switches(pid: int) -> Optional[Dict[int, int]]:
     return out or None
 
 
-def context_switches(pid: int) -> Optional[int]:
-    """Context switches of process ``pid`` so far, summed over the threads it has now (a thread
-    that has ended is no longer listed, and its count leaves the sum); None when it is gone.
-    """
-    counts = thread_switches(pid)
-    return None if counts is None else sum(counts.values())
-
-
 #: How often :class:`SteppingCpu` reads the threads' context switches [s] (each reading opens
 #: every thread's status file, a few dozen files, so less often than the CPU times).
 SWITCHES_EVERY_S = 0.25
@@ -353,9 +345,9 @@ class SteppingCpu:
             now = sample()
             if all(v is not None for v in now[1].values()):
                 self.marks[1:] = [now]   # the last reading with every process still there
-            if last is not None and (done or now[0] - t_sw >= SWITCHES_EVERY_S):
+            if done or now[0] - t_sw >= SWITCHES_EVERY_S:
                 t_new, cur = sample(thread_switches)
-                if all(v is not None for v in cur.values()) and all(v is not None for v in last.values()):
+                if all(v is not None for v in (*cur.values(), *last.values())):
                     for n, threads in cur.items():
                         counted[n] += sum(max(0, c - last[n].get(tid, 0)) for tid, c in threads.items())
                     t_sw, last = t_new, cur
