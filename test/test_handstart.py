@@ -552,19 +552,18 @@ def test_a_hand_started_node_takes_the_shipped_profile_unless_one_is_named(tmp_p
 #: made): the two-process ping-pong, and the context switches of this process's Fast DDS event
 #: threads (``dds.ev.*``) while it runs, per message this process sent.
 _EVENT_THREAD_PROBE = r"""
-import glob, json, sys, time
+import json, os
 import fo_quad_sim.ros.pingpong as pp
+from fo_quad_sim.cli.graph import thread_switches
 
 def switches():
-    n = 0
-    for d in glob.glob("/proc/self/task/*"):
+    def event_thread(tid):
         try:
-            if not open(d + "/comm").read().startswith("dds.ev"):
-                continue
-            n += sum(int(ln.split()[1]) for ln in open(d + "/status") if "ctxt_switches" in ln)
-        except OSError:
-            pass
-    return n
+            with open(f"/proc/self/task/{tid}/comm") as fh:
+                return fh.read().startswith("dds.ev")
+        except OSError:   # a thread that ended since the count
+            return False
+    return sum(c for tid, c in thread_switches(os.getpid()).items() if event_thread(tid))
 
 measure, out = pp._measure, {}
 def counted(ex, node, pub, state, send, seconds, timeout=20.0):

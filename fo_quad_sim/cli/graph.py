@@ -374,7 +374,7 @@ class SteppingCpu:
         if len(self.switch_marks) < 2:
             return None
         (t0, a), (t1, b) = self.switch_marks
-        out = {n: (b[n] - a[n]) / (t1 - t0) for n in a if a[n] is not None and b.get(n) is not None}
+        out = {n: (b[n] - a[n]) / (t1 - t0) for n in a}
         out["total"] = sum(out.values())
         return out
 
