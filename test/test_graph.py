@@ -390,9 +390,12 @@ def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
     steps = run.plant_status["steps"]
     assert steps >= 100                     # killed after the plant's first progress line
     assert run.counts["/odom"] == steps + 1   # every state the plant published is in the bag
-    # every step whose commands the recorder heard; the dying node's last torque may have
-    # reached the plant only
-    assert steps - 1 <= len(run.t) <= steps
+    # every step whose commands the recorder heard. SIGKILL can land while the dying node's
+    # last torque is on its way to the plant and the recorder, which are delivered one after
+    # the other: it may have reached only the plant (the bag lacks step steps - 1) or only the
+    # recorder (the bag has step steps, which the plant never took: CI saw 1016 of 1015).
+    assert steps - 1 <= len(run.t) <= steps + 1
+    assert np.array_equal(np.round(run.t / sc.dt), np.arange(len(run.t)))   # no gap before it
     assert analyze(bag)["stable"] is False
 
 
