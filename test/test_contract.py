@@ -131,3 +131,26 @@ def test_each_law_spec_lists_only_signals_some_configuration_returns():
             seen[1] |= set(att.internals())
         assert seen[0] == set(REGISTRY[name].diagnostics[0]), name
         assert seen[1] == set(REGISTRY[name].diagnostics[1]), name
+
+
+def test_the_node_table_in_the_docs_names_the_contracts_per_step_topics():
+    # docs/node_graph.md opens with a table of what each node subscribes and publishes; its
+    # per-step topics must be those of fo_quad_msgs/contract.py (the reference's row once
+    # said /clock, though the node steps on odom).
+    import re
+    from pathlib import Path
+
+    from fo_quad_msgs.contract import TOPICS
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "node_graph.md").read_text()
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        m = re.fullmatch(r"`(\w+)`", cells[0]) if len(cells) == 3 else None
+        if m:
+            rows[m.group(1)] = [set(re.findall(r"`([\w/]+)`", c)) for c in cells[1:]]
+    per_step = {t.name for t in TOPICS if t.per_step}
+    for node in ("plant", "reference", "position_controller", "attitude_controller"):
+        subs, pubs = (names & per_step for names in rows[node])
+        assert subs == {t.name for t in TOPICS if t.per_step and node in t.subscribers}, node
+        assert pubs == {t.name for t in TOPICS if t.per_step and t.publisher == node}, node
