@@ -569,6 +569,51 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
         {"fo_quad.test": "kept"}
 
 
+@pytest.mark.parametrize("source", ["lz4", "none"])
+def test_finalize_keeps_attachments_metadata_and_their_indexes(tmp_path, source):
+    # A file from another writer (the mcap library's): chunks compressed or not, an
+    # attachment and metadata between them.  finalize copies every record but the chunks as
+    # its bytes; the attachment and metadata indexes must point at the copies.
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    from fo_quad_sim.offline.bagio import finalize_mcap
+
+    f = tmp_path / "other.mcap"
+    with open(f, "wb") as fh:
+        w = Writer(fh, chunk_size=4096, compression=getattr(CompressionType, source.upper()), enable_crcs=False)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        cid = w.register_channel("/a", "cdr", sid)
+        for k in range(500):
+            w.add_message(cid, 1000 * k, bytes([k % 256]) * (k % 97), 1000 * k, k)
+            if k == 250:
+                w.add_attachment(create_time=7, log_time=250_000, name="notes.txt", media_type="text/plain",
+                                 data=b"attached" * 100)
+                w.add_metadata("fo_quad.test", {"k": "250"})
+        w.finish()
+    with open(f, "rb") as fh:
+        r = make_reader(fh)
+        before = [(m.log_time, m.sequence, m.data) for _s, _c, m in r.iter_messages()]
+    finalize_mcap(f, "zstd")
+    with open(f, "rb") as fh:
+        r = make_reader(fh, validate_crcs=True)
+        after = [(m.log_time, m.sequence, m.data) for _s, _c, m in r.iter_messages()]
+        atts = [(a.name, a.media_type, a.log_time, a.create_time, a.data) for a in r.iter_attachments()]
+        meta = [(m.name, m.metadata) for m in r.iter_metadata()]
+        summary = r.get_summary()
+    assert after == before and len(before) == 500
+    assert atts == [("notes.txt", "text/plain", 250_000, 7, b"attached" * 100)]
+    assert meta == [("fo_quad.test", {"k": "250"})]
+    assert len(summary.chunk_indexes) > 5 and all(i.compression == "zstd" for i in summary.chunk_indexes)
+    (idx,) = summary.attachment_indexes
+    assert (idx.name, idx.data_size, idx.log_time) == ("notes.txt", 800, 250_000)
+    data = f.read_bytes()
+    assert data[idx.offset] == 0x09 and int.from_bytes(data[idx.offset + 1:idx.offset + 9], "little") == idx.length - 9
+    (midx,) = summary.metadata_indexes
+    assert data[midx.offset] == 0x0C and midx.name == "fo_quad.test"
+
+
 def test_diagnostics_read_from_their_bytes_equal_a_full_decode():
     # analyze reads a stream's diagnostics from the bytes after the layout it has seen; every
     # message must give what a full decode gives, layout changes and unlabelled values included.

@@ -55,87 +55,126 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
     attachment indexes.  So ``metadata.yaml`` stays valid and every reader (rosbags, rosbag2,
     Foxglove) reads the same messages.  A file with messages outside chunks is rewritten
     message by message instead (:func:`_rewrite_mcap_by_message`).
+
+    Every record but a chunk is copied as the bytes it is (only its opcode, length and the
+    few fields an index needs are read), so a bag closes in about the time its chunks take to
+    compress: a recorder stopped by Ctrl-C waits for this before it exits.
     """
+    import mmap
     import zlib
 
     from mcap.data_stream import RecordBuilder
     from mcap.opcode import Opcode
-    from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Header, Message,
-                              MessageIndex, Metadata, MetadataIndex, Schema, Statistics)
-    from mcap.stream_reader import StreamReader
+    from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, MetadataIndex
 
     compress = _compressor(compression)
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     magic = b"\x89MCAP0\r\n"
+    u16, u32, u64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+
+    def string(buf, at: int) -> tuple:
+        """The MCAP string at ``at`` of ``buf`` and the offset after it."""
+        n = u32.unpack_from(buf, at)[0]
+        return bytes(buf[at + 4:at + 4 + n]).decode(), at + 4 + n
+
     with open(path, "rb") as src, open(tmp, "wb") as dst:
-        crc = zlib.crc32(magic)
-        pos = len(magic)
-        dst.write(magic)
-
-        def put(record) -> tuple:
-            """Write one record; its (offset, length).  The data-section CRC covers it."""
-            nonlocal crc, pos
-            b = RecordBuilder()
-            record.write(b)
-            data = b.end()
-            dst.write(data)
-            crc = zlib.crc32(data, crc)
-            start, pos = pos, pos + len(data)
-            return start, len(data)
-
-        schemas, channels, stats = {}, {}, None
-        chunk_indexes, metadata_indexes, attachment_indexes = [], [], []
-        open_chunk = None   # the index of the chunk whose message indexes follow
-        in_summary = False
-        for rec in StreamReader(src, emit_chunks=True).records:
-            if isinstance(rec, Schema):
-                schemas.setdefault(rec.id, rec)
-            elif isinstance(rec, Channel):
-                channels.setdefault(rec.id, rec)
-            elif isinstance(rec, Statistics):
-                stats = rec
-            elif isinstance(rec, Message):
-                break   # messages outside chunks: rewritten message by message below
-            if in_summary:
-                continue   # the summary is rebuilt from what the data section holds
-            if not isinstance(rec, MessageIndex):
-                open_chunk = None
-            if isinstance(rec, Chunk):
-                raw = _decompress(rec)
-                name, data = compress(raw)
-                start, length = put(Chunk(compression=name, data=data, message_start_time=rec.message_start_time,
-                                          message_end_time=rec.message_end_time, uncompressed_crc=zlib.crc32(raw),
-                                          uncompressed_size=len(raw)))
-                open_chunk = ChunkIndex(message_start_time=rec.message_start_time,
-                                        message_end_time=rec.message_end_time, chunk_start_offset=start,
-                                        chunk_length=length, message_index_offsets={}, message_index_length=0,
-                                        compression=name, compressed_size=len(data), uncompressed_size=len(raw))
-                chunk_indexes.append(open_chunk)
-            elif isinstance(rec, MessageIndex):
-                start, length = put(rec)
-                if open_chunk is not None:
-                    open_chunk.message_index_offsets[rec.channel_id] = start
-                    open_chunk.message_index_length += length
-            elif isinstance(rec, Metadata):
-                start, length = put(rec)
-                metadata_indexes.append(MetadataIndex(offset=start, length=length, name=rec.name))
-            elif isinstance(rec, Attachment):
-                start, length = put(rec)
-                attachment_indexes.append(AttachmentIndex(offset=start, length=length, log_time=rec.log_time,
-                                                          create_time=rec.create_time, data_size=len(rec.data),
-                                                          name=rec.name, media_type=rec.media_type))
-            elif isinstance(rec, DataEnd):
-                put(DataEnd(data_section_crc=crc))
-                in_summary = True
-            elif isinstance(rec, (Header, Schema, Channel)):
-                put(rec)
-        else:
-            _write_summary(dst, pos, [
-                (Opcode.SCHEMA, list(schemas.values())), (Opcode.CHANNEL, list(channels.values())),
-                (Opcode.STATISTICS, [stats] if stats is not None else []), (Opcode.CHUNK_INDEX, chunk_indexes),
-                (Opcode.ATTACHMENT_INDEX, attachment_indexes), (Opcode.METADATA_INDEX, metadata_indexes)])
+        buf = mmap.mmap(src.fileno(), 0, access=mmap.ACCESS_READ)
+        view = rec = None
+        try:
+            view = memoryview(buf)
+            if bytes(view[:8]) != magic:
+                raise ValueError(f"{path}: not an MCAP file")
+            crc = zlib.crc32(magic)
+            pos = len(magic)
             dst.write(magic)
+
+            def put(data) -> tuple:
+                """Write one record's bytes; its (offset, length).  The data-section CRC covers it."""
+                nonlocal crc, pos
+                dst.write(data)
+                crc = zlib.crc32(data, crc)
+                start, pos = pos, pos + len(data)
+                return start, len(data)
+
+            def built(record) -> bytes:
+                b = RecordBuilder()
+                record.write(b)
+                return b.end()
+
+            summary = {Opcode.SCHEMA: {}, Opcode.CHANNEL: {}, Opcode.STATISTICS: {}}   # id -> record bytes
+            chunk_indexes, metadata_indexes, attachment_indexes = [], [], []
+            open_chunk = None   # the index of the chunk whose message indexes follow
+            in_summary = False
+            at, size = 8, len(buf)
+            while at + 9 <= size:
+                op, length = buf[at], u64.unpack_from(buf, at + 1)[0]
+                body_at, end = at + 9, at + 9 + length
+                if end > size:
+                    raise ValueError(f"{path}: record at {at} runs past the end of the file")
+                rec = view[at:end]
+                at = end
+                if op == Opcode.FOOTER:
+                    break
+                if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                    summary[op].setdefault(u16.unpack_from(buf, body_at)[0], bytes(rec))
+                elif op == Opcode.STATISTICS:
+                    summary[op].setdefault(0, bytes(rec))
+                elif op == Opcode.MESSAGE:
+                    break   # messages outside chunks: rewritten message by message below
+                if in_summary:
+                    continue   # the summary is rebuilt from what the data section holds
+                if op != Opcode.MESSAGE_INDEX:
+                    open_chunk = None
+                if op == Opcode.CHUNK:
+                    t0, t1, raw_size = struct.unpack_from("<QQQ", buf, body_at)
+                    name, q = string(buf, body_at + 28)
+                    n = u64.unpack_from(buf, q)[0]
+                    raw = _decompress_bytes(name, view[q + 8:q + 8 + n], raw_size)
+                    cname, data = compress(raw)
+                    head = struct.pack("<BQQQQI", Opcode.CHUNK, 8 * 3 + 4 + 4 + len(cname) + 8 + len(data),
+                                       t0, t1, len(raw), zlib.crc32(raw))
+                    cb = cname.encode()
+                    start, length = put(b"".join((head, u32.pack(len(cb)), cb, u64.pack(len(data)), data)))
+                    open_chunk = ChunkIndex(message_start_time=t0, message_end_time=t1, chunk_start_offset=start,
+                                            chunk_length=length, message_index_offsets={}, message_index_length=0,
+                                            compression=cname, compressed_size=len(data), uncompressed_size=len(raw))
+                    chunk_indexes.append(open_chunk)
+                elif op == Opcode.MESSAGE_INDEX:
+                    start, length = put(rec)
+                    if open_chunk is not None:
+                        open_chunk.message_index_offsets[u16.unpack_from(buf, body_at)[0]] = start
+                        open_chunk.message_index_length += length
+                elif op == Opcode.METADATA:
+                    start, length = put(rec)
+                    metadata_indexes.append(MetadataIndex(offset=start, length=length, name=string(buf, body_at)[0]))
+                elif op == Opcode.ATTACHMENT:
+                    start, length = put(rec)
+                    log_time, create_time = struct.unpack_from("<QQ", buf, body_at)
+                    name, q = string(buf, body_at + 16)
+                    media_type, q = string(buf, q)
+                    attachment_indexes.append(AttachmentIndex(
+                        offset=start, length=length, log_time=log_time, create_time=create_time,
+                        data_size=u64.unpack_from(buf, q)[0], name=name, media_type=media_type))
+                elif op == Opcode.DATA_END:
+                    put(built(DataEnd(data_section_crc=crc)))
+                    in_summary = True
+                elif op in (Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL):
+                    put(rec)
+            if in_summary:
+                _write_summary(dst, pos, [
+                    (Opcode.SCHEMA, list(summary[Opcode.SCHEMA].values())),
+                    (Opcode.CHANNEL, list(summary[Opcode.CHANNEL].values())),
+                    (Opcode.STATISTICS, list(summary[Opcode.STATISTICS].values())),
+                    (Opcode.CHUNK_INDEX, [built(r) for r in chunk_indexes]),
+                    (Opcode.ATTACHMENT_INDEX, [built(r) for r in attachment_indexes]),
+                    (Opcode.METADATA_INDEX, [built(r) for r in metadata_indexes])])
+                dst.write(magic)
+        finally:
+            rec = None   # (no view of the map may outlive it)
+            if view is not None:
+                view.release()
+            buf.close()
     if in_summary:
         os.replace(tmp, path)
     else:
@@ -144,8 +183,9 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
 
 
 def _write_summary(dst, summary_start: int, groups) -> None:
-    """The summary section (each group of records, then their summary offsets) and the footer,
-    with the summary CRC, written to ``dst`` at file offset ``summary_start``.
+    """The summary section (each group of records, given as their bytes, then their summary
+    offsets) and the footer, with the summary CRC, written to ``dst`` at file offset
+    ``summary_start``.
     """
     import zlib
 
@@ -153,38 +193,39 @@ def _write_summary(dst, summary_start: int, groups) -> None:
     from mcap.opcode import Opcode
     from mcap.records import Footer, SummaryOffset
 
-    b = RecordBuilder()
-    offsets = []
+    parts, offsets, n = [], [], 0
     for opcode, records in groups:
         if records:
-            g0 = b.count
+            g0 = n
             for r in records:
-                r.write(b)
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
-                                         group_length=b.count - g0))
-    offset_start = summary_start + b.count
+                parts.append(r)
+                n += len(r)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0, group_length=n - g0))
+    offset_start = summary_start + n
+    b = RecordBuilder()
     for o in offsets:
         o.write(b)
-    data = b.end()
+    parts.append(b.end())
+    data = b"".join(parts)
     crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(data))
     dst.write(data)
     Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc).write(b)
     dst.write(b.end())
 
 
-def _decompress(chunk) -> bytes:
-    """The records of a chunk, uncompressed."""
-    if chunk.compression == "":
-        return chunk.data
-    if chunk.compression == "zstd":
+def _decompress_bytes(compression: str, data, size: int) -> bytes:
+    """The records of a chunk's ``data`` (compressed with ``compression``), uncompressed."""
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-    if chunk.compression == "lz4":
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(chunk.data)
-    raise ValueError(f"chunk compression {chunk.compression!r} is not supported")
+        return lz4.frame.decompress(data)
+    raise ValueError(f"chunk compression {compression!r} is not supported")
 
 
 def _compressor(compression: str):
