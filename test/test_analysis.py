@@ -2,6 +2,7 @@
 
 import json
 import math
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -17,10 +18,11 @@ DT = 0.001
 
 
 def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=(),
-                     on_step=None, final=None):
+                     on_step=None, final=None, compression=None):
     """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
     (the topics in ``skip`` left out, as a bag from another tool might); ``on_step(k, writer)``
-    runs after each step's messages; ``final``: the plant's last status (default done).
+    runs after each step's messages; ``final``: the plant's last status (default done);
+    ``compression``: chunks compressed as they are written, as the recorder's are.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -41,6 +43,10 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
     Str = T["std_msgs/msg/String"]
     cov = np.zeros(36)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        if compression is not None:
+            from fo_quad_sim.offline.bagio import compress_chunks
+
+            assert compress_chunks(w, compression) is not None
         c = {name: w.add_connection(name, typ, typestore=ts) for name, typ in (
             ("/odom", "nav_msgs/msg/Odometry"), ("/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
             ("/cmd/thrust", "geometry_msgs/msg/WrenchStamped"), ("/cmd/torque", "geometry_msgs/msg/WrenchStamped"),
@@ -236,7 +242,8 @@ def test_truncated_bag_is_read_up_to_last_complete_chunk(tmp_path, capsys):
     assert "warning" in capsys.readouterr().err
 
 
-def test_a_recorder_killed_outright_keeps_every_message_it_flushed(tmp_path):
+@pytest.mark.parametrize("compression", [None, "zstd", "lz4"])
+def test_a_recorder_killed_outright_keeps_every_message_it_flushed(tmp_path, compression):
     # What a SIGKILLed recorder leaves: the file as it stands on disk, no metadata.yaml, no
     # summary.  Without flush_pending, rosbags holds the first 1 MiB in memory (about 1500
     # steps here), so a recorder killed before that left a bag with nothing in it.
@@ -253,7 +260,7 @@ def test_a_recorder_killed_outright_keeps_every_message_it_flushed(tmp_path):
             (d / "killed.mcap").write_bytes(next((tmp_path / "bag").glob("*.mcap")).read_bytes())
             killed[k] = d
 
-    _write_known_bag(tmp_path / "bag", n=600, on_step=on_step)
+    _write_known_bag(tmp_path / "bag", n=600, on_step=on_step, compression=compression)
     for k in (299, 399):
         out = analyze(killed[k])
         assert out["truncated"] and "last complete chunk" in out["warning"]
@@ -567,6 +574,59 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
 
     assert yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"] == \
         {"fo_quad.test": "kept"}
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path, compression):
+    # The recorder's way: chunks compressed as rosbags writes them (a chunk every flush), then
+    # the CRCs written into the closed file, which is not rewritten.
+    import zlib
+
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2 import Reader
+
+    from fo_quad_sim.offline.bagio import compress_chunks, flush_pending, open_writer, rosbags_qos, seal_mcap
+
+    bag = tmp_path / "bag"
+    w, ts = open_writer(bag)
+    crcs = compress_chunks(w, compression)
+    conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
+             for t in ("/a", "/b")]
+    String = ts.types["std_msgs/msg/String"]
+    rng = np.random.default_rng(5)
+    sent = []
+    for k in range(4000):
+        raw = bytes(ts.serialize_cdr(String(data="y" * int(rng.integers(0, 900)) + str(k)), "std_msgs/msg/String"))
+        w.write(conns[k % 2], 1_000_000 * k, raw)
+        sent.append((("/a", "/b")[k % 2], 1_000_000 * k, raw))
+        if k % 700 == 699:
+            flush_pending(w)   # as the recorder does every 0.5 s
+    w.close()
+    f = next(bag.glob("*.mcap"))
+    size, ino = f.stat().st_size, f.stat().st_ino
+    chunks = [r for r in StreamReader(open(f, "rb"), emit_chunks=True).records if type(r).__name__ == "Chunk"]
+    assert len(chunks) == len(crcs) >= 6 and all(c.uncompressed_crc == 0 for c in chunks)
+    assert seal_mcap(f, compression, crcs)
+    assert (f.stat().st_size, f.stat().st_ino) == (size, ino)   # in place
+    before = chunks
+    recs = list(StreamReader(open(f, "rb"), emit_chunks=True).records)
+    chunks = [r for r in recs if type(r).__name__ == "Chunk"]
+    assert all(c.compression == ("" if compression == "none" else compression) for c in chunks)
+    assert [c.data for c in chunks] == [c.data for c in before]
+    msgs, _meta, summary = _mcap_records(f)   # every CRC checked on the way
+    assert [(t, lt, d) for t, lt, _pt, _s, d in msgs] == sent
+    assert [c.uncompressed_crc for c in chunks] == crcs and all(crcs)
+    data = f.read_bytes()
+    start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]   # the footer's summary start
+    data_end = next(r for r in recs if type(r).__name__ == "DataEnd")
+    assert data_end.data_section_crc == zlib.crc32(data[:start - 13])
+    assert struct.unpack_from("<I", data, len(data) - 12)[0] == zlib.crc32(data[start:len(data) - 12])
+    if compression != "none":
+        assert size < 0.5 * sum(len(m[2]) for m in sent)
+    with Reader(bag) as r:
+        assert r.message_count == 4000 and [(c.topic, t, raw) for c, t, raw in r.messages()] == sent
+    # a file it does not recognise (CRCs for another number of chunks) is left as it was
+    assert not seal_mcap(f, compression, crcs[:-1]) and f.read_bytes() == data
 
 
 @pytest.mark.parametrize("source", ["lz4", "none"])

@@ -10,9 +10,10 @@ import functools
 import os
 import struct
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Sequence
 
-__all__ = ["finalize_bag", "finalize_mcap", "rosbags_qos", "cdr_stamp_ns", "open_writer", "typestore",
+__all__ = ["compress_chunks", "finalize_bag", "finalize_mcap", "seal_bag", "seal_mcap", "rosbags_qos", "cdr_stamp_ns",
+           "open_writer", "typestore",
            "CUSTOM_SCENARIO_KEY",
            "STAMPED_TYPES"]
 
@@ -282,6 +283,106 @@ def _rewrite_mcap_by_message(path, compression: str = "zstd", chunk_size: int = 
             w.add_attachment(a.log_time, a.create_time, a.name, a.media_type, a.data)
         w.finish()
     os.replace(tmp, path)
+
+
+def compress_chunks(writer, compression: str) -> Optional[list]:
+    """Have ``writer`` (from :func:`open_writer`) compress each MCAP chunk as it writes it
+    (``zstd``, ``lz4`` or ``none``), so closing the bag costs no compression; returns the list
+    to which the uncompressed CRC of each chunk is appended, in the order written, for
+    :func:`seal_bag`.  None (and the chunks stay as rosbags writes them) if this rosbags has
+    no such hook.
+    """
+    import zlib
+
+    storage = getattr(writer, "storage", None)
+    if not (hasattr(storage, "compressor") and hasattr(storage, "compression")
+            and hasattr(storage, "close_chunk")):
+        return None
+    compress = _compressor(compression)
+    name = compress(b"")[0]
+    crcs: list = []
+
+    def compressor(raw: bytes) -> bytes:
+        crcs.append(zlib.crc32(raw))
+        return compress(raw)[1]
+
+    storage.compressor, storage.compression = compressor, name
+    return crcs
+
+
+def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
+    """Write the CRCs into an MCAP file that rosbags closed with chunks compressed as
+    :func:`compress_chunks` set up: each chunk's (``crcs``, in order), the data section's and
+    the summary's, in place.  The file is checked first (footer, summary, each chunk's
+    compression, the data-end record); returns False, the file untouched, if it is not such a
+    file.  A zero CRC means "not computed" to every reader, so the file is valid at every step.
+    """
+    import zlib
+
+    from mcap.opcode import Opcode
+
+    name = _compressor(compression)(b"")[0]
+    u32, u64 = struct.Struct("<I"), struct.Struct("<Q")
+    with open(path, "r+b") as f:
+        size = f.seek(0, os.SEEK_END)
+        footer_at = size - 8 - 29
+        if footer_at < 8:
+            return False
+        f.seek(footer_at)
+        tail = f.read(29 + 8)
+        if tail[0] != Opcode.FOOTER or tail[29:] != b"\x89MCAP0\r\n":
+            return False
+        summary_start = u64.unpack_from(tail, 9)[0]
+        data_end_at = summary_start - 13
+        if not 8 < data_end_at < footer_at:
+            return False
+        f.seek(data_end_at)
+        data_end = f.read(13)
+        if data_end[0] != Opcode.DATA_END or u64.unpack_from(data_end, 1)[0] != 4:
+            return False
+        summary = f.read(footer_at - summary_start)
+        chunks, at = [], 0
+        while at + 9 <= len(summary):
+            op, length = summary[at], u64.unpack_from(summary, at + 1)[0]
+            if op == Opcode.CHUNK_INDEX:
+                chunks.append(u64.unpack_from(summary, at + 9 + 16)[0])
+            at += 9 + length
+        if len(chunks) != len(crcs):
+            return False
+        want = name.encode()
+        for off in chunks:
+            f.seek(off)
+            head = f.read(9 + 28 + 4 + len(want))
+            if head[0] != Opcode.CHUNK or u32.unpack_from(head, 37)[0] != len(want) or head[41:] != want:
+                return False
+        for off, crc in zip(chunks, crcs):
+            f.seek(off + 9 + 24)
+            f.write(u32.pack(crc))
+        f.flush()
+        f.seek(0)
+        crc, left = 0, data_end_at
+        while left:
+            block = f.read(min(left, 1 << 22))
+            crc = zlib.crc32(block, crc)
+            left -= len(block)
+        f.seek(data_end_at + 9)
+        f.write(u32.pack(crc))
+        f.seek(summary_start)
+        covered = f.read(size - 12 - summary_start)
+        f.seek(size - 12)
+        f.write(u32.pack(zlib.crc32(covered)))
+    return True
+
+
+def seal_bag(bag_dir, compression: str, crcs: Optional[Sequence[int]]) -> None:
+    """Close the MCAP file of a bag the recorder wrote: :func:`seal_mcap` when its chunks were
+    compressed as they were written (``crcs`` from :func:`compress_chunks`), else (no CRCs,
+    several files, or a file seal_mcap does not recognise) :func:`finalize_bag`'s rewrite.
+    """
+    files = sorted(Path(bag_dir).glob("*.mcap"))
+    if crcs is not None and len(files) == 1 and seal_mcap(files[0], compression, crcs):
+        return
+    finalize_bag(bag_dir, compression)
 
 
 def finalize_bag(bag_dir, compression: str = "zstd") -> None:

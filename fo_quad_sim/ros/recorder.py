@@ -34,8 +34,8 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, lower_priority, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, finalize_bag,
-                                       flush_pending, open_writer, rosbags_qos, typestore)
+from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns,
+                                       compress_chunks, flush_pending, open_writer, rosbags_qos, seal_bag, typestore)
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
@@ -133,6 +133,9 @@ class RecorderNode(FoQuadNode, Node):
                                                    for s in specs])
         os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
         self.writer, ts = open_writer(self.bag)
+        # Each chunk is compressed as it is written (about 1 % of a core in a run), so closing
+        # the bag only writes CRCs: a Ctrl-C is over as fast after an hour as after a second.
+        self.chunk_crcs = compress_chunks(self.writer, self.compression)
         self.closed = False
         self.clock = SimClock()
         self.counts = {}
@@ -332,11 +335,10 @@ class RecorderNode(FoQuadNode, Node):
             # unread messages vanish with them), may leave.
             self.publish_status(done_recording=True)
             self.writer.close()
-            if self.compression != "none":
-                try:
-                    finalize_bag(self.bag, self.compression)
-                except Exception as exc:  # the uncompressed bag is complete and stays
-                    self.get_logger().warning(f"bag left uncompressed: {exc!r}")
+            try:
+                seal_bag(self.bag, self.compression, self.chunk_crcs)
+            except Exception as exc:  # the bag as rosbags closed it is complete and stays
+                self.get_logger().warning(f"bag left without CRCs: {exc!r}")
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages, "
                                    f"{self.compression} chunks with CRCs)")
         if self.live is not None:
