@@ -58,8 +58,9 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
     message by message instead (:func:`_rewrite_mcap_by_message`).
 
     Every record but a chunk is copied as the bytes it is (only its opcode, length and the
-    few fields an index needs are read), so a bag closes in about the time its chunks take to
-    compress: a recorder stopped by Ctrl-C waits for this before it exits.
+    few fields an index needs are read), so the rewrite takes about the time the chunks take
+    to compress.  (The recorder compresses its chunks as it writes them and needs only
+    :func:`seal_bag`.)
     """
     import mmap
     import zlib
@@ -363,6 +364,8 @@ def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
         crc, left = 0, data_end_at
         while left:
             block = f.read(min(left, 1 << 22))
+            if not block:
+                raise ValueError(f"{path}: shorter than its summary says")
             crc = zlib.crc32(block, crc)
             left -= len(block)
         f.seek(data_end_at + 9)
@@ -405,7 +408,8 @@ def flush_pending(writer) -> bool:
     rosbags keeps up to 1 MiB of messages in memory before it writes a chunk, so a recorder
     killed outright (SIGKILL, a crash) loses them, and a bag killed before its first chunk
     holds nothing at all.  A recorder calls this every :data:`CHUNK_FLUSH_S` of wall time,
-    which bounds that loss; the chunks are compressed at close as they stand.  Returns
+    which bounds that loss; each such chunk is compressed as it is written when
+    :func:`compress_chunks` set the writer up (the recorder's), else at close.  Returns
     whether a chunk was written.
     """
     storage = getattr(writer, "storage", None)
