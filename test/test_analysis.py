@@ -576,6 +576,46 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
         {"fo_quad.test": "kept"}
 
 
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression):
+    # message_writer (and its chunk closer) must leave the file and metadata.yaml that rosbags'
+    # own write and close_chunk leave, byte for byte: the same messages on several channels,
+    # out of time order, chunks closed by size and by flush, and a connection added late.
+    import functools
+
+    from fo_quad_sim.offline.bagio import compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos
+
+    rng = np.random.default_rng(11)
+    plan = [(int(rng.integers(0, 3)), int(rng.integers(0, 10**9)),
+             rng.integers(0, 256, int(rng.integers(0, 3000)), dtype=np.uint8).tobytes()) for _ in range(3000)]
+    files = {}
+    for way in ("rosbags", "ours"):
+        bag = tmp_path / way / "bag"
+        bag.parent.mkdir()
+        w, ts = open_writer(bag)
+        compress_chunks(w, compression)
+        write = w.write
+        if way == "ours":
+            write = message_writer(w)
+            assert write != w.write and isinstance(w.storage.close_chunk, functools.partial)
+        conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
+                 for t in ("/a", "/b", "/c")]
+        late = None
+        for k, (c, t, raw) in enumerate(plan):
+            write(conns[c], t, raw)
+            if k == 1500:
+                late = w.add_connection("/late", "std_msgs/msg/String", typestore=ts,
+                                        offered_qos_profiles=[rosbags_qos("latched")])
+            if late is not None and k % 5 == 0:
+                write(late, t, raw[:10])
+            if k % 400 == 399:
+                flush_pending(w)
+        w.close()
+        files[way] = (next(bag.glob("*.mcap")).read_bytes(), (bag / "metadata.yaml").read_text())
+    assert len(files["ours"][0]) > 10**6
+    assert files["ours"] == files["rosbags"]
+
+
 @pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
 def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path, compression):
     # The recorder's way: chunks compressed as rosbags writes them (a chunk every flush), then

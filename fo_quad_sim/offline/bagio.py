@@ -12,8 +12,8 @@ import struct
 from pathlib import Path
 from typing import Optional, Sequence
 
-__all__ = ["compress_chunks", "finalize_bag", "finalize_mcap", "seal_bag", "seal_mcap", "rosbags_qos", "cdr_stamp_ns",
-           "open_writer", "typestore",
+__all__ = ["compress_chunks", "finalize_bag", "finalize_mcap", "message_writer", "seal_bag", "seal_mcap",
+           "rosbags_qos", "cdr_stamp_ns", "open_writer", "typestore",
            "CUSTOM_SCENARIO_KEY",
            "STAMPED_TYPES"]
 
@@ -284,6 +284,89 @@ def _rewrite_mcap_by_message(path, compression: str = "zstd", chunk_size: int = 
             w.add_attachment(a.log_time, a.create_time, a.name, a.media_type, a.data)
         w.finish()
     os.replace(tmp, path)
+
+
+def message_writer(writer):
+    """``write(connection, stamp_ns, raw)`` for a rosbags MCAP ``writer``: the bytes and
+    bookkeeping of ``writer.write`` (the same file, byte for byte, and the same
+    ``metadata.yaml``) at a fraction of its cost, one packed record header instead of five
+    small writes a message.  Falls back to ``writer.write`` for a rosbags without the
+    internals it relies on, or a connection it was not given at the start.
+    """
+    storage = getattr(writer, "storage", None)
+    needed = ("chunk", "channel_stats", "message_start_time", "message_end_time", "close_chunk")
+    mode = getattr(getattr(writer, "compression_mode", None), "name", "NONE")   # MESSAGE: each message compressed
+    if type(storage).__name__ != "McapWriter" or not all(hasattr(storage, a) for a in needed) \
+            or mode == "MESSAGE" or not all(hasattr(writer, a) for a in ("counts", "min_timestamp", "max_timestamp")):
+        return writer.write
+    head = struct.Struct("<BQHIQQ")   # op 0x05, record length, channel id, sequence 0, log and publish time
+    limit = 1 << 20                   # rosbags closes a chunk past 1 MiB
+    counts, stats = writer.counts, storage.channel_stats
+    if all(hasattr(storage, a) for a in ("bio", "chunks", "compressor", "compression")):
+        storage.close_chunk = functools.partial(_close_chunk, storage)
+
+    def write(connection, timestamp: int, data) -> None:
+        cid = connection.id
+        if cid not in counts or cid not in stats:
+            return writer.write(connection, timestamp, data)
+        chunk = storage.chunk
+        bio = chunk.bio
+        if timestamp < storage.message_start_time:
+            storage.message_start_time = timestamp
+        if timestamp > storage.message_end_time:
+            storage.message_end_time = timestamp
+        stats[cid] += 1
+        if timestamp < chunk.message_start_time:
+            chunk.message_start_time = timestamp
+        if timestamp > chunk.message_end_time:
+            chunk.message_end_time = timestamp
+        chunk.msgs[cid].append((timestamp, bio.tell()))
+        bio.write(head.pack(0x05, 22 + len(data), cid, 0, timestamp, timestamp))
+        bio.write(data)
+        if bio.tell() > limit:
+            storage.close_chunk()
+        counts[cid] += 1
+        if timestamp < writer.min_timestamp:
+            writer.min_timestamp = timestamp
+        if timestamp > writer.max_timestamp:
+            writer.max_timestamp = timestamp
+    return write
+
+
+def _close_chunk(storage) -> None:
+    """What rosbags' ``McapWriter.close_chunk`` does (the same bytes), with each channel's message index
+    packed at once rather than two small writes an entry: the pending chunk compressed by
+    ``storage.compressor`` into a chunk record (uncompressed CRC 0, as rosbags writes it; see
+    :func:`seal_mcap`), its message indexes, its chunk index kept for the summary.
+    """
+    from collections import defaultdict
+    from io import BytesIO
+
+    chunk, bio = storage.chunk, storage.bio
+    raw = chunk.bio.getvalue()
+    compressed = storage.compressor(raw)
+    name = storage.compression.encode()
+    body = struct.pack("<QQQII", chunk.message_start_time, chunk.message_end_time, len(raw), 0, len(name)) + name
+    chunk_start = bio.tell()
+    bio.write(struct.pack("<BQ", 0x06, len(body) + 8 + len(compressed)))
+    bio.write(body)
+    bio.write(struct.pack("<Q", len(compressed)))
+    bio.write(compressed)
+    chunk_end = bio.tell()
+    offsets = []
+    for cid, msgs in chunk.msgs.items():
+        offsets.append((cid, bio.tell()))
+        flat = [v for entry in msgs for v in entry]   # (log time, offset) of each message
+        bio.write(struct.pack(f"<BQHI{len(flat)}Q", 0x07, 6 + 8 * len(flat), cid, 8 * len(flat), *flat))
+    rec = BytesIO()
+    rec.write(struct.pack("<QQQQI", chunk.message_start_time, chunk.message_end_time, chunk_start,
+                          chunk_end - chunk_start, 10 * len(offsets)))
+    for cid, offset in offsets:
+        rec.write(struct.pack("<HQ", cid, offset))
+    rec.write(struct.pack("<QI", bio.tell() - chunk_end, len(name)) + name)
+    rec.write(struct.pack("<QQ", len(compressed), len(raw)))
+    storage.chunks.append(rec)
+    storage.chunk = type(chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
 
 def compress_chunks(writer, compression: str) -> Optional[list]:

@@ -35,7 +35,8 @@ from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_proces
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns,
-                                       compress_chunks, flush_pending, open_writer, rosbags_qos, seal_bag, typestore)
+                                       compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
+                                       seal_bag, typestore)
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
@@ -136,6 +137,7 @@ class RecorderNode(FoQuadNode, Node):
         # Each chunk is compressed as it is written (about 1 % of a core in a run), so closing
         # the bag only writes CRCs: a Ctrl-C is over as fast after an hour as after a second.
         self.chunk_crcs = compress_chunks(self.writer, self.compression)
+        self._write = message_writer(self.writer)   # writer.write's bytes, for less CPU a message
         self.closed = False
         self.clock = SimClock()
         self.counts = {}
@@ -184,7 +186,7 @@ class RecorderNode(FoQuadNode, Node):
         def sink(ns, raw):
             if self.closed:
                 return
-            self.writer.write(conn, ns, raw)
+            self._write(conn, ns, raw)
             if not self.counts[topic]:
                 self.first_ns[topic] = ns
                 if ns and topic in self.stream and not self._said_late:
@@ -203,7 +205,7 @@ class RecorderNode(FoQuadNode, Node):
 
     def _write_derived(self, items) -> None:
         for topic, ns, raw in items:
-            self.writer.write(self.derived_conns[topic], ns, raw)
+            self._write(self.derived_conns[topic], ns, raw)
             if self.live is not None:
                 self.live.log(self.derived_names[topic], ns, raw)
 
