@@ -290,7 +290,8 @@ def message_writer(writer):
     """``write(connection, stamp_ns, raw)`` for a rosbags MCAP ``writer``: the bytes and
     bookkeeping of ``writer.write`` (the same file, byte for byte, and the same
     ``metadata.yaml``) at a fraction of its cost, one packed record header instead of five
-    small writes a message.  Falls back to ``writer.write`` for a rosbags without the
+    small writes a message.  It also has the storage close its chunks with :func:`_close_chunk`
+    (the same bytes again).  Falls back to ``writer.write`` for a rosbags without the
     internals it relies on, or a connection it was not given at the start.
     """
     storage = getattr(writer, "storage", None)

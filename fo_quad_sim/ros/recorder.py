@@ -135,7 +135,7 @@ class RecorderNode(FoQuadNode, Node):
         os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
         self.writer, ts = open_writer(self.bag)
         # Each chunk is compressed as it is written (about 1 % of a core in a run), so closing
-        # the bag only writes CRCs: a Ctrl-C is over as fast after an hour as after a second.
+        # the bag only writes the CRCs (reading the compressed file once): a Ctrl-C is over fast.
         self.chunk_crcs = compress_chunks(self.writer, self.compression)
         self._write = message_writer(self.writer)   # writer.write's bytes, for less CPU a message
         self.closed = False
