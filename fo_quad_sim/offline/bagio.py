@@ -9,6 +9,8 @@ from __future__ import annotations
 import functools
 import os
 import struct
+from collections import defaultdict
+from io import BytesIO
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -18,6 +20,10 @@ __all__ = ["compress_chunks", "finalize_bag", "finalize_mcap", "message_writer",
            "STAMPED_TYPES"]
 
 CUSTOM_SCENARIO_KEY = "fo_quad.scenario"
+
+#: The bytes an MCAP file starts and ends with, and its little-endian integers.
+_MAGIC = b"\x89MCAP0\r\n"
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 
 #: Types whose serialized form starts with a header stamp (or, for Clock, a Time).
 STAMPED_TYPES = frozenset({
@@ -72,8 +78,7 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
     compress = _compressor(compression)
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    magic = b"\x89MCAP0\r\n"
-    u16, u32, u64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+    magic, u16, u32, u64 = _MAGIC, _U16, _U32, _U64
 
     def string(buf, at: int) -> tuple:
         """The MCAP string at ``at`` of ``buf`` and the offset after it."""
@@ -340,9 +345,6 @@ def _close_chunk(storage) -> None:
     ``storage.compressor`` into a chunk record (uncompressed CRC 0, as rosbags writes it; see
     :func:`seal_mcap`), its message indexes, its chunk index kept for the summary.
     """
-    from collections import defaultdict
-    from io import BytesIO
-
     chunk, bio = storage.chunk, storage.bio
     raw = chunk.bio.getvalue()
     compressed = storage.compressor(raw)
@@ -407,7 +409,7 @@ def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
     from mcap.opcode import Opcode
 
     name = _compressor(compression)(b"")[0]
-    u32, u64 = struct.Struct("<I"), struct.Struct("<Q")
+    u32, u64 = _U32, _U64
     with open(path, "r+b") as f:
         size = f.seek(0, os.SEEK_END)
         footer_at = size - 8 - 29
@@ -415,7 +417,7 @@ def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
             return False
         f.seek(footer_at)
         tail = f.read(29 + 8)
-        if tail[0] != Opcode.FOOTER or tail[29:] != b"\x89MCAP0\r\n":
+        if tail[0] != Opcode.FOOTER or tail[29:] != _MAGIC:
             return False
         summary_start = u64.unpack_from(tail, 9)[0]
         data_end_at = summary_start - 13
