@@ -3,6 +3,7 @@
 import json
 import math
 import struct
+from io import BytesIO
 import subprocess
 import sys
 from pathlib import Path
@@ -520,6 +521,20 @@ def _raw_bag(path, n=6000):
     w.close()
 
 
+def _decompressed(chunk) -> bytes:
+    """The records of an MCAP chunk (as the mcap library's StreamReader emits it), uncompressed."""
+    if chunk.compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(chunk.data)
+    assert chunk.compression == ""
+    return bytes(chunk.data)
+
+
 def _mcap_records(f):
     from mcap.reader import make_reader
 
@@ -579,9 +594,14 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
 @pytest.mark.parametrize("compression", ["zstd", "none"])
 def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression):
     # message_writer (and its chunk closer) must leave the file and metadata.yaml that rosbags'
-    # own write and close_chunk leave, byte for byte: the same messages on several channels,
-    # out of time order, chunks closed by size and by flush, and a connection added late.
+    # own write and close_chunk leave, byte for byte, but for each chunk's CRC, which rosbags
+    # leaves 0: the same messages on several channels, out of time order, chunks closed by size
+    # and by flush, and a connection added late.
     import functools
+    import zlib
+
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader
 
     from fo_quad_sim.offline.bagio import compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos
 
@@ -593,7 +613,7 @@ def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression
         bag = tmp_path / way / "bag"
         bag.parent.mkdir()
         w, ts = open_writer(bag)
-        compress_chunks(w, compression)
+        crcs = compress_chunks(w, compression)
         write = w.write
         if way == "ours":
             write = message_writer(w)
@@ -611,25 +631,49 @@ def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression
             if k % 400 == 399:
                 flush_pending(w)
         w.close()
-        files[way] = (next(bag.glob("*.mcap")).read_bytes(), (bag / "metadata.yaml").read_text())
-    assert len(files["ours"][0]) > 10**6
-    assert files["ours"] == files["rosbags"]
+        files[way] = (next(bag.glob("*.mcap")).read_bytes(), (bag / "metadata.yaml").read_text(), list(crcs))
+    ours, theirs = files["ours"], files["rosbags"]
+    assert len(ours[0]) > 10**6 and ours[1] == theirs[1] and ours[2] == theirs[2]
+    chunks = make_reader(BytesIO(theirs[0])).get_summary().chunk_indexes
+    assert len(chunks) == len(ours[2]) > 5
+    expected = bytearray(theirs[0])
+    for ci, crc in zip(chunks, ours[2]):
+        assert struct.unpack_from("<I", expected, ci.chunk_start_offset + 9 + 24)[0] == 0
+        struct.pack_into("<I", expected, ci.chunk_start_offset + 9 + 24, crc)
+    assert ours[0] == bytes(expected)
+    # each CRC is that of its chunk's records, as the mcap library computes it
+    records = [r for r in StreamReader(BytesIO(ours[0]), emit_chunks=True).records if type(r).__name__ == "Chunk"]
+    assert [c.uncompressed_crc for c in records] == ours[2] and all(ours[2])
+    assert [zlib.crc32(_decompressed(c)) for c in records] == ours[2]
 
 
+@pytest.mark.parametrize("closer", ["rosbags", "recorder"])
 @pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
-def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path, compression):
-    # The recorder's way: chunks compressed as rosbags writes them (a chunk every flush), then
-    # the CRCs written into the closed file, which is not rewritten.
+def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path, monkeypatch, compression, closer):
+    # Chunks compressed as they are written (a chunk every flush), then the CRCs written into
+    # the closed file, which is not rewritten.  rosbags' own chunk closer leaves each chunk's
+    # CRC 0 for the seal to fill in, reading the file once for the data section's CRC; the
+    # recorder's way (message_writer's chunk closer, the file's CRC tracked as it is written)
+    # leaves nothing to fill in but the data-end and summary CRCs, and the seal reads only the
+    # summary and each chunk's head.
+    import builtins
     import zlib
 
     from mcap.stream_reader import StreamReader
     from rosbags.rosbag2 import Reader
 
-    from fo_quad_sim.offline.bagio import compress_chunks, flush_pending, open_writer, rosbags_qos, seal_mcap
+    from fo_quad_sim.offline import bagio
+    from fo_quad_sim.offline.bagio import (compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
+                                           seal_mcap, track_data_crc)
 
     bag = tmp_path / "bag"
     w, ts = open_writer(bag)
     crcs = compress_chunks(w, compression)
+    tracker, write = None, w.write
+    if closer == "recorder":
+        tracker = track_data_crc(w)
+        write = message_writer(w)
+        assert tracker is not None and track_data_crc(w) is None   # not wrapped twice
     conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
              for t in ("/a", "/b")]
     String = ts.types["std_msgs/msg/String"]
@@ -637,7 +681,7 @@ def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path,
     sent = []
     for k in range(4000):
         raw = bytes(ts.serialize_cdr(String(data="y" * int(rng.integers(0, 900)) + str(k)), "std_msgs/msg/String"))
-        w.write(conns[k % 2], 1_000_000 * k, raw)
+        write(conns[k % 2], 1_000_000 * k, raw)
         sent.append((("/a", "/b")[k % 2], 1_000_000 * k, raw))
         if k % 700 == 699:
             flush_pending(w)   # as the recorder does every 0.5 s
@@ -645,8 +689,37 @@ def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path,
     f = next(bag.glob("*.mcap"))
     size, ino = f.stat().st_size, f.stat().st_ino
     chunks = [r for r in StreamReader(open(f, "rb"), emit_chunks=True).records if type(r).__name__ == "Chunk"]
-    assert len(chunks) == len(crcs) >= 6 and all(c.uncompressed_crc == 0 for c in chunks)
-    assert seal_mcap(f, compression, crcs)
+    assert len(chunks) == len(crcs) >= 6
+    assert [c.uncompressed_crc for c in chunks] == ([0] * len(crcs) if closer == "rosbags" else crcs)
+    read = []
+
+    class Counted:   # the seal's file, counting the bytes it reads
+        def __init__(self, fh):
+            self.fh = fh
+
+        def read(self, n=-1):
+            b = self.fh.read(n)
+            read.append(len(b))
+            return b
+
+        def __getattr__(self, name):
+            return getattr(self.fh, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+
+    monkeypatch.setattr(bagio, "open", lambda *a, **k: Counted(builtins.open(*a, **k)), raising=False)
+    assert seal_mcap(f, compression, crcs, tracker)
+    monkeypatch.undo()
+    data = f.read_bytes()
+    start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]   # the footer's summary start
+    if closer == "recorder":
+        assert sum(read) < (size - start) + 64 * len(crcs)   # the footer, summary and chunk heads
+    else:
+        assert sum(read) > start
     assert (f.stat().st_size, f.stat().st_ino) == (size, ino)   # in place
     before = chunks
     recs = list(StreamReader(open(f, "rb"), emit_chunks=True).records)
@@ -656,8 +729,7 @@ def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path,
     msgs, _meta, summary = _mcap_records(f)   # every CRC checked on the way
     assert [(t, lt, d) for t, lt, _pt, _s, d in msgs] == sent
     assert [c.uncompressed_crc for c in chunks] == crcs and all(crcs)
-    data = f.read_bytes()
-    start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]   # the footer's summary start
+    assert [zlib.crc32(_decompressed(c)) for c in chunks] == crcs
     data_end = next(r for r in recs if type(r).__name__ == "DataEnd")
     assert data_end.data_section_crc == zlib.crc32(data[:start - 13])
     assert struct.unpack_from("<I", data, len(data) - 12)[0] == zlib.crc32(data[start:len(data) - 12])

@@ -9,13 +9,14 @@ from __future__ import annotations
 import functools
 import os
 import struct
+import zlib
 from collections import defaultdict
 from io import BytesIO
 from pathlib import Path
 from typing import Optional, Sequence
 
-__all__ = ["compress_chunks", "finalize_bag", "finalize_mcap", "message_writer", "seal_bag", "seal_mcap",
-           "rosbags_qos", "cdr_stamp_ns", "open_writer", "typestore",
+__all__ = ["CrcTracker", "compress_chunks", "finalize_bag", "finalize_mcap", "message_writer", "seal_bag", "seal_mcap",
+           "rosbags_qos", "cdr_stamp_ns", "open_writer", "track_data_crc", "typestore",
            "CUSTOM_SCENARIO_KEY",
            "STAMPED_TYPES"]
 
@@ -69,8 +70,6 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
     :func:`seal_bag`.)
     """
     import mmap
-    import zlib
-
     from mcap.data_stream import RecordBuilder
     from mcap.opcode import Opcode
     from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, MetadataIndex
@@ -194,8 +193,6 @@ def _write_summary(dst, summary_start: int, groups) -> None:
     offsets) and the footer, with the summary CRC, written to ``dst`` at file offset
     ``summary_start``.
     """
-    import zlib
-
     from mcap.data_stream import RecordBuilder
     from mcap.opcode import Opcode
     from mcap.records import Footer, SummaryOffset
@@ -342,14 +339,18 @@ def message_writer(writer):
 def _close_chunk(storage) -> None:
     """What rosbags' ``McapWriter.close_chunk`` does (the same bytes), with each channel's message index
     packed at once rather than two small writes an entry: the pending chunk compressed by
-    ``storage.compressor`` into a chunk record (uncompressed CRC 0, as rosbags writes it; see
-    :func:`seal_mcap`), its message indexes, its chunk index kept for the summary.
+    ``storage.compressor`` into a chunk record, its message indexes, its chunk index kept for
+    the summary.  The record's uncompressed CRC is the one :func:`compress_chunks`' compressor
+    took (rosbags writes 0, which :func:`seal_mcap` then fills in), so the chunk is final as
+    written.
     """
     chunk, bio = storage.chunk, storage.bio
     raw = chunk.bio.getvalue()
     compressed = storage.compressor(raw)
+    crcs = getattr(storage.compressor, "crcs", None)   # compress_chunks' compressor: the CRC it took
+    crc = crcs[-1] if crcs else 0
     name = storage.compression.encode()
-    body = struct.pack("<QQQII", chunk.message_start_time, chunk.message_end_time, len(raw), 0, len(name)) + name
+    body = struct.pack("<QQQII", chunk.message_start_time, chunk.message_end_time, len(raw), crc, len(name)) + name
     chunk_start = bio.tell()
     bio.write(struct.pack("<BQ", 0x06, len(body) + 8 + len(compressed)))
     bio.write(body)
@@ -379,8 +380,6 @@ def compress_chunks(writer, compression: str) -> Optional[list]:
     :func:`seal_bag`.  None (and the chunks stay as rosbags writes them) if this rosbags has
     no such hook.
     """
-    import zlib
-
     storage = getattr(writer, "storage", None)
     if not (hasattr(storage, "compressor") and hasattr(storage, "compression")
             and hasattr(storage, "close_chunk")):
@@ -393,19 +392,74 @@ def compress_chunks(writer, compression: str) -> Optional[list]:
         crcs.append(zlib.crc32(raw))
         return compress(raw)[1]
 
+    compressor.crcs = crcs   # _close_chunk writes each into its chunk record
     storage.compressor, storage.compression = compressor, name
     return crcs
 
 
-def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
-    """Write the CRCs into an MCAP file that rosbags closed with chunks compressed as
-    :func:`compress_chunks` set up: each chunk's (``crcs``, in order), the data section's and
-    the summary's, in place.  The file is checked first (footer, summary, each chunk's
-    compression, the data-end record); returns False, the file untouched, if it is not such a
-    file.  A zero CRC means "not computed" to every reader, so the file is valid at every step.
-    """
-    import zlib
+class CrcTracker:
+    """The file object of a rosbags MCAP writer, wrapped to keep the CRC of every byte written
+    (see :func:`track_data_crc`): :func:`seal_mcap` then has the data section's CRC without
+    reading the file back.
 
+    rosbags writes each record's opcode as a write of its own, so the CRC of the bytes before
+    the data-end record is the running CRC when its one-byte opcode comes.
+    """
+
+    def __init__(self, file, crc: int):  # noqa: D107
+        self._file = file
+        self.crc = crc
+        self.size = file.tell()
+        self.before_data_end: dict = {}   # offset of a data-end opcode -> CRC of the bytes before it
+
+    def write(self, data) -> int:
+        """Write ``data`` through, adding it to the CRC."""
+        if len(data) == 1 and bytes(data) == b"\x0f":   # Opcode.DATA_END
+            self.before_data_end[self.size] = self.crc
+        n = self._file.write(data)
+        self.crc = zlib.crc32(data, self.crc)
+        self.size += len(data)
+        return n
+
+    def data_section_crc(self, data_end_at: int, size: int) -> Optional[int]:
+        """The CRC of the file's first ``data_end_at`` bytes, if every byte of a file of ``size``
+        bytes went through here and a data-end record was written at ``data_end_at``; else None.
+        """
+        return self.before_data_end.get(data_end_at) if size == self.size else None
+
+    def __getattr__(self, name):   # tell, flush, close, ...: the file's own
+        return getattr(self._file, name)
+
+
+def track_data_crc(writer) -> Optional[CrcTracker]:
+    """Wrap the MCAP file of ``writer`` (from :func:`open_writer`) in a :class:`CrcTracker`, which
+    it returns; the bytes written so far (the file's header) are read back once.  None, and
+    nothing changed, if the writer has no such file.
+    """
+    storage = getattr(writer, "storage", None)
+    file = getattr(storage, "bio", None)
+    if file is None or not hasattr(file, "name") or not hasattr(file, "tell") or isinstance(file, CrcTracker):
+        return None
+    file.flush()
+    n = file.tell()
+    with open(file.name, "rb") as f:
+        head = f.read(n)
+    if len(head) != n:
+        return None
+    storage.bio = CrcTracker(file, zlib.crc32(head))
+    return storage.bio
+
+
+def seal_mcap(path, compression: str, crcs: Sequence[int], tracker: Optional[CrcTracker] = None) -> bool:
+    """Write the CRCs into an MCAP file that rosbags closed with chunks compressed as
+    :func:`compress_chunks` set up, in place: each chunk's (``crcs``, in order) where its record
+    holds 0, the data section's and the summary's.  The data section's comes from ``tracker``
+    (:func:`track_data_crc`) when it saw the whole file and no chunk needed its CRC; else the
+    file is read once for it.  The file is checked first (footer, summary, each chunk's
+    compression and CRC, the data-end record); returns False, the file untouched, if it is not
+    such a file.  A zero CRC means "not computed" to every reader, so the file is valid at
+    every step.
+    """
     from mcap.opcode import Opcode
 
     name = _compressor(compression)(b"")[0]
@@ -437,39 +491,47 @@ def seal_mcap(path, compression: str, crcs: Sequence[int]) -> bool:
         if len(chunks) != len(crcs):
             return False
         want = name.encode()
-        for off in chunks:
+        unset = []   # chunks whose record holds CRC 0 (rosbags' own chunk closer wrote them)
+        for off, crc in zip(chunks, crcs):
             f.seek(off)
             head = f.read(9 + 28 + 4 + len(want))
             if head[0] != Opcode.CHUNK or u32.unpack_from(head, 37)[0] != len(want) or head[41:] != want:
                 return False
-        for off, crc in zip(chunks, crcs):
+            have = u32.unpack_from(head, 9 + 24)[0]
+            if have != crc:
+                if have != 0:
+                    return False
+                unset.append((off, crc))
+        for off, crc in unset:
             f.seek(off + 9 + 24)
             f.write(u32.pack(crc))
         f.flush()
-        f.seek(0)
-        crc, left = 0, data_end_at
-        while left:
-            block = f.read(min(left, 1 << 22))
-            if not block:
-                raise ValueError(f"{path}: shorter than its summary says")
-            crc = zlib.crc32(block, crc)
-            left -= len(block)
+        crc = None if tracker is None or unset else tracker.data_section_crc(data_end_at, size)
+        if crc is None:
+            f.seek(0)
+            crc, left = 0, data_end_at
+            while left:
+                block = f.read(min(left, 1 << 22))
+                if not block:
+                    raise ValueError(f"{path}: shorter than its summary says")
+                crc = zlib.crc32(block, crc)
+                left -= len(block)
         f.seek(data_end_at + 9)
         f.write(u32.pack(crc))
-        f.seek(summary_start)
-        covered = f.read(size - 12 - summary_start)
-        f.seek(size - 12)
-        f.write(u32.pack(zlib.crc32(covered)))
+        f.seek(size - 12)   # the summary CRC covers the summary and the footer up to it
+        f.write(u32.pack(zlib.crc32(tail[:25], zlib.crc32(summary))))
     return True
 
 
-def seal_bag(bag_dir, compression: str, crcs: Optional[Sequence[int]]) -> None:
+def seal_bag(bag_dir, compression: str, crcs: Optional[Sequence[int]],
+             tracker: Optional[CrcTracker] = None) -> None:
     """Close the MCAP file of a bag the recorder wrote: :func:`seal_mcap` when its chunks were
-    compressed as they were written (``crcs`` from :func:`compress_chunks`), else (no CRCs,
-    several files, or a file seal_mcap does not recognise) :func:`finalize_bag`'s rewrite.
+    compressed as they were written (``crcs`` from :func:`compress_chunks`, ``tracker`` from
+    :func:`track_data_crc`), else (no CRCs, several files, or a file seal_mcap does not
+    recognise) :func:`finalize_bag`'s rewrite.
     """
     files = sorted(Path(bag_dir).glob("*.mcap"))
-    if crcs is not None and len(files) == 1 and seal_mcap(files[0], compression, crcs):
+    if crcs is not None and len(files) == 1 and seal_mcap(files[0], compression, crcs, tracker):
         return
     finalize_bag(bag_dir, compression)
 

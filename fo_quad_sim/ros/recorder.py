@@ -36,7 +36,7 @@ from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
 from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns,
                                        compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
-                                       seal_bag, typestore)
+                                       seal_bag, track_data_crc, typestore)
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
@@ -134,9 +134,12 @@ class RecorderNode(FoQuadNode, Node):
                                                    for s in specs])
         os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
         self.writer, ts = open_writer(self.bag)
-        # Each chunk is compressed as it is written (about 1 % of a core in a run), so closing
-        # the bag only writes the CRCs (reading the compressed file once): a Ctrl-C is over fast.
+        # Each chunk is compressed, with its CRC, as it is written (about 1 % of a core in a
+        # run), and the file's CRC is kept as its bytes go out, so closing the bag writes the
+        # data section's and the summary's CRCs and reads nothing back: a Ctrl-C is over fast,
+        # however long the run.
         self.chunk_crcs = compress_chunks(self.writer, self.compression)
+        self.crc_tracker = track_data_crc(self.writer)
         self._write = message_writer(self.writer)   # writer.write's bytes, for less CPU a message
         self.closed = False
         self.clock = SimClock()
@@ -338,7 +341,7 @@ class RecorderNode(FoQuadNode, Node):
             self.publish_status(done_recording=True)
             self.writer.close()
             try:
-                seal_bag(self.bag, self.compression, self.chunk_crcs)
+                seal_bag(self.bag, self.compression, self.chunk_crcs, self.crc_tracker)
             except Exception as exc:  # the bag as rosbags closed it is complete and stays
                 self.get_logger().warning(f"bag left without CRCs: {exc!r}")
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages, "
