@@ -30,6 +30,7 @@ from typing import Callable, Dict, List, Optional, Union
 import yaml
 
 from fo_quad_msgs.errors import GraphError
+from fo_quad_msgs.spawn import module_argv
 from fo_quad_sim.model.scenario import Scenario
 
 __all__ = ["stale_shm_files", "clean_stale_shm",
@@ -316,8 +317,8 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             if name not in params:
                 continue
             out = open(logs / f"{name}.log", "w")
-            procs[name] = subprocess.Popen(
-                [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", str(pfile)],
+            procs[name] = subprocess.Popen(   # the nodes run the code this process runs
+                module_argv(NODE_MODULES[name], env) + ["--ros-args", "--params-file", str(pfile)],
                 env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
                 preexec_fn=_default_signals, pass_fds=fds)
         plant = procs["plant"]

@@ -29,6 +29,7 @@ from nav_msgs.msg import Odometry
 
 from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.spawn import module_argv
 
 __all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "floor_of", "graph_shaped_floor", "SHAPE"]
 
@@ -110,7 +111,7 @@ def two_process_round_trips(seconds: float = 3.0, executor: Optional[str] = None
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
-    pong = subprocess.Popen([sys.executable, "-m", "fo_quad_sim.ros.pingpong", "pong"], env=env,
+    pong = subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["pong"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
@@ -269,7 +270,7 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
-    helpers = [subprocess.Popen([sys.executable, "-m", "fo_quad_sim.ros.pingpong", "shape", role], env=env,
+    helpers = [subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["shape", role], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                for role in ("reference", "position", "attitude", "recorder")]
     ctx = rclpy.context.Context()
