@@ -29,8 +29,11 @@ def package_root() -> Path:
 
 
 def _installed_paths() -> set:
-    paths = set(site.getsitepackages()) | {site.getusersitepackages()}
-    paths |= {sysconfig.get_paths()[k] for k in ("purelib", "platlib")}
+    """Where this interpreter finds installed packages by itself (site-packages)."""
+    paths = set(getattr(site, "getsitepackages", list)())
+    if getattr(site, "ENABLE_USER_SITE", False):
+        paths.add(site.getusersitepackages())
+    paths |= {sysconfig.get_paths().get(k) for k in ("purelib", "platlib")}
     return {str(Path(p).resolve()) for p in paths if p}
 
 
