@@ -1,5 +1,6 @@
 """How our tools start one of our modules in a child process (the bringup's nodes, the
-benchmark's helper processes): with this interpreter and this process's copy of fo_quad.
+benchmark's helper processes): with this interpreter and this process's copy of fo_quad; and
+what such a process has cost so far (:func:`cpu_seconds`).
 
 ``python -m`` alone puts the current directory first on the child's ``sys.path``, so a
 command started inside a checkout ran its nodes from the checkout's sources while it ran
@@ -18,9 +19,9 @@ import site
 import sys
 import sysconfig
 from pathlib import Path
-from typing import Dict, List
+from typing import Dict, List, Optional
 
-__all__ = ["package_root", "module_argv"]
+__all__ = ["cpu_seconds", "package_root", "module_argv"]
 
 
 def package_root() -> Path:
@@ -47,6 +48,18 @@ def module_argv(module: str, env: Dict[str, str]) -> List[str]:
         rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
         env["PYTHONPATH"] = os.pathsep.join([root] + rest)
     return [sys.executable, "-P", "-m", module]
+
+
+def cpu_seconds(pid: int) -> Optional[float]:
+    """CPU time [s] process ``pid`` has used so far (user and system, all its threads), from
+    ``/proc/PID/stat``; None when it is gone (or on a system without ``/proc``).
+    """
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields_ = fh.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
 
 
 if __name__ == "__main__":

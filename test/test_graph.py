@@ -546,7 +546,14 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
     fl = floor(seconds=0.5, control_dt=0.001)
     assert fl["round_trips_per_s"] > 20 and fl["message_cost_us"] > 0
     from fo_quad_sim.ros.pingpong import graph_shaped_floor
-    assert graph_shaped_floor(seconds=0.5) > 20   # five processes forwarding stamps: steps complete
+    stats = {}
+    rate = graph_shaped_floor(seconds=1.0, stats=stats)
+    assert rate > 20   # five processes forwarding stamps: steps complete
+    # their CPU a step, times the steps a second, is the share of the machine they kept busy:
+    # more than a fifth of a core (they pass messages all the time), at most every core
+    # (with the 10 ms ticks of /proc over 1 s)
+    share = stats["cpu_us_per_step"] * 1e-6 * rate
+    assert 0.2 < share <= 1.1 * os.cpu_count()
     assert fl["processes_floor_steps_per_s"] == pytest.approx(fl["round_trips_per_s"] * 2 / 3, rel=1e-3)
     assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
     assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,

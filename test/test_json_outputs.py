@@ -126,7 +126,7 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
 def test_cpu_seconds_of_a_process_match_its_own_clock():
     # /proc's user + system time of this process against Python's own process clock, over a
     # spell of work (the bench's CPU shares come from cpu_seconds)
-    from fo_quad_sim.cli.graph import cpu_seconds
+    from fo_quad_msgs.spawn import cpu_seconds
 
     a, pa = cpu_seconds(os.getpid()), time.process_time()
     x = 0
@@ -257,8 +257,9 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
         calls.append("one-process")
         return 50e-6
 
-    def shaped(seconds):
+    def shaped(seconds, stats=None):
         calls.append("shaped")
+        stats["cpu_us_per_step"] = 600.0
         return 1200.0
 
     monkeypatch.setattr(bringup, "run_graph", run_graph)
@@ -285,6 +286,7 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert out["processes_cpu_bound_of_floor"] == pytest.approx(cores / 1.5 / 1.5, abs=1e-3)
     # and 5 000 context switches a second are 10 a step
     assert out["processes_switches_per_step"] == {"plant": 10.0, "recorder": 5.0, "total": 15.0}
+    assert out["shaped_floor_cpu_us_per_step"] == 600.0
 
     # the printed summary says the floor moved across the run
     pings = iter([3000.0, 1500.0])
@@ -297,6 +299,9 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert "plant 50 % (1000 us a step)" in text
     assert f"CPU bound: at 1500 us of CPU a step, {cores} cores allow at most RTF {cores / 1.5:.2f}x" in text
     assert "context switches a step, separate processes" in text and "plant 10.0, recorder 5.0; together 15.0" in text
+    # the graph's 1500 us of CPU a step against the 600 us that moving its messages costs
+    assert ("CPU a step: 600 us to move the messages (the shaped floor), 1500 us in the graph: "
+            "the nodes' own work 900 us (60% of it)") in text
     # and which speed targets this measured: 0.5x and 0.33 of the floor miss; the composed
     # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2500 steps/s) = 0.2 of their floor
     assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "

@@ -10,6 +10,7 @@ import time
 from typing import Any, Dict, List, Optional
 
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.spawn import cpu_seconds
 from fo_quad_sim.cli.common import check_output, format_summary, scenario_from_args, strict_json
 from fo_quad_sim.cli.progress import Bar, wanted
 
@@ -252,18 +253,6 @@ def _rss_kib(pid: int) -> Optional[int]:
     except OSError:
         return None
     return None
-
-
-def cpu_seconds(pid: int) -> Optional[float]:
-    """CPU time [s] process ``pid`` has used so far (user and system, all its threads), from
-    ``/proc/PID/stat``; None when it is gone (or on a system without ``/proc``).
-    """
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            fields_ = fh.read().rsplit(")", 1)[1].split()
-    except (OSError, IndexError):
-        return None
-    return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def thread_switches(pid: int) -> Optional[Dict[int, int]]:
@@ -509,10 +498,14 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         # The same five processes, topics, fan-out and message bytes with nothing computed: the
         # floor of this graph's shape (the ping-pong above has one reader per message, the graph
         # up to four, and two more processes on the same two cores).
-        shaped = graph_shaped_floor(seconds=3.0)
+        stats: Dict[str, float] = {}
+        shaped = graph_shaped_floor(seconds=3.0, stats=stats)
         out["shaped_floor_steps_per_s"] = round(shaped, 1)
         out["shaped_floor_real_time_factor"] = round(shaped * sc.control_dt, 3)
         out["processes_of_shaped_floor"] = round(out["processes_real_time_factor"] / (shaped * sc.control_dt), 3)
+        if "cpu_us_per_step" in stats:
+            # what moving a step's messages costs; the graph's CPU a step beyond it is the nodes' own work
+            out["shaped_floor_cpu_us_per_step"] = stats["cpu_us_per_step"]
     return out
 
 
@@ -637,6 +630,12 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
             print(f"graph-shaped floor (five processes, the graph's topics, fan-out and bytes, nothing computed): "
                   f"{out['shaped_floor_steps_per_s']:.0f} steps/s (RTF {out['shaped_floor_real_time_factor']:.2f}x); "
                   f"processes / shaped floor {out['processes_of_shaped_floor']:.2f}")
+            us = out.get("processes_cpu_us_per_step", {}).get("total")
+            if "shaped_floor_cpu_us_per_step" in out and us:
+                own = us - out["shaped_floor_cpu_us_per_step"]
+                print(f"CPU a step: {out['shaped_floor_cpu_us_per_step']:.0f} us to move the messages (the "
+                      f"shaped floor), {us:.0f} us in the graph: the nodes' own work {own:.0f} us "
+                      f"({own / us:.0%} of it)")
         print("targets: " + "; ".join(
             f"{TARGETS[k][1]} >= {t['target']:g}: {'met' if t['met'] else 'missed'} ({t['value']:.2f}"
             + (f", met in {t['rounds_met']} of {repeat} rounds" if repeat > 1 else "") + ")"

@@ -29,7 +29,7 @@ from nav_msgs.msg import Odometry
 
 from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.spawn import module_argv
+from fo_quad_msgs.spawn import cpu_seconds, module_argv
 
 __all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "floor_of", "graph_shaped_floor", "SHAPE"]
 
@@ -262,9 +262,14 @@ def _shape_node(ctx, role: str, state: Optional[dict] = None):
     return node, pubs, subs_, send
 
 
-def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, timeout: float = 30.0) -> float:
+def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, timeout: float = 30.0,
+                       stats: Optional[Dict[str, float]] = None) -> float:
     """Lockstep steps per second of the graph's five processes when they compute nothing: the
     same topics, fan-out, message types (sent as the nodes send them), QoS and executor.
+
+    With a dict ``stats``, also puts there ``cpu_us_per_step``: the CPU time of the five
+    processes (this one, which plays the plant, and the four helpers) while they stepped, per
+    step: what moving a step's messages costs, to set beside the graph's CPU a step.
     """
     prepare_environment()
     env = dict(os.environ)
@@ -306,13 +311,19 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
         time.sleep(0.2)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.01)
+        pids = [os.getpid()] + [h.pid for h in helpers]
+        cpu0 = [cpu_seconds(p) for p in pids]
         t0 = time.monotonic()
         state.update(go=True, until=t0 + seconds, steps=0, done=Future())
         send(10_000_000_000)   # stamps apart from the warm-up's
         _spin_until(ex, state["done"], t0 + seconds + 10.0)
         if state["go"]:
             raise RuntimeError("graph-shaped floor: a step never completed")
-        return state["steps"] / (time.monotonic() - t0)
+        rate = state["steps"] / (time.monotonic() - t0)
+        cpu1 = [cpu_seconds(p) for p in pids]
+        if stats is not None and state["steps"] and None not in cpu0 + cpu1:
+            stats["cpu_us_per_step"] = round(sum(b - a for a, b in zip(cpu0, cpu1)) / state["steps"] * 1e6, 1)
+        return rate
     finally:
         for h in helpers:
             h.terminate()
