@@ -138,10 +138,7 @@ def finalize_mcap(path, compression: str = "zstd", chunk_size: int = 1 << 20) ->
                     n = u64.unpack_from(buf, q)[0]
                     raw = _decompress_bytes(name, view[q + 8:q + 8 + n], raw_size)
                     cname, data = compress(raw)
-                    head = struct.pack("<BQQQQI", Opcode.CHUNK, 8 * 3 + 4 + 4 + len(cname) + 8 + len(data),
-                                       t0, t1, len(raw), zlib.crc32(raw))
-                    cb = cname.encode()
-                    start, length = put(b"".join((head, u32.pack(len(cb)), cb, u64.pack(len(data)), data)))
+                    start, length = put(_chunk_record(t0, t1, len(raw), zlib.crc32(raw), cname, data))
                     open_chunk = ChunkIndex(message_start_time=t0, message_end_time=t1, chunk_start_offset=start,
                                             chunk_length=length, message_index_offsets={}, message_index_length=0,
                                             compression=cname, compressed_size=len(data), uncompressed_size=len(raw))
@@ -336,6 +333,15 @@ def message_writer(writer):
     return write
 
 
+def _chunk_record(t0: int, t1: int, raw_size: int, crc: int, compression: str, data) -> bytes:
+    """An MCAP chunk record: messages from ``t0`` to ``t1``, ``raw_size`` bytes with CRC ``crc``
+    uncompressed, ``data`` compressed with ``compression`` (the record's name for it).
+    """
+    name = compression.encode()
+    return b"".join((struct.pack("<BQQQQII", 0x06, 8 * 3 + 4 + 4 + len(name) + 8 + len(data), t0, t1, raw_size,
+                                 crc, len(name)), name, _U64.pack(len(data)), data))
+
+
 def _close_chunk(storage) -> None:
     """What rosbags' ``McapWriter.close_chunk`` does (the same bytes), with each channel's message index
     packed at once rather than two small writes an entry: the pending chunk compressed by
@@ -350,12 +356,9 @@ def _close_chunk(storage) -> None:
     crcs = getattr(storage.compressor, "crcs", None)   # compress_chunks' compressor: the CRC it took
     crc = crcs[-1] if crcs else 0
     name = storage.compression.encode()
-    body = struct.pack("<QQQII", chunk.message_start_time, chunk.message_end_time, len(raw), crc, len(name)) + name
     chunk_start = bio.tell()
-    bio.write(struct.pack("<BQ", 0x06, len(body) + 8 + len(compressed)))
-    bio.write(body)
-    bio.write(struct.pack("<Q", len(compressed)))
-    bio.write(compressed)
+    bio.write(_chunk_record(chunk.message_start_time, chunk.message_end_time, len(raw), crc,
+                            storage.compression, compressed))
     chunk_end = bio.tell()
     offsets = []
     for cid, msgs in chunk.msgs.items():
