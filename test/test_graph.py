@@ -384,7 +384,12 @@ def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
     assert res.codes["plant"] == 1
     assert "attitude_controller: killed by SIGKILL" in res.error
     plant_log = (res_logs / "plant.log").read_text()
-    assert "lockstep timeout: no message on /cmd/torque" in plant_log
+    # The plant names the killed node's topic. It may name the thrust too: the position
+    # controller's next publish, to the killed node's reader among others, can block in Fast
+    # DDS for longer than the timeout (CI saw the setpoint of the last step in the bag, its
+    # thrust never sent: "no message on /cmd/thrust, /cmd/torque").
+    timeout_line = next(ln for ln in plant_log.splitlines() if "lockstep timeout: no message on " in ln)
+    assert timeout_line.split("no message on ", 1)[1].split(" for ")[0] in ("/cmd/torque", "/cmd/thrust, /cmd/torque")
     run = read_run(bag)   # the bag up to the failure is complete and readable
     assert run.plant_status["state"] == "error" and "/cmd/torque" in run.plant_status["error"]
     steps = run.plant_status["steps"]
