@@ -559,6 +559,11 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
     # (with the 10 ms ticks of /proc over 1 s)
     share = stats["cpu_us_per_step"] * 1e-6 * rate
     assert 0.2 < share <= 1.1 * os.cpu_count()
+    # each of the five processes by its role: every one of them worked, and they add up
+    by_role = stats["cpu_us_per_step_by_role"]
+    assert set(by_role) == {"plant", "reference", "position", "attitude", "recorder"}
+    assert all(v > 0 for v in by_role.values())
+    assert sum(by_role.values()) == pytest.approx(stats["cpu_us_per_step"], abs=0.5)
     assert fl["processes_floor_steps_per_s"] == pytest.approx(fl["round_trips_per_s"] * 2 / 3, rel=1e-3)
     assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
     assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,

@@ -260,6 +260,8 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     def shaped(seconds, stats=None):
         calls.append("shaped")
         stats["cpu_us_per_step"] = 600.0
+        stats["cpu_us_per_step_by_role"] = {"plant": 400.0, "reference": 50.0, "position": 60.0,
+                                            "attitude": 40.0, "recorder": 50.0}
         return 1200.0
 
     monkeypatch.setattr(bringup, "run_graph", run_graph)
@@ -287,6 +289,12 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     # and 5 000 context switches a second are 10 a step
     assert out["processes_switches_per_step"] == {"plant": 10.0, "recorder": 5.0, "total": 15.0}
     assert out["shaped_floor_cpu_us_per_step"] == 600.0
+    # each stand-in under its node's name, and each node's CPU a step less its stand-in's
+    # (the fake graph measured only the plant and the recorder)
+    assert out["shaped_floor_cpu_us_per_step_by_node"] == {
+        "plant": 400.0, "reference": 50.0, "position_controller": 60.0, "attitude_controller": 40.0,
+        "recorder": 50.0}
+    assert out["processes_own_work_us_per_step"] == {"plant": 600.0, "recorder": 450.0}
 
     # the printed summary says the floor moved across the run
     pings = iter([3000.0, 1500.0])
@@ -302,6 +310,8 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     # the graph's 1500 us of CPU a step against the 600 us that moving its messages costs
     assert ("CPU a step: 600 us to move the messages (the shaped floor), 1500 us in the graph: "
             "the nodes' own work 900 us (60% of it)") in text
+    assert ("the nodes' own work a step (the graph's CPU a step less its stand-in's in the shaped floor): "
+            "plant 600 us, recorder 450 us") in text
     # and which speed targets this measured: 0.5x and 0.33 of the floor miss; the composed
     # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2500 steps/s) = 0.2 of their floor
     assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "

@@ -506,7 +506,29 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         if "cpu_us_per_step" in stats:
             # what moving a step's messages costs; the graph's CPU a step beyond it is the nodes' own work
             out["shaped_floor_cpu_us_per_step"] = stats["cpu_us_per_step"]
+        if "cpu_us_per_step_by_role" in stats:
+            # the same for each process, under the name of the node it stands in for
+            out["shaped_floor_cpu_us_per_step_by_node"] = {SHAPE_ROLE_NODE[r]: v for r, v in
+                                                            stats["cpu_us_per_step_by_role"].items()}
+            mine = own_work_by_node(out)
+            if mine:
+                out["processes_own_work_us_per_step"] = mine
     return out
+
+
+#: the node each process of the graph-shaped floor stands in for (its role in ``pingpong.SHAPE``)
+SHAPE_ROLE_NODE = {"plant": "plant", "reference": "reference", "position": "position_controller",
+                   "attitude": "attitude_controller", "recorder": "recorder"}
+
+
+def own_work_by_node(out: Dict[str, Any]) -> Dict[str, float]:
+    """Each node's CPU a step in the graph less that of the process standing in for it in the
+    graph-shaped floor (which moves the same messages and computes nothing): the node's own
+    work, an estimate (the two ran at different step rates).  Empty without both readings.
+    """
+    graph_us = out.get("processes_cpu_us_per_step", {})
+    floor_us = out.get("shaped_floor_cpu_us_per_step_by_node", {})
+    return {n: round(graph_us[n] - v, 1) for n, v in floor_us.items() if n in graph_us}
 
 
 #: a ping-pong after the run over processes this many times faster or slower than the one before
@@ -636,6 +658,11 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                 print(f"CPU a step: {out['shaped_floor_cpu_us_per_step']:.0f} us to move the messages (the "
                       f"shaped floor), {us:.0f} us in the graph: the nodes' own work {own:.0f} us "
                       f"({own / us:.0%} of it)")
+                mine = out.get("processes_own_work_us_per_step")
+                if mine:
+                    print("the nodes' own work a step (the graph's CPU a step less its stand-in's in the "
+                          "shaped floor): " + ", ".join(f"{n} {v:.0f} us" for n, v in
+                                                        sorted(mine.items(), key=lambda kv: -kv[1])))
         print("targets: " + "; ".join(
             f"{TARGETS[k][1]} >= {t['target']:g}: {'met' if t['met'] else 'missed'} ({t['value']:.2f}"
             + (f", met in {t['rounds_met']} of {repeat} rounds" if repeat > 1 else "") + ")"

@@ -269,15 +269,18 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
 
     With a dict ``stats``, also puts there ``cpu_us_per_step``: the CPU time of the five
     processes (this one, which plays the plant, and the four helpers) while they stepped, per
-    step: what moving a step's messages costs, to set beside the graph's CPU a step.
+    step: what moving a step's messages costs, to set beside the graph's CPU a step; and
+    ``cpu_us_per_step_by_role``: the same for each process, keyed by the role it plays
+    (``plant``, ``reference``, ``position``, ``attitude``, ``recorder``; :data:`SHAPE`).
     """
     prepare_environment()
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
+    roles = ("reference", "position", "attitude", "recorder")
     helpers = [subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["shape", role], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-               for role in ("reference", "position", "attitude", "recorder")]
+               for role in roles]
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     node = ex = None
@@ -322,7 +325,9 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
         rate = state["steps"] / (time.monotonic() - t0)
         cpu1 = [cpu_seconds(p) for p in pids]
         if stats is not None and state["steps"] and None not in cpu0 + cpu1:
-            stats["cpu_us_per_step"] = round(sum(b - a for a, b in zip(cpu0, cpu1)) / state["steps"] * 1e6, 1)
+            per = [(b - a) / state["steps"] * 1e6 for a, b in zip(cpu0, cpu1)]
+            stats["cpu_us_per_step"] = round(sum(per), 1)
+            stats["cpu_us_per_step_by_role"] = {r: round(v, 1) for r, v in zip(("plant",) + roles, per)}
         return rate
     finally:
         for h in helpers:
