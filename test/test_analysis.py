@@ -502,6 +502,8 @@ def test_layout_preview_draws_the_layout_paths_from_the_bag(tmp_path):
     assert axes["Plot!position"].get_title() == "position against reference [m]"
     # the bag has no diagnostics: those panels say so instead of drawing nothing silently
     assert any("no data" in txt.get_text() for txt in axes["Plot!delay"].texts)
+    assert any("no data" in txt.get_text() for txt in axes["3D!flight"].texts)   # no derived paths either
+    assert axes["3D!flight"].get_legend() is None
 
 
 def _raw_bag(path, n=6000):

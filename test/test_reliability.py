@@ -145,15 +145,13 @@ def test_two_graphs_at_once_are_isolated(tmp_path):
         assert results[i].ok, results[i].error
         run = read_run(tmp_path / f"bag{i}")
         assert run.scenario["controller"] == scs[i].controller
-        # Every recorded step is this graph's own: commands equal its in-process run at the
-        # same stamps, and no stream holds more than the steps run.  (Under this load -- ten
-        # processes on two cores -- the recorder has been seen to miss a graph's first
-        # steps; see the README's known limits.)
-        assert all(run.counts[t] <= 1000 for t in ("/odom", "/cmd/thrust", "/cmd/torque", "/reference"))
+        # Every step is recorded, from step 0 (the recorder is one of the graph's nodes, so the
+        # plant waits for it), and is this graph's own: its commands equal its in-process run.
+        assert {t: run.counts[t] for t in ("/odom", "/cmd/thrust", "/cmd/torque", "/reference")} == dict.fromkeys(
+            ("/odom", "/cmd/thrust", "/cmd/torque", "/reference"), 1000)
         log = simulate(scs[i])
-        idx = np.rint(run.t / 1e-3).astype(int)
-        assert len(idx) > 500
-        np.testing.assert_array_equal(run.u, log.u[idx])
+        np.testing.assert_array_equal(np.rint(run.t / 1e-3).astype(int), np.arange(1000))
+        np.testing.assert_array_equal(run.u, log.u[:1000])
 
 
 def test_rejected_parameter_keeps_old_value(ros_domain):

@@ -105,7 +105,10 @@ def preview(bag, out_png, lay: Optional[Dict[str, Any]] = None):
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
-    ax3.legend(loc="upper left", fontsize=8)
+    if ax3.get_legend_handles_labels()[0]:
+        ax3.legend(loc="upper left", fontsize=8)
+    else:   # a bag without the recorder's derived topics: say so, as the other panels do
+        ax3.text2D(0.5, 0.5, "no data in this bag", ha="center", va="center", transform=ax3.transAxes)
     ax3.set_title("3D!flight")
     slots = {"Plot!position": grid[0, 2], "Plot!thrust": grid[0, 3], "Plot!attitude": grid[1, 2],
              "Plot!torques": grid[1, 3], "Plot!delay": grid[2, 2], "Plot!law": grid[2, 3]}
