@@ -17,3 +17,7 @@ montecarlo:
   dt: 0.001                # plant and control step [s]
   worst: 3                 # worst cases written per law (worst/<law>_<k>.yaml)
   extra: {}                # any other scenario field for every run, e.g. {trajectory: figure8}
+  variants: {}             # more laws, each under a label of its own, flown after `laws` on the same samples:
+                           # {lqr_tuned: {file: ../docs/tuning/lqr_tuned.yaml}} (law and gains of a file that
+                           # fo-quad tune writes; a relative path is from this file's folder), or
+                           # {lqr_slow: {law: lqr, gains: {r: 30.0}}} (a law above with other gains)

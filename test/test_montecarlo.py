@@ -152,6 +152,86 @@ def test_config_file_keys_are_checked_and_the_shipped_one_loads(tmp_path):
         MonteCarloConfig.from_mapping({"sample": 3})
 
 
+def test_a_variant_flies_its_gains_on_the_same_samples_and_replays_from_its_worst_file(tmp_path):
+    # LQR with the weights of a tune file, and FOPID with gains given inline, beside the defaults
+    gains_file = tmp_path / "lqr_tuned.yaml"
+    node = "  ros__parameters:\n    controller: lqr\n    lqr.q: [5000.0, 2.0, 5.0]\n    lqr.r: 12.0\n"
+    gains_file.write_text(f"position_controller:\n{node}attitude_controller:\n{node}")
+    cfg = MonteCarloConfig.from_mapping(
+        {"montecarlo": dict(SMALL, samples=3, laws=["lqr"], worst=1,
+                            variants={"lqr_tuned": {"file": gains_file.name},
+                                      "soft_fopid": {"law": "fopid", "gains": {"kp": 2.0, "lam": 0.9}}})},
+        base_dir=str(tmp_path))
+    assert cfg.laws == ("lqr", "lqr_tuned", "soft_fopid")       # variants are flown after the laws listed
+    runs = {(law, i): sc for law, i, sc in scenarios(cfg)}
+    for i in range(3):
+        plain, tuned, soft = runs["lqr", i], runs["lqr_tuned", i], runs["soft_fopid", i]
+        assert tuned.gains == {"q": (5000.0, 2.0, 5.0), "r": 12.0} and plain.gains == {}
+        assert soft.controller == "fopid" and soft.gains == {"kp": 2.0, "lam": 0.9}
+        assert soft.initial_yaw == pytest.approx(np.pi) and tuned.initial_yaw == 0.0   # as the law it is built on
+        # the same vehicle, delay and gusts as the law it is compared with
+        assert (tuned.plant, tuned.tau, tuned.disturbances, tuned.seed) == (plain.plant, plain.tau,
+                                                                            plain.disturbances, plain.seed)
+    summary, rows, by_name = run_montecarlo(cfg, jobs=1)
+    for r in rows:    # each run is the simulation of its scenario, the variant's gains in force
+        got = simulate(by_name[r["run"]]).summary()
+        assert (r["stable"], r["rmse"], r["u_rms"]) == (got["stable"], got["rmse"], got["u_rms"])
+    assert [r["rmse"] for r in rows if r["law"] == "lqr"] != [r["rmse"] for r in rows if r["law"] == "lqr_tuned"]
+    obj = write_report(cfg, summary, rows, by_name, tmp_path / "out")
+    assert set(obj["laws"]) == {"lqr", "lqr_tuned", "soft_fopid"}
+    worst = obj["worst"]["lqr_tuned"][0]
+    assert Path(worst["file"]).name == "lqr_tuned_1.yaml"
+    assert {k: tuple(v) if isinstance(v, list) else v for k, v in load_scenario(worst["file"]).gains.items()} == {
+        "q": (5000.0, 2.0, 5.0), "r": 12.0}
+    row = next(r for r in rows if r["run"] == worst["run"])
+    out = subprocess.run([str(FO_QUAD), "sim", "--config", worst["file"], "--json"], capture_output=True, text=True,
+                         timeout=120)
+    got = json.loads(out.stdout)
+    assert (got["stable"], got["rmse"], got["u_rms"]) == (row["stable"], row["rmse"], row["u_rms"])
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "- lqr_tuned: lqr with q = [5000, 2, 5], r = 12" in report and "| soft_fopid |" in report
+    # results.json's config builds the same study again
+    again = json.loads((tmp_path / "out" / "results.json").read_text())["config"]
+    assert MonteCarloConfig.from_mapping(again).variants == cfg.variants
+
+
+@pytest.mark.parametrize("variants, needle", [
+    ({"lqr": {"law": "lqr", "gains": {"r": 5.0}}}, "would hide the law of that name"),
+    ({"Tuned LQR": {"law": "lqr"}}, "lower-case letters"),
+    ({"lqr_x": {"law": "pid"}}, "law must be one of"),
+    ({"lqr_x": {"law": "lqr", "gains": {"kp": 2.0}}}, "variant lqr_x: .*unknown LQRConfig key"),
+    ({"lqr_x": {"law": "lqr", "file": "a.yaml"}}, "got keys"),
+    ({"lqr_x": {"file": "no_such_file.yaml"}}, "does not exist"),
+])
+def test_bad_variants_are_refused_by_name(variants, needle):
+    with pytest.raises(ConfigError, match=needle):
+        MonteCarloConfig(variants=variants)
+
+
+def test_tuned_flag_flies_a_tune_file_and_refuses_a_bad_item(tmp_path):
+    tuned = Path(__file__).parent.parent / "docs" / "tuning" / "lqr_tuned.yaml"
+    out = subprocess.run([str(FO_QUAD), "montecarlo", "--samples", "2", "--duration", "0.5", "--laws", "lqr",
+                          "--tuned", f"lqr_tuned={tuned}", "--out", str(tmp_path / "mc"), "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert list(got["laws"]) == ["lqr", "lqr_tuned"] and got["laws"]["lqr_tuned"]["runs"] == 2
+    assert got["config"]["variants"]["lqr_tuned"]["gains"]["r"] == load_scenario(str(tuned)).gains["r"]
+    for item, needle in (("lqr_tuned", "--tuned takes LABEL=FILE"), ("lqr=" + str(tuned), "would hide the law")):
+        bad = subprocess.run([str(FO_QUAD), "montecarlo", "--samples", "1", "--tuned", item, "--out",
+                              str(tmp_path / "bad")], capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+        assert not (tmp_path / "bad").exists()
+
+
+def test_extra_is_checked_with_every_law_flown():
+    # LQR weights in extra suit a study of LQR alone, and are refused, naming the law, beside FOPID
+    cfg = MonteCarloConfig(**dict(SMALL, laws=("lqr",), extra={"gains": {"r": 5.0}}))
+    assert cfg.laws == ("lqr",) and scenarios(cfg)[0][2].gains == {"r": 5.0}
+    with pytest.raises(ConfigError, match=r"extra with law fopid \(fopid\): .*unknown FOPIDConfig key"):
+        MonteCarloConfig(laws=("lqr", "fopid"), extra={"gains": {"r": 5.0}})
+
+
 @pytest.mark.slow
 def test_dask_gives_the_local_results():
     from distributed import Client, LocalCluster

@@ -127,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--seed", type=int, default=None, help="seed of the samples (default 0)")
     mc.add_argument("--laws", default=None,
                     help="comma-separated: lqr,fopid,rbf_adfobc[,rbf_adfobc_stable,rbf_adfobc_paper]")
+    mc.add_argument("--tuned", metavar="LABEL=FILE", action="append", default=None,
+                    help="also fly the law and gains of FILE (the file fo-quad tune writes, or a scenario) "
+                         "under LABEL, on the same samples; repeatable")
     mc.add_argument("--duration", type=float, default=None, help="simulated seconds per run (default 30)")
     mc.add_argument("--jobs", type=int, default=2, help="parallel worker processes (local executor)")
     mc.add_argument("--executor", choices=("local", "dask"), default="local")

@@ -17,7 +17,11 @@ Sample ``i``'s first nine factors come from ``default_rng(seed)``, its jitter an
 from ``default_rng([seed, 1])``, row by row: a sample keeps its values in a larger study and
 when the jitter or noise options change.
 
-Every law runs on every sample (same vehicle, same gusts).  The runs are stepped together by
+Every law runs on every sample (same vehicle, same gusts).  Besides the registered laws
+(:data:`MC_LAWS`), a study may fly ``variants``: a label of its own for a registered law with
+other gains (``{law: lqr, gains: {r: 12.5}}``), or for the law and gains of a file that
+``fo-quad sim --config`` reads (``{file: lqr_tuned.yaml}``, the file ``fo-quad tune`` writes),
+so tuned gains meet the same samples as the defaults.  The runs are stepped together by
 the batched runner, in chunks that go to the local process pool or to Dask
 (:func:`fo_quad_sim.study.sweep.run_scenarios`).  The result holds, per law, the success rate
 and quantiles of RMSE and control RMS, and each run's factors; :func:`worst_cases` picks the
@@ -38,7 +42,7 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.study.sweep import LAWS, START_YAW
 
 __all__ = ["MonteCarloConfig", "sample_factors", "scenario_of", "scenarios", "summarize", "worst_cases",
-           "run_montecarlo", "write_report", "FACTORS", "QUANTILES", "MC_LAWS"]
+           "run_montecarlo", "write_report", "law_setup", "FACTORS", "QUANTILES", "MC_LAWS"]
 
 #: The laws a study may fly: the sweeps' labels and the literal law of the paper's Section 4
 #: (``variant: paper``), which the paper sweeps leave out because it diverges at once.
@@ -80,16 +84,22 @@ class MonteCarloConfig:
     dt: float = 1e-3
     worst: int = 3                  # worst cases kept per law
     extra: Dict[str, Any] = field(default_factory=dict)   # any other Scenario fields, for every run
+    variants: Dict[str, Any] = field(default_factory=dict)   # label -> {law, gains} or {file}; flown too
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "variants", _variants(self.variants))
+        # a variant is flown whether or not ``laws`` names it (after the laws listed)
+        object.__setattr__(self, "laws", tuple(self.laws) + tuple(v for v in self.variants if v not in self.laws))
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 1 <= self.samples <= 1_000_000:
             raise ConfigError(f"montecarlo samples must be a whole number in 1..1000000, got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"montecarlo seed must be a whole number >= 0, got {self.seed!r}")
         laws = tuple(self.laws)
-        bad = [law for law in laws if law not in MC_LAWS]
+        bad = [law for law in laws if law not in MC_LAWS and law not in self.variants]
         if not laws or bad or len(set(laws)) != len(laws):
-            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(MC_LAWS)}, got {list(laws)!r}")
+            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(MC_LAWS)}"
+                              + (f" or the variants {sorted(self.variants)}" if self.variants else "")
+                              + f", got {list(laws)!r}")
         object.__setattr__(self, "laws", laws)
         for name in ("mass", "inertia"):
             v = getattr(self, name)
@@ -105,14 +115,33 @@ class MonteCarloConfig:
             raise ConfigError(f"montecarlo gust must be an RMS in [0, 1000) m/s^2, got {self.gust!r}")
         if isinstance(self.worst, bool) or not isinstance(self.worst, int) or self.worst < 0:
             raise ConfigError(f"montecarlo worst must be a whole number >= 0, got {self.worst!r}")
-        Scenario(duration=self.duration, dt=self.dt, control_dt=self.dt, window=(0.0, min(30.0, self.duration)),
-                 **dict(self.extra))   # the fixed fields must make a valid scenario
+        if not isinstance(self.extra, Mapping):
+            raise ConfigError(f"montecarlo extra must map scenario fields to values, got {self.extra!r}")
+        for law in laws:   # the fixed fields must make a valid scenario with every law flown
+            controller, gains, _yaw = law_setup(self, law)
+            extra = dict(self.extra)
+            try:
+                Scenario(controller=controller, gains=dict(gains, **extra.pop("gains", {})), duration=self.duration,
+                         dt=self.dt, control_dt=self.dt, window=(0.0, min(30.0, self.duration)), **extra)
+            except ConfigError as exc:
+                raise ConfigError(f"montecarlo extra with law {law} ({controller}): {exc}") from None
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], **overrides: Any) -> "MonteCarloConfig":
-        """From a YAML mapping (``montecarlo:`` or top level), then ``overrides`` (CLI flags)."""
+    def from_mapping(cls, data: Mapping[str, Any], base_dir: Optional[str] = None,
+                     **overrides: Any) -> "MonteCarloConfig":
+        """From a YAML mapping (``montecarlo:`` or top level), then ``overrides`` (CLI flags).
+        A variant's relative ``file`` is taken relative to ``base_dir`` (the config file's folder).
+        """
+        import os
+
         if "montecarlo" in data and len(data) == 1:
             data = data["montecarlo"]
+        variants = data.get("variants") if isinstance(data, Mapping) else None
+        if base_dir is not None and isinstance(variants, Mapping):
+            data = dict(data, variants={
+                k: (dict(v, file=os.path.join(base_dir, str(v["file"])))
+                    if isinstance(v, Mapping) and "file" in v and not os.path.isabs(str(v["file"])) else v)
+                for k, v in variants.items()})
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -126,6 +155,64 @@ class MonteCarloConfig:
         """Plain data (JSON/YAML)."""
         d = asdict(self)
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def _variants(raw: Any) -> Dict[str, Dict[str, Any]]:
+    """Check and resolve ``variants``: each label to ``{"law", "controller", "gains"}`` (a file's
+    law and gains read now, so a study holds what it flies).
+    """
+    import re
+
+    from fo_quad_sim.model.scenario import load_scenario
+
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"montecarlo variants must map a label to {{law, gains}} or {{file}}, got {raw!r}")
+    out: Dict[str, Dict[str, Any]] = {}
+    for label, spec in raw.items():
+        if not isinstance(label, str) or not re.fullmatch(r"[a-z][a-z0-9_]{0,39}", label):
+            raise ConfigError(f"montecarlo variant label {label!r}: lower-case letters, digits and _, "
+                              "starting with a letter (it names files and runs)")
+        if label in MC_LAWS:
+            raise ConfigError(f"montecarlo variant {label!r} would hide the law of that name; give it a label of "
+                              "its own (e.g. lqr_tuned)")
+        if not isinstance(spec, Mapping):
+            raise ConfigError(f"montecarlo variant {label}: give {{law: NAME, gains: {{...}}}} or {{file: PATH}}, "
+                              f"got {spec!r}")
+        if set(spec) == {"law", "controller", "gains"} and spec["law"] in MC_LAWS:   # resolved (results.json)
+            out[label] = {"law": spec["law"], "controller": spec["controller"], "gains": dict(spec["gains"])}
+        elif set(spec) == {"file"}:
+            sc = load_scenario(str(spec["file"]))
+            base = next((k for k, (c, g) in MC_LAWS.items() if c == sc.controller and not g), sc.controller)
+            out[label] = {"law": base, "controller": sc.controller,
+                          "gains": dict(MC_LAWS.get(base, (sc.controller, {}))[1], **dict(sc.gains))}
+        elif "law" in spec and set(spec) <= {"law", "gains"}:
+            law, gains = spec["law"], spec.get("gains", {}) or {}
+            if law not in MC_LAWS:
+                raise ConfigError(f"montecarlo variant {label}: law must be one of {sorted(MC_LAWS)}, got {law!r}")
+            if not isinstance(gains, Mapping):
+                raise ConfigError(f"montecarlo variant {label}: gains must map gain names to values, got {gains!r}")
+            controller, base_gains = MC_LAWS[law]
+            out[label] = {"law": law, "controller": controller, "gains": dict(base_gains, **gains)}
+        else:
+            raise ConfigError(f"montecarlo variant {label}: give {{law: NAME, gains: {{...}}}} or {{file: PATH}}, "
+                              f"got keys {sorted(spec)}")
+        out[label]["gains"] = {k: tuple(v) if isinstance(v, list) else v for k, v in out[label]["gains"].items()}
+        try:
+            Scenario(controller=out[label]["controller"], gains=out[label]["gains"])
+        except ConfigError as exc:
+            raise ConfigError(f"montecarlo variant {label}: {exc}") from None
+    return out
+
+
+def law_setup(cfg: MonteCarloConfig, law: str) -> Tuple[str, Dict[str, Any], float]:
+    """``(controller, gains, initial yaw)`` of a law or variant of ``cfg`` (a variant starts
+    as the law it is built on: FOPID from yaw pi, the others from 0).
+    """
+    if law in cfg.variants:
+        v = cfg.variants[law]
+        return v["controller"], dict(v["gains"]), START_YAW.get(v["law"], 0.0)
+    controller, gains = MC_LAWS[law]
+    return controller, dict(gains), START_YAW.get(law, 0.0)
 
 
 def sample_factors(cfg: MonteCarloConfig) -> List[Dict[str, float]]:
@@ -153,7 +240,7 @@ def sample_factors(cfg: MonteCarloConfig) -> List[Dict[str, float]]:
 
 def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float]) -> Scenario:
     """The scenario of law ``law`` on sample ``i`` with factors ``f``."""
-    controller, gains = MC_LAWS[law]
+    controller, gains, yaw = law_setup(cfg, law)
     plant = {"m": NOMINAL.m * f["m_scale"], "Ix": NOMINAL.Ix * f["Ix_scale"], "Iy": NOMINAL.Iy * f["Iy_scale"],
              "Iz": NOMINAL.Iz * f["Iz_scale"]}
     gusts = tuple({"kind": "gust", "channel": ch, "rms": f[key], "seed": cfg.seed * 1_000_003 + 3 * i + ch}
@@ -164,7 +251,7 @@ def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float])
                     tau=round(f["tau"], 12), jitter=f["jitter"], noise=noise, plant=plant, disturbances=gusts,
                     duration=cfg.duration, dt=cfg.dt,
                     control_dt=cfg.dt, window=extra.pop("window", (0.0, min(30.0, cfg.duration))),
-                    initial_yaw=extra.pop("initial_yaw", START_YAW.get(law, 0.0)),
+                    initial_yaw=extra.pop("initial_yaw", yaw),
                     seed=extra.pop("seed", cfg.seed * 1_000_003 + i), **extra)
 
 
@@ -286,6 +373,12 @@ def _figures(cfg: MonteCarloConfig, rows: Sequence[Dict[str, Any]], out) -> List
     return ["cdf_rmse.png", "scatter.png"]
 
 
+def _gain(v: Any) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_gain(x) for x in v) + "]"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
 def _fmt(v: Optional[float]) -> str:
     return "—" if v is None else f"{v:.4g}"
 
@@ -347,6 +440,10 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
         lines.append(f"| {law} | {s['stable']}/{s['runs']} ({100 * (s['success_rate'] or 0):.1f} %) | "
                      f"{_fmt(q.get('q50'))} | {_fmt(q.get('q95'))} | {_fmt(q.get('max'))} | {_fmt(u1.get('q50'))} | "
                      f"{_fmt(u2.get('q50'))} |")
+    if cfg.variants:
+        lines += [""] + [f"- {label}: {v['law']} with " + (", ".join(f"{k} = {_gain(g)}" for k, g in v["gains"].items())
+                                                            or "its own gains")
+                         for label, v in cfg.variants.items() if label in cfg.laws]
     lines += ["", "![RMSE distribution](cdf_rmse.png)", "", "![RMSE against each factor](scatter.png)", "",
               "Worst cases (replay each with `fo-quad sim --config FILE`):", ""]
     for law, picked in files.items():
