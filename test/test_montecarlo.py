@@ -148,6 +148,15 @@ def test_config_file_keys_are_checked_and_the_shipped_one_loads(tmp_path):
     shipped = yaml.safe_load((Path(__file__).parent.parent / "config" / "montecarlo.yaml").read_text())
     cfg = MonteCarloConfig.from_mapping(shipped, samples=7)
     assert cfg.samples == 7 and cfg.laws == ("lqr", "fopid", "rbf_adfobc") and cfg.tau == (0.0, 0.15)
+    # docs/tuning's study: each variant's file found from the config's own folder
+    tuning = Path(__file__).parent.parent / "docs" / "tuning"
+    mc = MonteCarloConfig.from_mapping(yaml.safe_load((tuning / "montecarlo_tuned.yaml").read_text()),
+                                       base_dir=str(tuning))
+    assert mc.laws == ("lqr", "fopid", "rbf_adfobc", "lqr_tuned", "lqr_effort", "fopid_tuned", "fopid_effort")
+    for label, name in (("lqr_tuned", "lqr_tuned.yaml"), ("fopid_effort", "fopid_tuned_effort.yaml")):
+        sc = load_scenario(tuning / name)
+        assert mc.variants[label]["controller"] == sc.controller
+        assert mc.variants[label]["gains"] == {k: tuple(v) if isinstance(v, list) else v for k, v in sc.gains.items()}
     with pytest.raises(ConfigError, match=r"unknown montecarlo key\(s\) \['sample'\]"):
         MonteCarloConfig.from_mapping({"sample": 3})
 

@@ -131,6 +131,27 @@ def test_shipped_tune_files_load():
         assert cfg.optimizer == "de" and cfg.generations == 20 and cfg.population == 32
 
 
+@pytest.mark.slow
+def test_committed_tuned_gains_fly_the_rmse_their_header_records():
+    # docs/tuning's gain files, each against the tune config its first line names (the findings quote them)
+    import re
+
+    root = Path(__file__).parent.parent
+    files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
+    assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
+                                       "lqr_tuned_effort.yaml"]
+    for f in files:
+        head = f.read_text().splitlines()[0]
+        m = re.match(r"# fo-quad tune --config (\S+): .*RMSE per scenario \[([^]]+)\]", head)
+        assert m, head
+        cfg = TuneConfig.from_mapping(yaml.safe_load((root / m.group(1)).read_text()))
+        sc = load_scenario(f)
+        assert sc.controller == cfg.law
+        for base, want in zip(cfg.scenario_list(), (float(v) for v in m.group(2).split(","))):
+            got = simulate(base.with_(gains=sc.gains)).summary()
+            assert got["stable"] and got["rmse"] == pytest.approx(want, abs=6e-7), (f.name, base)
+
+
 def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
     conf = tmp_path / "t.yaml"
     conf.write_text(yaml.safe_dump({"tune": {

@@ -1,0 +1,14 @@
+# fo-quad montecarlo --config docs/tuning/montecarlo_tuned.yaml --out montecarlo_tuned
+# The baselines' gains tuned on the four Table 19 cells (for RMSE alone, and for RMSE plus
+# 0.05 x mean control RMS), flown beside the published gains and our variant on the 200 samples
+# of the default study (config/montecarlo.yaml's distributions, seed 0): do gains tuned on four
+# cells hold on a vehicle that is not the nominal one?
+montecarlo:
+  samples: 200
+  seed: 0
+  laws: [lqr, fopid, rbf_adfobc]
+  variants:
+    lqr_tuned: {file: lqr_tuned.yaml}
+    lqr_effort: {file: lqr_tuned_effort.yaml}
+    fopid_tuned: {file: fopid_tuned.yaml}
+    fopid_effort: {file: fopid_tuned_effort.yaml}
