@@ -31,6 +31,8 @@ runs to replay (unstable first, then the largest RMSE), each a complete scenario
 from __future__ import annotations
 
 import math
+import os
+import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -38,7 +40,7 @@ import numpy as np
 
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.model.scenario import Scenario, load_scenario
 from fo_quad_sim.study.sweep import LAWS, START_YAW
 
 __all__ = ["MonteCarloConfig", "sample_factors", "scenario_of", "scenarios", "summarize", "worst_cases",
@@ -132,8 +134,6 @@ class MonteCarloConfig:
         """From a YAML mapping (``montecarlo:`` or top level), then ``overrides`` (CLI flags).
         A variant's relative ``file`` is taken relative to ``base_dir`` (the config file's folder).
         """
-        import os
-
         if "montecarlo" in data and len(data) == 1:
             data = data["montecarlo"]
         variants = data.get("variants") if isinstance(data, Mapping) else None
@@ -159,12 +159,9 @@ class MonteCarloConfig:
 
 def _variants(raw: Any) -> Dict[str, Dict[str, Any]]:
     """Check and resolve ``variants``: each label to ``{"law", "controller", "gains"}`` (a file's
-    law and gains read now, so a study holds what it flies).
+    law and gains read now, so a study holds what it flies; the file's other fields, its payload
+    or delay, are the study's to draw).
     """
-    import re
-
-    from fo_quad_sim.model.scenario import load_scenario
-
     if not isinstance(raw, Mapping):
         raise ConfigError(f"montecarlo variants must map a label to {{law, gains}} or {{file}}, got {raw!r}")
     out: Dict[str, Dict[str, Any]] = {}
@@ -442,8 +439,8 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
                      f"{_fmt(u2.get('q50'))} |")
     if cfg.variants:
         lines += [""] + [f"- {label}: {v['law']} with " + (", ".join(f"{k} = {_gain(g)}" for k, g in v["gains"].items())
-                                                            or "its own gains")
-                         for label, v in cfg.variants.items() if label in cfg.laws]
+                                                            or "its default gains")
+                         for label, v in cfg.variants.items()]
     lines += ["", "![RMSE distribution](cdf_rmse.png)", "", "![RMSE against each factor](scatter.png)", "",
               "Worst cases (replay each with `fo-quad sim --config FILE`):", ""]
     for law, picked in files.items():
