@@ -140,16 +140,21 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
                                        "lqr_tuned_effort.yaml"]
+    from fo_quad_sim.study.sweep import run_scenarios
+
+    runs, wanted = [], []
     for f in files:
         head = f.read_text().splitlines()[0]
         m = re.match(r"# fo-quad tune --config (\S+): .*RMSE per scenario \[([^]]+)\]", head)
         assert m, head
         cfg = TuneConfig.from_mapping(yaml.safe_load((root / m.group(1)).read_text()))
         sc = load_scenario(f)
-        assert sc.controller == cfg.law
-        for base, want in zip(cfg.scenario_list(), (float(v) for v in m.group(2).split(","))):
-            got = simulate(base.with_(gains=sc.gains)).summary()
-            assert got["stable"] and got["rmse"] == pytest.approx(want, abs=6e-7), (f.name, base)
+        assert sc.controller == cfg.law and len(cfg.scenario_list()) == 4
+        runs += [base.with_(gains=sc.gains) for base in cfg.scenario_list()]
+        wanted += [(f.name, float(v)) for v in m.group(2).split(",")]
+    # the batched runner, as the tune ran them (its runs equal simulate's bit for bit: test_batch)
+    for (name, want), got in zip(wanted, run_scenarios(runs, jobs=2), strict=True):
+        assert got["stable"] and got["rmse"] == pytest.approx(want, abs=6e-7), name
 
 
 def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
