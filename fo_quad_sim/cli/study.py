@@ -168,18 +168,16 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     from fo_quad_sim.study.montecarlo import MonteCarloConfig, run_montecarlo, write_report
 
     data = _config_mapping(args.config, "montecarlo") if args.config else {}
-    if args.tuned:
-        data = dict(data.get("montecarlo", data) if len(data) == 1 else data)
-        variants = dict(data.get("variants") or {})
-        for item in args.tuned:
-            label, sep, path = item.partition("=")
-            if not sep or not label or not path:
-                raise ConfigError(f"--tuned takes LABEL=FILE (e.g. lqr_tuned=lqr_tuned.yaml), got {item!r}")
-            if label in variants:
-                raise ConfigError(f"--tuned {label}: that label is given twice")
-            variants[label] = {"file": str(Path(path).resolve())}
-        data["variants"] = variants
+    tuned = {}
+    for item in args.tuned or ():
+        label, sep, path = item.partition("=")
+        if not sep or not label or not path:
+            raise ConfigError(f"--tuned takes LABEL=FILE (e.g. lqr_tuned=lqr_tuned.yaml), got {item!r}")
+        if label in tuned:
+            raise ConfigError(f"--tuned {label}: that label is given twice")
+        tuned[label] = {"file": str(Path(path).resolve())}
     cfg = MonteCarloConfig.from_mapping(data, base_dir=str(Path(args.config).parent) if args.config else None,
+                                        more_variants=tuned,
                                         samples=args.samples, seed=args.seed, laws=args.laws,
                                         duration=args.duration)
     _check_executor(args)

@@ -130,12 +130,19 @@ class MonteCarloConfig:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], base_dir: Optional[str] = None,
-                     **overrides: Any) -> "MonteCarloConfig":
+                     more_variants: Optional[Mapping[str, Any]] = None, **overrides: Any) -> "MonteCarloConfig":
         """From a YAML mapping (``montecarlo:`` or top level), then ``overrides`` (CLI flags).
-        A variant's relative ``file`` is taken relative to ``base_dir`` (the config file's folder).
+        A variant's relative ``file`` is taken relative to ``base_dir`` (the config file's folder);
+        ``more_variants`` (``--tuned``) are added to the file's, a label given twice refused.
         """
         if "montecarlo" in data and len(data) == 1:
             data = data["montecarlo"]
+        if more_variants:
+            mine = dict(data.get("variants") or {})
+            twice = sorted(set(mine) & set(more_variants))
+            if twice:
+                raise ConfigError(f"montecarlo variant label(s) {twice} given twice")
+            data = dict(data, variants=dict(mine, **more_variants))
         variants = data.get("variants") if isinstance(data, Mapping) else None
         if base_dir is not None and isinstance(variants, Mapping):
             data = dict(data, variants={
@@ -175,13 +182,12 @@ def _variants(raw: Any) -> Dict[str, Dict[str, Any]]:
         if not isinstance(spec, Mapping):
             raise ConfigError(f"montecarlo variant {label}: give {{law: NAME, gains: {{...}}}} or {{file: PATH}}, "
                               f"got {spec!r}")
-        if set(spec) == {"law", "controller", "gains"} and spec["law"] in MC_LAWS:   # resolved (results.json)
+        if set(spec) == {"law", "controller", "gains"} and spec["law"] in (*MC_LAWS, spec["controller"]):
+            # resolved already (the config in results.json)
             out[label] = {"law": spec["law"], "controller": spec["controller"], "gains": dict(spec["gains"])}
         elif set(spec) == {"file"}:
-            sc = load_scenario(str(spec["file"]))
-            base = next((k for k, (c, g) in MC_LAWS.items() if c == sc.controller and not g), sc.controller)
-            out[label] = {"law": base, "controller": sc.controller,
-                          "gains": dict(MC_LAWS.get(base, (sc.controller, {}))[1], **dict(sc.gains))}
+            sc = load_scenario(str(spec["file"]))   # each registered law is a study law of its name
+            out[label] = {"law": sc.controller, "controller": sc.controller, "gains": dict(sc.gains)}
         elif "law" in spec and set(spec) <= {"law", "gains"}:
             law, gains = spec["law"], spec.get("gains", {}) or {}
             if law not in MC_LAWS:
