@@ -125,7 +125,8 @@ def test_bad_tune_settings_are_refused_by_name(bad, needle):
 
 def test_shipped_tune_files_load():
     root = Path(__file__).parent.parent / "config"
-    for name, law, n in (("tune_fopid.yaml", "fopid", 5), ("tune_lqr.yaml", "lqr", 4)):
+    for name, law, n in (("tune_fopid.yaml", "fopid", 5), ("tune_lqr.yaml", "lqr", 4),
+                         ("tune_rbf_adfobc.yaml", "rbf_adfobc", 4)):
         cfg = TuneConfig.from_mapping(yaml.safe_load((root / name).read_text()))
         assert cfg.law == law and len(cfg.params) == n and len(cfg.scenario_list()) == 4
         assert cfg.optimizer == "de" and cfg.generations == 20 and cfg.population == 32
@@ -139,7 +140,7 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     root = Path(__file__).parent.parent
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
-                                       "lqr_tuned_effort.yaml"]
+                                       "lqr_tuned_effort.yaml", "rbf_adfobc_tuned.yaml", "rbf_adfobc_tuned_effort.yaml"]
     from fo_quad_sim.study.sweep import run_scenarios
 
     runs, wanted = [], []

@@ -1,8 +1,8 @@
 # fo-quad montecarlo --config docs/tuning/montecarlo_tuned.yaml --out montecarlo_tuned
-# The baselines' gains tuned on the four Table 19 cells (for RMSE alone, and for RMSE plus
-# 0.05 x mean control RMS), flown beside the published gains and our variant on the 200 samples
-# of the default study (config/montecarlo.yaml's distributions, seed 0): do gains tuned on four
-# cells hold on a vehicle that is not the nominal one?
+# Each law's gains tuned on the four Table 19 cells (for RMSE alone, and for RMSE plus
+# 0.05 x mean control RMS), flown beside the published gains and our variant's defaults on the
+# 200 samples of the default study (config/montecarlo.yaml's distributions, seed 0): do gains
+# tuned on four cells hold on a vehicle that is not the nominal one?
 montecarlo:
   samples: 200
   seed: 0
@@ -12,3 +12,5 @@ montecarlo:
     lqr_effort: {file: lqr_tuned_effort.yaml}
     fopid_tuned: {file: fopid_tuned.yaml}
     fopid_effort: {file: fopid_tuned_effort.yaml}
+    rbf_adfobc_tuned: {file: rbf_adfobc_tuned.yaml}
+    rbf_adfobc_effort: {file: rbf_adfobc_tuned_effort.yaml}
