@@ -3,6 +3,7 @@ gains file that sim --config and the controller nodes load."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -135,8 +136,6 @@ def test_shipped_tune_files_load():
 @pytest.mark.slow
 def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     # docs/tuning's gain files, each against the tune config its first line names (the findings quote them)
-    import re
-
     root = Path(__file__).parent.parent
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
