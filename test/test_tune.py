@@ -124,6 +124,67 @@ def test_bad_tune_settings_are_refused_by_name(bad, needle):
         Param("r", 0.0, 2.0, "log")
 
 
+def test_tune_samples_are_the_monte_carlo_study_vehicles_of_that_seed_and_ranges():
+    from fo_quad_control.params import NOMINAL
+    from fo_quad_sim.study.montecarlo import MonteCarloConfig, sample_factors
+
+    cfg = _cfg(scenarios=({"payload": 2.0, "tau": 0.05},), samples={"count": 3, "seed": 1, "tau": [0.10, 0.15]},
+               duration=2.0)
+    listed, *drawn = cfg.scenario_list()
+    assert listed.payload == 2.0 and listed.tau == 0.05 and len(drawn) == 3
+    # the first three vehicles of a 10-sample study of the same seed and ranges
+    ref = sample_factors(MonteCarloConfig(samples=10, seed=1, tau=(0.10, 0.15)))[:3]
+    for sc, f in zip(drawn, ref, strict=True):
+        assert sc.controller == "lqr" and sc.duration == 2.0
+        assert 0.10 <= sc.tau <= 0.15 and sc.tau == pytest.approx(f["tau"]) and sc.payload == f["payload"]
+        assert sc.plant["m"] == pytest.approx(NOMINAL.m * f["m_scale"])
+        assert sc.plant["Iz"] == pytest.approx(NOMINAL.Iz * f["Iz_scale"])
+        assert len(sc.disturbances) == 3 and sc.jitter == f["jitter"]
+    assert len({sc.plant["m"] for sc in drawn}) == 3
+    # another seed draws other vehicles; samples alone need no scenarios
+    alone = TuneConfig.from_mapping({"law": "lqr", "params": {"r": [0.5, 20.0, "log"]},
+                                     "samples": {"count": 2, "seed": 2}})
+    assert [sc.plant["m"] for sc in alone.scenario_list()] != [sc.plant["m"] for sc in drawn[:2]]
+    # every candidate flies every sample: two candidates x four scenarios, each RMSE that of a
+    # single run of that vehicle with the candidate's gains, the cost their mean
+    U = np.array([[0.6], [0.7]])
+    ev = evaluate(cfg, U)
+    assert ev.stable.all() and [len(r) for r in ev.rmse] == [4, 4]
+    for u, rmse in zip(U, ev.rmse):
+        assert rmse == [simulate(sc.with_(gains=cfg.gains_of(u))).summary()["rmse"] for sc in (listed, *drawn)]
+    assert ev.cost == pytest.approx([np.mean(r) for r in ev.rmse])
+
+
+def test_a_checkpoint_of_other_samples_is_refused(tmp_path):
+    ck = tmp_path / "ck.json"
+    run = _fake_run(lambda r: True)
+    tune(_cfg(samples={"count": 1, "seed": 1}, generations=1, population=5), checkpoint=str(ck), run=run)
+    assert json.loads(ck.read_text())["state"]["generation"] == 1
+    with pytest.raises(ConfigError, match="another tune configuration"):
+        tune(_cfg(samples={"count": 1, "seed": 2}, generations=2, population=5), checkpoint=str(ck), run=run)
+
+
+@pytest.mark.parametrize("samples, needle", [
+    ({"seed": 1}, "samples count must be a whole number"),
+    ({"count": 0}, "samples count must be a whole number"),
+    ({"count": 2, "mas": 0.1}, r"unknown tune samples key\(s\) \['mas'\]"),
+    ({"count": 2, "tau": [0.2, 0.1]}, "tune samples: montecarlo tau must be a range"),
+    ({"count": 2, "inertia": 1.5}, "tune samples: montecarlo inertia must be a fraction"),
+    ([2], "tune samples must be a mapping"),
+])
+def test_bad_tune_samples_are_refused_by_name(samples, needle):
+    with pytest.raises(ConfigError, match=needle):
+        _cfg(samples=samples)
+
+
+def test_tune_samples_need_a_law_a_study_flies(monkeypatch):
+    from fo_quad_sim.study import montecarlo
+
+    monkeypatch.delitem(montecarlo.MC_LAWS, "lqr")
+    with pytest.raises(ConfigError, match="law 'lqr' is not one a Monte Carlo study flies"):
+        _cfg(samples={"count": 2})
+
+
 def test_shipped_tune_files_load():
     root = Path(__file__).parent.parent / "config"
     for name, law, n in (("tune_fopid.yaml", "fopid", 5), ("tune_lqr.yaml", "lqr", 4),
@@ -131,6 +192,10 @@ def test_shipped_tune_files_load():
         cfg = TuneConfig.from_mapping(yaml.safe_load((root / name).read_text()))
         assert cfg.law == law and len(cfg.params) == n and len(cfg.scenario_list()) == 4
         assert cfg.optimizer == "de" and cfg.generations == 20 and cfg.population == 32
+    robust = TuneConfig.from_mapping(yaml.safe_load(
+        (root.parent / "docs" / "tuning" / "tune_rbf_adfobc_robust.yaml").read_text()))
+    assert robust.law == "rbf_adfobc" and len(robust.scenario_list()) == 16
+    assert robust.sample_study().seed == 1 and robust.scenarios == ()   # the study's seed 0 checks it
 
 
 @pytest.mark.slow
@@ -139,7 +204,8 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     root = Path(__file__).parent.parent
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
-                                       "lqr_tuned_effort.yaml", "rbf_adfobc_tuned.yaml", "rbf_adfobc_tuned_effort.yaml"]
+                                       "lqr_tuned_effort.yaml", "rbf_adfobc_tuned.yaml", "rbf_adfobc_tuned_effort.yaml",
+                                       "rbf_adfobc_tuned_robust.yaml"]
     from fo_quad_sim.study.sweep import run_scenarios
 
     runs, wanted = [], []
@@ -149,7 +215,7 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
         assert m, head
         cfg = TuneConfig.from_mapping(yaml.safe_load((root / m.group(1)).read_text()))
         sc = load_scenario(f)
-        assert sc.controller == cfg.law and len(cfg.scenario_list()) == 4
+        assert sc.controller == cfg.law
         runs += [base.with_(gains=sc.gains) for base in cfg.scenario_list()]
         wanted += [(f.name, float(v)) for v in m.group(2).split(",")]
     # the batched runner, as the tune ran them (its runs equal simulate's bit for bit: test_batch)

@@ -2,7 +2,9 @@
 # Each law's gains tuned on the four Table 19 cells (for RMSE alone, and for RMSE plus
 # 0.05 x mean control RMS), flown beside the published gains and our variant's defaults on the
 # 200 samples of the default study (config/montecarlo.yaml's distributions, seed 0): do gains
-# tuned on four cells hold on a vehicle that is not the nominal one?
+# tuned on four cells hold on a vehicle that is not the nominal one? rbf_adfobc_robust was
+# tuned on 16 vehicles of this distribution drawn with seed 1 (tune_rbf_adfobc_robust.yaml),
+# so these 200 are vehicles its tune never saw.
 montecarlo:
   samples: 200
   seed: 0
@@ -14,3 +16,4 @@ montecarlo:
     fopid_effort: {file: fopid_tuned_effort.yaml}
     rbf_adfobc_tuned: {file: rbf_adfobc_tuned.yaml}
     rbf_adfobc_effort: {file: rbf_adfobc_tuned_effort.yaml}
+    rbf_adfobc_robust: {file: rbf_adfobc_tuned_robust.yaml}

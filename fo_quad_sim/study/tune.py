@@ -1,8 +1,10 @@
 """Gain tuning: a law's gains chosen by an optimizer on a set of scenarios.
 
-A :class:`TuneConfig` names the law, the scenarios (each a scenario mapping over the defaults),
-the parameters with their bounds and scale (``linear`` or ``log``; ``q[1]`` is the second
-entry of a vector gain) and the cost of a candidate: the mean over the scenarios of
+A :class:`TuneConfig` names the law, the scenarios (each a scenario mapping over the defaults,
+and/or ``samples``: vehicles drawn as a Monte Carlo study draws them, for a tune whose cost is
+the mean over an uncertain fleet, see :meth:`TuneConfig.sample_study`), the parameters with
+their bounds and scale (``linear`` or ``log``; ``q[1]`` is the second entry of a vector gain)
+and the cost of a candidate: the mean over the scenarios of
 
     RMSE + u_weight * mean(u1..u4 RMS)        (stable)
     unstable_penalty * (2 - fraction of the run flown)   (unstable: worse than any stable cost
@@ -84,6 +86,7 @@ class TuneConfig:
     seed: int = 0
     duration: Optional[float] = None     # overrides every scenario's duration (and window)
     base_gains: Mapping[str, Any] = field(default_factory=dict)   # fixed gains beside the tuned ones
+    samples: Mapping[str, Any] = field(default_factory=dict)      # {count, seed, Monte Carlo ranges}; flown too
 
     def __post_init__(self) -> None:
         from fo_quad_control.contract import get_spec
@@ -104,8 +107,10 @@ class TuneConfig:
             raise ConfigError(f"tune u_weight must be >= 0, got {self.u_weight!r}")
         if not (isinstance(self.unstable_penalty, (int, float)) and self.unstable_penalty > 0):
             raise ConfigError(f"tune unstable_penalty must be > 0, got {self.unstable_penalty!r}")
-        if not self.scenarios:
-            raise ConfigError("tune needs at least one scenario")
+        if not isinstance(self.samples, Mapping):
+            raise ConfigError(f"tune samples must be a mapping {{count, seed, ...}}, got {self.samples!r}")
+        if not self.scenarios and not self.samples:
+            raise ConfigError("tune needs at least one scenario (scenarios or samples)")
         # every parameter names a field of the law, and the scenarios and gains build
         fields_ = set(spec.config_type.__dataclass_fields__)
         for p in self.params:
@@ -123,7 +128,7 @@ class TuneConfig:
             data = data["tune"]
         data = dict(data, **{k: v for k, v in overrides.items() if v is not None})
         known = {"law", "params", "scenarios", "u_weight", "unstable_penalty", "optimizer", "generations",
-                 "population", "seed", "duration", "base_gains"}
+                 "population", "seed", "duration", "base_gains", "samples"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"unknown tune key(s) {unknown}; allowed: {sorted(known)}")
@@ -140,7 +145,7 @@ class TuneConfig:
                 params.append(Param(str(name), spec[0], spec[1], spec[2] if len(spec) == 3 else "linear"))
             else:
                 raise ConfigError(f"tune parameter {name}: give [low, high] or [low, high, log], got {spec!r}")
-        scs = data.get("scenarios", [{}])
+        scs = data.get("scenarios", [] if data.get("samples") else [{}])
         if not isinstance(scs, (list, tuple)) or not all(isinstance(s, Mapping) for s in scs):
             raise ConfigError("tune scenarios must be a list of scenario mappings")
         kw = {k: v for k, v in data.items() if k not in ("params", "scenarios")}
@@ -163,8 +168,37 @@ class TuneConfig:
                 gains[p.name] = v
         return gains
 
+    def sample_study(self):
+        """The Monte Carlo study whose samples the tune flies besides its scenarios (None without
+        ``samples``): ``count`` vehicles from ``seed`` (default 0), drawn from the study's
+        distributions (``mass``, ``inertia``, ``payload``, ``tau``, ``gust``, ``jitter``,
+        ``noise``; the defaults of ``fo-quad montecarlo`` where not given).  Sample ``i`` is
+        the ``i``-th vehicle of ``fo-quad montecarlo --seed SEED`` with the same ranges, so a
+        tune on seed 1 can be checked on the study's seed 0.
+        """
+        if not self.samples:
+            return None
+        from fo_quad_sim.study.montecarlo import MC_LAWS, MonteCarloConfig
+
+        s = dict(self.samples)
+        ranges = {"mass", "inertia", "payload", "tau", "gust", "jitter", "noise"}
+        unknown = sorted(set(s) - ranges - {"count", "seed"})
+        if unknown:
+            raise ConfigError(f"unknown tune samples key(s) {unknown}; allowed: {sorted(ranges | {'count', 'seed'})}")
+        count = s.pop("count", None)
+        if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 10_000:
+            raise ConfigError(f"tune samples count must be a whole number in 1..10000, got {count!r}")
+        if self.law not in MC_LAWS:
+            raise ConfigError(f"tune samples: law {self.law!r} is not one a Monte Carlo study flies "
+                              f"({sorted(MC_LAWS)})")
+        try:
+            return MonteCarloConfig(samples=count, seed=s.pop("seed", 0), laws=(self.law,),
+                                    duration=30.0 if self.duration is None else self.duration, **s)
+        except ConfigError as exc:
+            raise ConfigError(f"tune samples: {exc}") from None
+
     def scenario_list(self) -> List[Scenario]:
-        """The scenarios (the law set on each; ``duration`` applied)."""
+        """The scenarios (the law set on each; ``duration`` applied), then the samples' vehicles."""
         out = []
         for i, m in enumerate(self.scenarios):
             m = dict(m)
@@ -175,6 +209,11 @@ class TuneConfig:
                 out.append(scenario_from_mapping(dict(m, controller=self.law)))
             except (ConfigError, ValueError) as exc:
                 raise ConfigError(f"tune scenario {i + 1}: {exc}") from None
+        mc = self.sample_study()
+        if mc is not None:
+            from fo_quad_sim.study.montecarlo import sample_factors, scenario_of
+
+            out += [scenario_of(mc, self.law, i, f) for i, f in enumerate(sample_factors(mc))]
         return out
 
 
@@ -344,7 +383,8 @@ def _config_key(cfg: TuneConfig) -> str:
     return json.dumps({"law": cfg.law, "params": [(p.name, p.low, p.high, p.scale) for p in cfg.params],
                        "scenarios": [dict(s) for s in cfg.scenarios], "u_weight": cfg.u_weight,
                        "penalty": cfg.unstable_penalty, "optimizer": cfg.optimizer, "population": cfg.population,
-                       "seed": cfg.seed, "duration": cfg.duration, "base": dict(cfg.base_gains)},
+                       "seed": cfg.seed, "duration": cfg.duration, "base": dict(cfg.base_gains),
+                       **({"samples": dict(cfg.samples)} if cfg.samples else {})},
                       sort_keys=True, default=list)
 
 
