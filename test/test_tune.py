@@ -253,6 +253,32 @@ def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
     assert json.loads(p2.stdout)["gains"] == res["gains"]
 
 
+def test_cli_tune_on_samples_names_them_and_its_file_flies_each_vehicle_again(tmp_path):
+    from fo_quad_sim.study.montecarlo import MonteCarloConfig, sample_factors, scenario_of
+
+    conf = tmp_path / "t.yaml"
+    conf.write_text(yaml.safe_dump({"tune": {
+        "law": "lqr", "params": {"r": [2.0, 8.0, "log"]}, "scenarios": [{"payload": 2.0, "tau": 0.05}],
+        "samples": {"count": 2, "seed": 3, "tau": [0.0, 0.05]},
+        "optimizer": "de", "generations": 1, "population": 5, "duration": 2.0}}))
+    out = tmp_path / "gains.yaml"
+    p = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "on 3 scenario(s), 2 of them Monte Carlo samples of seed 3" in p.stderr
+    m = re.match(r"# .*; cost (\S+) \(mean over 3 scenario\(s\), 2 of them Monte Carlo samples of seed 3\); "
+                 r"RMSE per scenario \[([^]]+)\]", out.read_text().splitlines()[0])
+    assert m, out.read_text()
+    res = {"cost": float(m.group(1)), "rmse": [float(v) for v in m.group(2).split(",")]}
+    # the listed cell, then vehicles 0 and 1 of that study, each flown again with the file's gains
+    sc = load_scenario(out)
+    mc = MonteCarloConfig(samples=2, seed=3, tau=(0.0, 0.05), laws=("lqr",), duration=2.0)
+    again = [sc.with_(duration=2.0, window=(0.0, 2.0), payload=2.0, tau=0.05)]
+    again += [v.with_(gains=sc.gains) for v in (scenario_of(mc, "lqr", i, f) for i, f in enumerate(sample_factors(mc)))]
+    assert [simulate(v).summary()["rmse"] for v in again] == pytest.approx(res["rmse"], abs=6e-7)
+    assert res["cost"] == pytest.approx(np.mean(res["rmse"]), abs=1e-5)
+
+
 @pytest.mark.ros
 def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
     import rclpy
