@@ -8,7 +8,16 @@ from typing import Any, Mapping
 
 from fo_quad_msgs.errors import BatchError, ConfigError
 
-__all__ = ["ConfigError", "BatchError", "from_mapping", "check_finite", "check_positive"]
+__all__ = ["ConfigError", "BatchError", "from_mapping", "check_finite", "check_positive", "freeze"]
+
+
+def freeze(v: Any) -> Any:
+    """``v`` with every mapping and sequence inside it made a tuple: hashable, for grouping keys."""
+    if isinstance(v, dict):
+        return tuple(sorted((k, freeze(x)) for k, x in v.items()))
+    if isinstance(v, (list, tuple)):
+        return tuple(freeze(x) for x in v)
+    return v
 
 
 def check_finite(owner: str, name: str, value: Any) -> float:

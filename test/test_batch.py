@@ -312,6 +312,36 @@ def test_lqr_runs_with_their_own_weights_share_one_group_bit_for_bit():
     assert _law_key(scs[0]) != _law_key(scs[0].with_(gains={"gravity_ff": False}))
 
 
+def test_rbf_adfobc_runs_with_their_own_gains_share_one_group_bit_for_bit():
+    from fo_quad_sim.run.batch import _law_key
+
+    # our variant: the four gains a tune searches, the delay model, the fractional term, the tilt cap
+    ours = [{}, {"k_pos": 2.0, "k_att": 40.0}, {"filter_pos": 90.0, "filter_att": 25.0},
+            {"tau_hat": 0.12, "tau_max": 0.3, "tau_candidates": 11}, {"tau_hat_torque": 0.02, "frac_gain": 0.5},
+            {"tilt_limit": 0.8, "exact_inversion": False, "gamma_mass": 0.5, "beta": 0.3}]
+    # the paper's structure, ours: its gains, network size and delay estimate
+    stable = [{"c1": 3.0, "gamma1": 2.0}, {"rbf_nodes": 3, "tau_hat": 0.1}, {"beta": 0.7, "lam": 1.0}, {}]
+    groups = [[Scenario(controller="rbf_adfobc", gains=g, payload=2.0, tau=0.05, duration=1.5, window=(0.0, 1.5),
+                        plant={"Iy": 6.228e-3 * (1 + 0.1 * i)}) for i, g in enumerate(gs)]
+              for gs in (ours, [dict(g, variant="stable") for g in stable])]
+    for scs in groups:
+        assert len({_law_key(sc) for sc in scs}) == 1    # one group: one law step for all of them
+        rmse = set()
+        for b, sc in zip(simulate_batch(scs), scs):
+            s = simulate(sc)
+            for name in ("x", "u", "setpoint"):
+                assert np.array_equal(getattr(b, name), getattr(s, name)), (sc.gains, name)
+            rmse.add(b.summary()["rmse"])
+        assert len(rmse) == len(scs)                     # each run flew its own gains
+    # what the batched loops build once still splits the group, and so does the kind of loop
+    ours0, stable0 = groups[0][0], groups[1][0]
+    assert _law_key(ours0) != _law_key(ours0.with_(gains={"rbf_nodes": 7}))
+    assert _law_key(ours0) != _law_key(ours0.with_(gains={"fo_n": 3}))
+    assert _law_key(stable0) != _law_key(stable0.with_(gains={"variant": "stable", "tilt_limit": 0.9}))
+    assert _law_key(stable0) != _law_key(stable0.with_(gains={"variant": "paper"}))
+    assert _law_key(ours0) != _law_key(stable0)
+
+
 def test_batch_refuses_runs_that_cannot_share_a_time_grid():
     scs = [Scenario(controller="lqr", duration=0.1), Scenario(controller="lqr", duration=0.2)]
     with pytest.raises(BatchError, match="duration"):

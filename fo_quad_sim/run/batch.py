@@ -13,9 +13,11 @@ Every step is the per-run loop of :mod:`fo_quad_sim.run.runner`, written on arra
 * measurement noise is :class:`~fo_quad_sim.model.noise.NoiseBlocks`, each run's own stream;
 * the observation and the Eq. 15 inversion are the array forms in
   :mod:`fo_quad_sim.run.observation` and :mod:`fo_quad_control.ops.inversion`;
-* each controller group (runs of one law and one set of gains) steps its own laws on
-  its columns: LQR and FOPID are the per-run classes fed arrays, RBF-ADFOBC the
-  batched loops of :mod:`fo_quad_control.laws.rbf_adfobc` over the same arithmetic.
+* each controller group (runs of one law whose shared settings agree; every run keeps its
+  own gains: FOPID's and LQR's :data:`PER_RUN_GAINS`, any RBF-ADFOBC field outside the
+  config's ``BATCH_SHARED``) steps its own laws on its columns: LQR and FOPID are the
+  per-run classes fed arrays, RBF-ADFOBC the batched loops of
+  :mod:`fo_quad_control.laws.rbf_adfobc` over the same arithmetic.
 
 Every operation repeats the scalar one on each element, so each run's log, and so its
 metrics, is bit-identical to :func:`~fo_quad_sim.run.runner.simulate` of that scenario
@@ -29,6 +31,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from fo_quad_control.config import freeze
 from fo_quad_control.contract import get_spec
 from fo_quad_control.laws.fopid import PER_RUN as FOPID_PER_RUN
 from fo_quad_control.laws.lqr import PER_RUN as LQR_PER_RUN
@@ -55,17 +58,9 @@ SHARED = ("dt", "control_dt", "duration", "trajectory", "trajectory_params", "ya
           "u1_min", "u1_max", "window", "divergence_bound")
 
 
-def _freeze(v):
-    if isinstance(v, dict):
-        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
-    if isinstance(v, (list, tuple)):
-        return tuple(_freeze(x) for x in v)
-    return v
-
-
 def batch_key(sc: Scenario):
     """Hashable key of the runs ``sc`` can share a batch with."""
-    return tuple(_freeze(getattr(sc, f)) for f in SHARED)
+    return tuple(freeze(getattr(sc, f)) for f in SHARED)
 
 
 #: Gains that may differ between the runs of one group, per law (the law takes one value per run).
@@ -73,16 +68,19 @@ PER_RUN_GAINS = {"fopid": FOPID_PER_RUN, "lqr": LQR_PER_RUN}
 
 
 def _law_key(sc: Scenario):
+    spec = get_spec(sc.controller)
+    if sc.controller == "rbf_adfobc":   # every run its own config: only the loops' shared fields split
+        return sc.controller, spec.config_type.from_dict(spec.overrides(sc.gains, sc.beta)).batch_key()
     gains = dict(sc.gains)
-    if get_spec(sc.controller).takes_beta():
+    if spec.takes_beta():
         gains.pop("beta", None)   # beta may differ inside a batch
     for k in PER_RUN_GAINS.get(sc.controller, ()):
         gains.pop(k, None)
-    return sc.controller, _freeze(gains)
+    return sc.controller, freeze(gains)
 
 
 def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
-    """Position and attitude loops for runs of one law and one set of gains."""
+    """Position and attitude loops for the runs of one group (one law, one :func:`_law_key`)."""
     sc0 = scs[0]
     spec = get_spec(sc0.controller)
     runs = len(scs)
@@ -110,7 +108,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
     keys = {batch_key(sc) for sc in scs}
     if len(keys) != 1:
         raise BatchError("these scenarios cannot share a batch (they differ in " +
-                         ", ".join(f for f in SHARED if len({_freeze(getattr(s, f)) for s in scs}) > 1) + ")")
+                         ", ".join(f for f in SHARED if len({freeze(getattr(s, f)) for s in scs}) > 1) + ")")
     sc0 = scs[0]
     R = len(scs)
     inv = InversionConfig(max_tilt=sc0.max_tilt, u1_max=sc0.u1_max, yaw_source=sc0.yaw_source, u1_min=sc0.u1_min)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fo_quad_control.config import ConfigError, check_positive, from_mapping
+from fo_quad_control.config import ConfigError, check_positive, freeze, from_mapping
 from fo_quad_control.laws.cascade import SetpointRate
 from fo_quad_msgs.params import check_fields, param
 
@@ -223,6 +223,19 @@ class RBFADFOBCConfig:
     def from_dict(cls, data) -> "RBFADFOBCConfig":
         """Build from a mapping, rejecting unknown keys."""
         return from_mapping(cls, data)
+
+    #: Fields the runs of one batch of loops share, per kind of loop: the batched loops build
+    #: one Oustaloup operator, one network size (the predictor), one tilt cap and one
+    #: setpoint-rate filter (the paper's structure).  Any other field, beta and every gain
+    #: included, may differ from run to run inside one batch, each run bit-identical to it alone.
+    BATCH_SHARED = {"predictor": ("rbf_nodes", "fo_n", "fo_wb", "fo_wh"),
+                    "backstepping": ("tilt_limit", "setpoint_rate", "setpoint_bandwidth", "fractional_attitude",
+                                     "fo_n", "fo_wb", "fo_wh")}
+
+    def batch_key(self) -> tuple:
+        """Hashable key: configs with equal keys can run as columns of one batch of loops."""
+        kind = "predictor" if self.variant == "predictor" else "backstepping"
+        return kind, tuple(getattr(self, f) for f in self.BATCH_SHARED[kind]), freeze(self.per_channel)
 
     def for_channel(self, name: str) -> "RBFADFOBCConfig":
         """The config of one channel (this one with that channel's overrides)."""
