@@ -196,6 +196,16 @@ def test_shipped_tune_files_load():
         (root.parent / "docs" / "tuning" / "tune_rbf_adfobc_robust.yaml").read_text()))
     assert robust.law == "rbf_adfobc" and len(robust.scenario_list()) == 16
     assert robust.sample_study().seed == 1 and robust.scenarios == ()   # the study's seed 0 checks it
+    twice = TuneConfig.from_mapping(yaml.safe_load(
+        (root.parent / "docs" / "tuning" / "tune_rbf_adfobc_robust32.yaml").read_text()))
+    assert len(twice.scenario_list()) == 32 and twice.sample_study().seed == 1
+    assert twice.scenario_list()[:16] == robust.scenario_list()         # the same 16, and 16 more
+    assert twice.params == robust.params and twice.generations == robust.generations
+    long = TuneConfig.from_mapping(yaml.safe_load(
+        (root.parent / "docs" / "tuning" / "tune_rbf_adfobc_longdelay.yaml").read_text()))
+    assert len(long.scenario_list()) == 24 and long.params == robust.params
+    assert all(0.10 <= sc.tau <= 0.15 + 1e-9 for sc in long.scenario_list())    # long delays only
+    assert max(sc.tau for sc in long.scenario_list()) > 0.14
 
 
 @pytest.mark.slow
@@ -205,7 +215,8 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
                                        "lqr_tuned_effort.yaml", "rbf_adfobc_tuned.yaml", "rbf_adfobc_tuned_effort.yaml",
-                                       "rbf_adfobc_tuned_robust.yaml"]
+                                       "rbf_adfobc_tuned_longdelay.yaml", "rbf_adfobc_tuned_robust.yaml",
+                                       "rbf_adfobc_tuned_robust32.yaml"]
     from fo_quad_sim.study.sweep import run_scenarios
 
     runs, wanted = [], []

@@ -4,7 +4,9 @@
 # 200 samples of the default study (config/montecarlo.yaml's distributions, seed 0): do gains
 # tuned on four cells hold on a vehicle that is not the nominal one? rbf_adfobc_robust was
 # tuned on 16 vehicles of this distribution drawn with seed 1 (tune_rbf_adfobc_robust.yaml),
-# so these 200 are vehicles its tune never saw.
+# so these 200 are vehicles its tune never saw; rbf_adfobc_robust32 likewise on 32 vehicles of seed 1
+# (tune_rbf_adfobc_robust32.yaml), rbf_adfobc_longdelay on 24 vehicles of seed 1 with delays of
+# 0.10-0.15 s (tune_rbf_adfobc_longdelay.yaml).
 montecarlo:
   samples: 200
   seed: 0
@@ -17,3 +19,5 @@ montecarlo:
     rbf_adfobc_tuned: {file: rbf_adfobc_tuned.yaml}
     rbf_adfobc_effort: {file: rbf_adfobc_tuned_effort.yaml}
     rbf_adfobc_robust: {file: rbf_adfobc_tuned_robust.yaml}
+    rbf_adfobc_robust32: {file: rbf_adfobc_tuned_robust32.yaml}
+    rbf_adfobc_longdelay: {file: rbf_adfobc_tuned_longdelay.yaml}
