@@ -154,12 +154,13 @@ def test_config_file_keys_are_checked_and_the_shipped_one_loads(tmp_path):
                                        base_dir=str(tuning))
     assert mc.laws == ("lqr", "fopid", "rbf_adfobc", "lqr_tuned", "lqr_effort", "fopid_tuned", "fopid_effort",
                        "rbf_adfobc_tuned", "rbf_adfobc_effort", "rbf_adfobc_robust", "rbf_adfobc_robust32",
-                       "rbf_adfobc_longdelay")
+                       "rbf_adfobc_longdelay", "rbf_adfobc_minimax")
     for label, name in (("lqr_tuned", "lqr_tuned.yaml"), ("fopid_effort", "fopid_tuned_effort.yaml"),
                         ("rbf_adfobc_tuned", "rbf_adfobc_tuned.yaml"),
                         ("rbf_adfobc_robust", "rbf_adfobc_tuned_robust.yaml"),
                         ("rbf_adfobc_robust32", "rbf_adfobc_tuned_robust32.yaml"),
-                        ("rbf_adfobc_longdelay", "rbf_adfobc_tuned_longdelay.yaml")):
+                        ("rbf_adfobc_longdelay", "rbf_adfobc_tuned_longdelay.yaml"),
+                        ("rbf_adfobc_minimax", "rbf_adfobc_tuned_minimax.yaml")):
         sc = load_scenario(tuning / name)
         assert mc.variants[label]["controller"] == sc.controller
         assert mc.variants[label]["gains"] == {k: tuple(v) if isinstance(v, list) else v for k, v in sc.gains.items()}

@@ -97,6 +97,40 @@ def test_unstable_cost_grows_the_earlier_a_run_fails():
     assert 100.0 < ev.cost[0] < ev.cost[1] < 200.0 and not ev.stable.any()
 
 
+def test_a_minimax_tune_costs_each_candidate_its_worst_scenario(tmp_path):
+    # scenario k of candidate r: RMSE (1 + payload) / r, control RMS 2 on every channel; the
+    # payload-4 scenario is lost for r > 10 after a quarter of its steps
+    def run(scs):
+        out = []
+        for sc in scs:
+            r = sc.gains["r"]
+            ok = not (sc.payload == 4.0 and r > 10.0)
+            out.append({"stable": ok, "rmse": (1.0 + sc.payload) / r if ok else None,
+                        "u_rms": [2.0] * 4 if ok else [None] * 4, "steps": 1000 if ok else 250, "duration": 1.0})
+        return out
+
+    cells = tuple({"payload": p, "duration": 1.0} for p in (0.0, 2.0, 4.0))
+    mean, worst = (_cfg(scenarios=cells, u_weight=0.1, aggregate=a) for a in ("mean", "max"))
+    U = np.array([[0.2], [0.5], [0.95]])
+    r = [mean.gains_of(u)["r"] for u in U]
+    assert r[1] < 10.0 < r[2]
+    ev_mean, ev_max = evaluate(mean, U, run=run), evaluate(worst, U, run=run)
+    for i in (0, 1):
+        assert ev_mean.cost[i] == pytest.approx(3.0 / r[i] + 0.2) and ev_max.cost[i] == pytest.approx(5.0 / r[i] + 0.2)
+    lost = 100.0 * (2.0 - 0.25)
+    assert ev_max.cost[2] == pytest.approx(lost)
+    assert ev_mean.cost[2] == pytest.approx((1.0 / r[2] + 3.0 / r[2] + 0.4 + lost) / 3)
+    assert list(ev_max.stable) == [True, True, False]
+    # the minimax tune: the best stable candidate is just below r = 10, its cost its worst scenario's
+    res = tune(_cfg(scenarios=cells, aggregate="max", generations=12, population=10), run=run)
+    assert 9.0 < res["gains"]["r"] <= 10.0 and res["cost"] == pytest.approx(5.0 / res["gains"]["r"])
+    # a checkpoint of a mean tune is not resumed by a max tune
+    ck = tmp_path / "ck.json"
+    tune(_cfg(scenarios=cells, generations=1, population=5), checkpoint=str(ck), run=run)
+    with pytest.raises(ConfigError, match="another tune configuration"):
+        tune(_cfg(scenarios=cells, aggregate="max", generations=2, population=5), checkpoint=str(ck), run=run)
+
+
 def test_parameters_map_the_unit_cube_on_their_scale_and_vector_entries():
     p = Param("q[1]", 1.0, 1000.0, "log")
     assert p.value(0.0) == pytest.approx(1.0) and p.value(0.5) == pytest.approx(31.6227766) \
@@ -114,6 +148,8 @@ def test_parameters_map_the_unit_cube_on_their_scale_and_vector_entries():
     (dict(optimizer="ga"), "optimizer must be de or pso"),
     (dict(population=2), "population must be a whole number >= 5"),
     (dict(scenarios=({"payload": "heavy"},)), "tune scenario 1"),
+    (dict(aggregate="median"), "aggregate must be mean or max, got 'median'"),
+    (dict(aggregate=["max"]), "aggregate must be mean or max"),
 ])
 def test_bad_tune_settings_are_refused_by_name(bad, needle):
     with pytest.raises(ConfigError, match=needle):
@@ -206,6 +242,10 @@ def test_shipped_tune_files_load():
     assert len(long.scenario_list()) == 24 and long.params == robust.params
     assert all(0.10 <= sc.tau <= 0.15 + 1e-9 for sc in long.scenario_list())    # long delays only
     assert max(sc.tau for sc in long.scenario_list()) > 0.14
+    worst = TuneConfig.from_mapping(yaml.safe_load(
+        (root.parent / "docs" / "tuning" / "tune_rbf_adfobc_minimax.yaml").read_text()))
+    assert worst.aggregate == "max" and robust.aggregate == "mean"
+    assert worst.scenario_list() == robust.scenario_list() and worst.params == robust.params
 
 
 @pytest.mark.slow
@@ -215,7 +255,8 @@ def test_committed_tuned_gains_fly_the_rmse_their_header_records():
     files = sorted(f for f in (root / "docs" / "tuning").glob("*_tuned*.yaml") if f.name != "montecarlo_tuned.yaml")
     assert [f.name for f in files] == ["fopid_tuned.yaml", "fopid_tuned_effort.yaml", "lqr_tuned.yaml",
                                        "lqr_tuned_effort.yaml", "rbf_adfobc_tuned.yaml", "rbf_adfobc_tuned_effort.yaml",
-                                       "rbf_adfobc_tuned_longdelay.yaml", "rbf_adfobc_tuned_robust.yaml",
+                                       "rbf_adfobc_tuned_longdelay.yaml", "rbf_adfobc_tuned_minimax.yaml",
+                                       "rbf_adfobc_tuned_robust.yaml",
                                        "rbf_adfobc_tuned_robust32.yaml"]
     from fo_quad_sim.study.sweep import run_scenarios
 
@@ -239,7 +280,7 @@ def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
     conf.write_text(yaml.safe_dump({"tune": {
         "law": "lqr", "params": {"r": [0.5, 20.0, "log"]},
         "scenarios": [{"payload": 2.0, "tau": 0.05}, {"payload": 4.0, "tau": 0.0}],
-        "optimizer": "de", "generations": 2, "population": 6, "duration": 2.0}}))
+        "optimizer": "de", "generations": 2, "population": 6, "duration": 2.0, "aggregate": "max"}}))
     out = tmp_path / "gains.yaml"
     ck = tmp_path / "ck.json"
     p = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(out), "--checkpoint", str(ck),
@@ -256,6 +297,8 @@ def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
     for i, cell in enumerate(({"payload": 2.0, "tau": 0.05}, {"payload": 4.0, "tau": 0.0})):
         log = simulate(sc.with_(duration=2.0, window=(0.0, 2.0), **cell))
         assert log.summary()["rmse"] == res["rmse"][i]
+    assert res["cost"] == max(res["rmse"])                                  # a minimax tune: the worst cell
+    assert "; cost " + f"{res['cost']:.6g} (max over 2 scenario(s)); RMSE" in out.read_text().splitlines()[0]
     assert json.loads(ck.read_text())["state"]["generation"] == 2
     # a second call with the finished checkpoint runs nothing more and gives the same gains
     p2 = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(tmp_path / "g2.yaml"),

@@ -6,7 +6,8 @@
 # tuned on 16 vehicles of this distribution drawn with seed 1 (tune_rbf_adfobc_robust.yaml),
 # so these 200 are vehicles its tune never saw; rbf_adfobc_robust32 likewise on 32 vehicles of seed 1
 # (tune_rbf_adfobc_robust32.yaml), rbf_adfobc_longdelay on 24 vehicles of seed 1 with delays of
-# 0.10-0.15 s (tune_rbf_adfobc_longdelay.yaml).
+# 0.10-0.15 s (tune_rbf_adfobc_longdelay.yaml), rbf_adfobc_minimax on rbf_adfobc_robust's 16 with
+# the worst vehicle as the cost (tune_rbf_adfobc_minimax.yaml).
 montecarlo:
   samples: 200
   seed: 0
@@ -21,3 +22,4 @@ montecarlo:
     rbf_adfobc_robust: {file: rbf_adfobc_tuned_robust.yaml}
     rbf_adfobc_robust32: {file: rbf_adfobc_tuned_robust32.yaml}
     rbf_adfobc_longdelay: {file: rbf_adfobc_tuned_longdelay.yaml}
+    rbf_adfobc_minimax: {file: rbf_adfobc_tuned_minimax.yaml}

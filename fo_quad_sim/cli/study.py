@@ -228,7 +228,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"fo-quad tune: {cfg.law}, {len(cfg.params)} gains ({', '.join(p.name for p in cfg.params)}), "
               f"{cfg.optimizer.upper()} {cfg.generations} generations x {cfg.population} candidates on {n} "
-              f"scenario(s){of}", file=sys.stderr, flush=True)
+              f"scenario(s){of}" + ("; cost: the worst scenario's" if cfg.aggregate == "max" else ""),
+              file=sys.stderr, flush=True)
     run = functools.partial(run_scenarios, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler)
     t0 = time.perf_counter()
     with Bar(cfg.generations, f"tune {cfg.law}", unit="generations", enabled=wanted(args)) as bar:
@@ -236,7 +237,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                    progress=lambda g, total, best: bar.to(g, f"best cost {best:.4g}"))
     wall = time.perf_counter() - t0
     note = (f"fo-quad tune --config {args.config}: {cfg.optimizer} {cfg.generations} x {cfg.population}, "
-            f"seed {cfg.seed}; cost {res['cost']:.6g} (mean over {n} scenario(s){of}); RMSE per scenario "
+            f"seed {cfg.seed}; cost {res['cost']:.6g} ({cfg.aggregate} over {n} scenario(s){of}); RMSE per scenario "
             f"{[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller --ros-args --params-file "
             f"{Path(out).name}   |   fo-quad sim --config {Path(out).name}")
     Path(out).write_text(gains_file(cfg.law, res["gains"], comment=note))

@@ -4,7 +4,8 @@ A :class:`TuneConfig` names the law, the scenarios (each a scenario mapping over
 and/or ``samples``: vehicles drawn as a Monte Carlo study draws them, for a tune whose cost is
 the mean over an uncertain fleet, see :meth:`TuneConfig.sample_study`), the parameters with
 their bounds and scale (``linear`` or ``log``; ``q[1]`` is the second entry of a vector gain)
-and the cost of a candidate: the mean over the scenarios of
+and the cost of a candidate: the mean over the scenarios (``aggregate: max``: the worst of
+them, a minimax tune) of
 
     RMSE + u_weight * mean(u1..u4 RMS)        (stable)
     unstable_penalty * (2 - fraction of the run flown)   (unstable: worse than any stable cost
@@ -34,7 +35,10 @@ import numpy as np
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
-__all__ = ["Param", "TuneConfig", "pso", "de", "tune", "gains_file", "Evaluation"]
+__all__ = ["Param", "TuneConfig", "pso", "de", "tune", "gains_file", "Evaluation", "AGGREGATES"]
+
+#: How a candidate's per-scenario costs make its cost (``aggregate`` of a tune config).
+AGGREGATES: Dict[str, Callable[[Sequence[float]], float]] = {"mean": np.mean, "max": np.max}
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,7 @@ class TuneConfig:
     duration: Optional[float] = None     # overrides every scenario's duration (and window)
     base_gains: Mapping[str, Any] = field(default_factory=dict)   # fixed gains beside the tuned ones
     samples: Mapping[str, Any] = field(default_factory=dict)      # {count, seed, Monte Carlo ranges}; flown too
+    aggregate: str = "mean"              # a candidate's cost over its scenarios: mean or max (the worst)
 
     def __post_init__(self) -> None:
         from fo_quad_control.contract import get_spec
@@ -99,6 +104,8 @@ class TuneConfig:
             raise ConfigError("tune needs at least one parameter")
         if self.optimizer not in ("de", "pso"):
             raise ConfigError(f"tune optimizer must be de or pso, got {self.optimizer!r}")
+        if not isinstance(self.aggregate, str) or self.aggregate not in AGGREGATES:
+            raise ConfigError(f"tune aggregate must be mean or max, got {self.aggregate!r}")
         for name, lo in (("generations", 1), ("population", 5)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -128,7 +135,7 @@ class TuneConfig:
             data = data["tune"]
         data = dict(data, **{k: v for k, v in overrides.items() if v is not None})
         known = {"law", "params", "scenarios", "u_weight", "unstable_penalty", "optimizer", "generations",
-                 "population", "seed", "duration", "base_gains", "samples"}
+                 "population", "seed", "duration", "base_gains", "samples", "aggregate"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"unknown tune key(s) {unknown}; allowed: {sorted(known)}")
@@ -249,7 +256,7 @@ def evaluate(cfg: TuneConfig, U: np.ndarray, *, run=None) -> Evaluation:
             else:
                 flown = s["steps"] / max(1, int(round(s["duration"] / base[0].dt)))
                 c.append(cfg.unstable_penalty * (2.0 - min(1.0, flown)))
-        cost[i] = float(np.mean(c))
+        cost[i] = float(AGGREGATES[cfg.aggregate](c))
         stable[i] = all(s["stable"] for s in part)
         rmse.append([s["rmse"] for s in part])
     return Evaluation(cost, stable, rmse)
@@ -384,7 +391,8 @@ def _config_key(cfg: TuneConfig) -> str:
                        "scenarios": [dict(s) for s in cfg.scenarios], "u_weight": cfg.u_weight,
                        "penalty": cfg.unstable_penalty, "optimizer": cfg.optimizer, "population": cfg.population,
                        "seed": cfg.seed, "duration": cfg.duration, "base": dict(cfg.base_gains),
-                       **({"samples": dict(cfg.samples)} if cfg.samples else {})},
+                       **({"samples": dict(cfg.samples)} if cfg.samples else {}),
+                       **({"aggregate": cfg.aggregate} if cfg.aggregate != "mean" else {})},
                       sort_keys=True, default=list)
 
 
