@@ -10,6 +10,8 @@ QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.ros.qos`):
 
 * ``control``  -- reliable, volatile, keep-last 10000: the lockstep streams;
 * ``clock``    -- reliable, volatile, keep-last 10000: ``/clock`` from the plant;
+* ``trajectory`` -- reliable, transient-local, keep-last 10000: the reference's segments (a
+  reader that joins late gets the segments still ahead of the plant, and those before);
 * ``latched``  -- reliable, transient-local, keep-last 1: scenario and status.
 """
 
@@ -32,7 +34,7 @@ class TopicSpec:
 
     name: str
     type: str                   # ROS 2 type name, e.g. "nav_msgs/msg/Odometry"
-    qos: str                    # "control" | "clock" | "latched"
+    qos: str                    # "control" | "clock" | "trajectory" | "latched"
     publisher: str              # node that publishes it
     subscribers: Tuple[str, ...]
     description: str
@@ -43,14 +45,16 @@ TOPICS: Tuple[TopicSpec, ...] = (
     TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", "plant", ("recorder",),
               "simulated time, one tick per control step (from a plant in the root namespace)"),
     TopicSpec("odom", "nav_msgs/msg/Odometry", "control", "plant",
-              ("position_controller", "attitude_controller", "reference", "recorder"),
+              ("position_controller", "attitude_controller", "recorder"),
               "vehicle state: pose in 'world' (ENU, z up), twist in 'base_link' (REP 103/105)"),
     TopicSpec("ground_truth/odom", "nav_msgs/msg/Odometry", "control", "plant", ("recorder",),
               "with measurement noise only, one per step: the true state (odom then carries the noisy one)",
               per_step=False),
-    TopicSpec("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "control", "reference",
+    TopicSpec("reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "trajectory", "reference",
               ("position_controller", "recorder"),
-              "reference sample at the stamp: position, velocity, acceleration, yaw"),
+              "the reference in segments sent ahead of the plant (10 samples each by default): point i "
+              "holds at the stamp plus its time_from_start, one point per control step; position, "
+              "velocity, acceleration, yaw", per_step=False),
     TopicSpec("cmd/thrust", "geometry_msgs/msg/WrenchStamped", "control", "position_controller",
               ("plant", "recorder"), "u1 [N] as force.z in base_link"),
     TopicSpec("cmd/attitude", "geometry_msgs/msg/Vector3Stamped", "control", "position_controller",
@@ -67,7 +71,8 @@ TOPICS: Tuple[TopicSpec, ...] = (
     TopicSpec("scenario", "std_msgs/msg/String", "latched", "plant", ("recorder",),
               "the run's scenario as JSON (self-describing bags)", per_step=False),
     TopicSpec("status/plant", "std_msgs/msg/String", "latched", "plant", ("recorder",),
-              "plant state as JSON: waiting, running, done, error", per_step=False),
+              "plant state as JSON: waiting, running (with steps and t every 0.05 s of simulated time), "
+              "done, error", per_step=False),
     TopicSpec("status/position_controller", "std_msgs/msg/String", "latched", "position_controller",
               ("recorder",), "active law, its gains and readiness as JSON", per_step=False),
     TopicSpec("status/attitude_controller", "std_msgs/msg/String", "latched", "attitude_controller",
@@ -91,6 +96,15 @@ def expected_subscribers(topic: str, graph_nodes: Iterable[str]) -> int:
 def topics_published_by(node: str) -> Tuple[TopicSpec, ...]:
     """The topics that ``node`` publishes."""
     return tuple(t for t in TOPICS if t.publisher == node)
+
+
+#: Simulated time between the running plant's progress statuses (``steps``, ``t``): the
+#: reference sends its segments ahead of the last one it heard, so its ``lookahead`` must
+#: exceed this (a node that waits for no step hears the run's progress this way too).
+PROGRESS_STATUS_S = 0.05
+#: Samples of the reference a segment holds by default (its ``segment`` parameter); the
+#: position loop reads segments of this length straight from their bytes, any other decoded.
+REFERENCE_SEGMENT = 10
 
 
 #: The plant's lockstep ``timeout``: wall time to wait for a step's commands (CLI, bringup

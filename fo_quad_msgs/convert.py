@@ -22,8 +22,8 @@ from fo_quad_msgs.reference import RefSample
 
 __all__ = [
     "WORLD_FRAME", "BODY_FRAME", "ns_to_stamp", "stamp_to_ns", "ns_to_s",
-    "state_to_odometry", "odometry_to_state", "fill_reference", "reference_from_msg",
-    "reference_from_values",
+    "state_to_odometry", "odometry_to_state", "fill_reference", "fill_segment", "reference_from_msg",
+    "reference_from_values", "reference_points",
     "diagnostics_from_msg", "DiagnosticsReader",
 ]
 
@@ -79,24 +79,56 @@ def fill_reference(ref: Any, ns: int, msg: Any, point_cls: Any, transform_cls: A
     accelerations[0] = acceleration.  ``time_from_start`` is zero: the point holds
     at the header stamp.
     """
+    return fill_segment((ref,), ns, 0, msg, point_cls, transform_cls, twist_cls)
+
+
+def fill_segment(refs: Sequence[Any], ns: int, step_ns: int, msg: Any, point_cls: Any, transform_cls: Any,
+                 twist_cls: Any) -> Any:
+    """Fill a trajectory_msgs/MultiDOFJointTrajectory with a segment: point ``i`` is the sample
+    ``refs[i]`` at the header stamp ``ns`` plus ``time_from_start`` = ``i * step_ns``.
+
+    Each point as in :func:`fill_reference`.  A message that already holds ``len(refs)``
+    points keeps them and has their values rewritten.
+    """
     ns_to_stamp(ns, msg.header.stamp)
-    if not msg.points:  # first use: build the one point; later calls rewrite its values
+    if len(msg.points) != len(refs):   # first use: build the points; later calls rewrite their values
         msg.header.frame_id = WORLD_FRAME
         msg.joint_names = ["base_link"]
-        pt = point_cls()
-        pt.transforms = [transform_cls()]
-        pt.velocities = [twist_cls()]
-        pt.accelerations = [twist_cls()]
-        msg.points = [pt]
-    pt = msg.points[0]
-    tf, vel, acc = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
-    tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in ref.pos)
-    qx, qy, qz, qw = euler_to_quat(0.0, 0.0, ref.yaw)
-    tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = qx, qy, qz, qw
-    vel.linear.x, vel.linear.y, vel.linear.z = (float(v) for v in ref.vel)
-    vel.angular.z = float(ref.yaw_rate)
-    acc.linear.x, acc.linear.y, acc.linear.z = (float(v) for v in ref.acc)
+        pts = []
+        for i in range(len(refs)):
+            pt = point_cls()
+            pt.transforms = [transform_cls()]
+            pt.velocities = [twist_cls()]
+            pt.accelerations = [twist_cls()]
+            ns_to_stamp(i * int(step_ns), pt.time_from_start)
+            pts.append(pt)
+        msg.points = pts
+    for pt, ref in zip(msg.points, refs):
+        tf, vel, acc = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
+        tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in ref.pos)
+        qx, qy, qz, qw = euler_to_quat(0.0, 0.0, ref.yaw)
+        tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = qx, qy, qz, qw
+        vel.linear.x, vel.linear.y, vel.linear.z = (float(v) for v in ref.vel)
+        vel.angular.z = float(ref.yaw_rate)
+        acc.linear.x, acc.linear.y, acc.linear.z = (float(v) for v in ref.acc)
     return msg
+
+
+def _point_values(pt: Any) -> tuple:
+    tf = pt.transforms[0]
+    t, r = tf.translation, tf.rotation
+    v = pt.velocities[0]
+    a = pt.accelerations[0]
+    return (t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.linear.x, v.linear.y, v.linear.z,
+            v.angular.z, a.linear.x, a.linear.y, a.linear.z)
+
+
+def reference_points(msg: Any) -> list:
+    """``[(ns, values), ...]``: every point of a reference message at its own time (header
+    stamp plus ``time_from_start``) with its 14 numbers (see :func:`reference_from_values`).
+    """
+    t0 = stamp_to_ns(msg.header.stamp)
+    return [(t0 + stamp_to_ns(pt.time_from_start), _point_values(pt)) for pt in msg.points]
 
 
 def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
@@ -104,13 +136,7 @@ def reference_from_msg(msg: Any, prev_yaw: Optional[float] = None):
 
     Jerk is not carried (no law uses it across the graph) and comes back as zeros.
     """
-    pt = msg.points[0]
-    tf = pt.transforms[0]
-    t, r = tf.translation, tf.rotation
-    v = pt.velocities[0]
-    a = pt.accelerations[0]
-    return reference_from_values((t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.linear.x, v.linear.y, v.linear.z,
-                                  v.angular.z, a.linear.x, a.linear.y, a.linear.z), prev_yaw)
+    return reference_from_values(_point_values(msg.points[0]), prev_yaw)
 
 
 def reference_from_values(v: Sequence[float], prev_yaw: Optional[float] = None):

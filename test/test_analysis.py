@@ -19,11 +19,13 @@ DT = 0.001
 
 
 def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, controller="lqr", n=N, skip=(),
-                     on_step=None, final=None, compression=None):
+                     on_step=None, final=None, compression=None, segment=1):
     """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
     (the topics in ``skip`` left out, as a bag from another tool might); ``on_step(k, writer)``
     runs after each step's messages; ``final``: the plant's last status (default done);
-    ``compression``: chunks compressed as they are written, as the recorder's are.
+    ``compression``: chunks compressed as they are written, as the recorder's are;
+    ``segment``: reference points a message (point i at the stamp plus i ms, as the reference
+    node sends them; the last message holds what is left).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -68,11 +70,15 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
             odom = Odom(hd, "base_link", PWC(Pose(pos, Q(0.0, 0.0, 0.0, 1.0)), cov),
                         TWC(TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0)), cov))
             write(c["/odom"], ns, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
-            tf = Tf(V3(*ref), Q(0.0, 0.0, 1.0, 0.0))
-            pt = Pt([tf], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))],
-                    Dur(0, 0))
-            write(c["/reference"], ns, ts.serialize_cdr(Traj(hd, ["base_link"], [pt]),
-                                                          "trajectory_msgs/msg/MultiDOFJointTrajectory"))
+            if k % segment == 0:
+                pts = []
+                for i in range(min(segment, n - k)):
+                    ti = (ns + i * 1_000_000) / 1e9
+                    tf = Tf(V3(4 * math.sin(0.5 * ti), 4 * math.cos(0.5 * ti), 0.2 * ti), Q(0.0, 0.0, 1.0, 0.0))
+                    pts.append(Pt([tf], [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))],
+                                  [TW(V3(0.0, 0.0, 0.0), V3(0.0, 0.0, 0.0))], Dur(0, i * 1_000_000)))
+                write(c["/reference"], ns, ts.serialize_cdr(Traj(hd, ["base_link"], pts),
+                                                              "trajectory_msgs/msg/MultiDOFJointTrajectory"))
             write(c["/cmd/thrust"], ns, ts.serialize_cdr(WrS(hd, Wr(V3(0.0, 0.0, u1), V3(0.0, 0.0, 0.0))),
                                                            "geometry_msgs/msg/WrenchStamped"))
             tq = V3(amp * math.sin(2 * math.pi * t), 0.0, 0.0)
@@ -109,6 +115,19 @@ def test_hand_built_bag_gives_hand_computed_metrics(tmp_path):
     # A window selects samples: t in [0.5, 1.0) only.
     half = analyze(bag, (0.5, 1.0))
     assert half["u_rms"][1] == pytest.approx(float(np.sqrt(np.mean(u2[500:] ** 2))), abs=1e-12)
+
+
+@pytest.mark.parametrize("segment", [10, 7, N])
+def test_a_reference_sent_in_segments_reads_as_one_sample_a_step(tmp_path, segment):
+    # The reference node sends segments (point i at the stamp plus its time_from_start); the
+    # analysis must place every point at its own step, the last, shorter segment too, and
+    # give what the one-point-a-message bag gives.
+    one = read_run(_write_known_bag(tmp_path / "one"))
+    seg = read_run(_write_known_bag(tmp_path / f"seg{segment}", segment=segment))
+    assert len(seg.t) == len(one.t) == N
+    np.testing.assert_array_equal(seg.t, one.t)
+    np.testing.assert_array_equal(seg.ref, one.ref)
+    assert analyze(tmp_path / f"seg{segment}")["rmse"] == pytest.approx(0.5, abs=1e-12)
 
 
 def test_cli_table_json_csv_and_plots(tmp_path, capsys):
@@ -315,9 +334,10 @@ def test_replay_round_trip(tmp_path, ros_domain):
     with AnyReader([src]) as r:
         types = {c.topic: c.msgtype for c in r.connections}
     assert n == sum(len(v) for t, v in a.items() if installed(types[t]))
-    for topic in ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
-                  "/diagnostics/position", "/diagnostics/attitude"):
-        assert len(a[topic]) == len(b[topic]) == 500, topic
+    for topic, n_msgs in (("/clock", 500), ("/odom", 500), ("/reference", 50), ("/cmd/thrust", 500),
+                          ("/cmd/attitude", 500), ("/cmd/torque", 500), ("/diagnostics/position", 500),
+                          ("/diagnostics/attitude", 500)):   # the reference: 10 steps a segment
+        assert len(a[topic]) == len(b[topic]) == n_msgs, topic
         assert [ts for ts, _ in a[topic]] == [ts for ts, _ in b[topic]], topic
         assert [d for _, d in a[topic]] == [d for _, d in b[topic]], topic
     assert analyze(again)["rmse"] == pytest.approx(analyze(src)["rmse"], abs=1e-12)

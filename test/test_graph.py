@@ -17,6 +17,7 @@ import yaml
 from graph_helpers import hung_report, kill_when_running
 
 from fo_quad_msgs.codec import encode_state
+from fo_quad_msgs.contract import REFERENCE_SEGMENT
 from fo_quad_sim.launch.bringup import run_graph
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.offline.analysis import analyze, read_run
@@ -24,7 +25,8 @@ from fo_quad_sim.run.runner import simulate
 
 pytestmark = pytest.mark.ros
 
-STREAMS = ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
+#: One message a control step; the reference sends one segment of REFERENCE_SEGMENT steps.
+STREAMS = ("/clock", "/odom", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
            "/diagnostics/position", "/diagnostics/attitude")
 
 
@@ -64,13 +66,15 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
     steps = 2000
     for topic in STREAMS:
         assert run.counts[topic] == steps, topic
+    # every step's reference (len(run.t) == steps needs it) in segments, none past the end
+    assert run.counts["/reference"] == steps // REFERENCE_SEGMENT
     assert run.scenario["controller"] == "lqr" and run.scenario["tau"] == 0.05
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["storage_identifier"] == "mcap"
     assert meta["message_count"] == sum(run.counts.values())
     listed = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
-    for topic in STREAMS:
-        assert listed[topic]["message_count"] == steps
+    for topic in STREAMS + ("/reference",):
+        assert listed[topic]["message_count"] == run.counts[topic]
         assert listed[topic]["topic_metadata"]["serialization_format"] == "cdr"
         assert listed[topic]["topic_metadata"]["type"]
     assert meta["duration"]["nanoseconds"] == (steps - 1) * 1_000_000
@@ -182,10 +186,11 @@ def test_composed_graph_equals_in_process(tmp_path, ros_domain, intra):
     assert res.ok, res.error
     _assert_matches_in_process(bag, sc)
     if intra:
-        # fifteen deliveries a step: odometry to four readers, /clock to one, the reference,
-        # both commands and the attitude setpoint to two, the diagnostics to one each
+        # twelve deliveries a step: odometry to three readers, /clock to one, both commands
+        # and the attitude setpoint to two, the diagnostics to one each (the reference's
+        # segments go over DDS: transient-local, for readers that join late)
         steps = len(read_run(bag).t)
-        assert steps == 1000 and res.intra_process >= 15 * steps
+        assert steps == 1000 and res.intra_process == 12 * steps
     else:
         assert res.intra_process is None
 
@@ -559,13 +564,15 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
     # (with the 10 ms ticks of /proc over 1 s)
     share = stats["cpu_us_per_step"] * 1e-6 * rate
     assert 0.2 < share <= 1.1 * os.cpu_count()
-    # each of the five processes by its role: every one of them worked, and they add up
+    # each of the five processes by its role: the four that pass messages worked, the
+    # reference's stand-in next to nothing (the reference sends no message a step), and they add up
     by_role = stats["cpu_us_per_step_by_role"]
     assert set(by_role) == {"plant", "reference", "position", "attitude", "recorder"}
-    assert all(v > 0 for v in by_role.values())
+    assert all(by_role[r] > 0 for r in ("plant", "position", "attitude", "recorder"))
+    assert by_role["reference"] < 0.25 * min(by_role[r] for r in ("plant", "position", "attitude", "recorder"))
     assert sum(by_role.values()) == pytest.approx(stats["cpu_us_per_step"], abs=0.5)
     assert fl["processes_floor_steps_per_s"] == pytest.approx(fl["round_trips_per_s"] * 2 / 3, rel=1e-3)
-    assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (8 * fl["message_cost_us"]), rel=1e-2)
+    assert fl["composed_floor_steps_per_s"] == pytest.approx(1e6 / (7 * fl["message_cost_us"]), rel=1e-2)
     assert fl["processes_floor_real_time_factor"] == pytest.approx(fl["processes_floor_steps_per_s"] / 1000,
                                                                     abs=1e-3)
 

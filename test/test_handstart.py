@@ -159,6 +159,9 @@ def test_node_help_prints_usage_and_starts_nothing():
 
 @pytest.mark.parametrize("node, param, says", [
     ("reference", "startup_timeout:=-5", "expecting type 'DOUBLE'"),
+    ("reference", "segment:=0", "Parameter segment out of range. Min: 1"),
+    # the segments must reach past the plant's next progress status (every 0.05 s)
+    ("reference", "lookahead:=0.05", "lookahead out of range Min: 0.1"),
     ("plant", "startup_timeout:=-5.0", "startup_timeout out of range Min: 0.0"),
 ])
 def test_a_bad_parameter_value_ends_the_node_with_the_reason(tmp_path, ros_domain, node, param, says):
@@ -264,8 +267,8 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
         ex.add_node(node)
         status = node.create_publisher(String, "status/plant", profile("latched"))
         odom = node.create_publisher(Odometry, "odom", profile("control"))
-        sent = []
-        node.create_subscription(MultiDOFJointTrajectory, "reference", sent.append, profile("control"))
+        sent = []   # transient-local, as the position loop's: it gets the segments sent before it matched
+        node.create_subscription(MultiDOFJointTrajectory, "reference", sent.append, profile("trajectory"))
         heard = []
         node.create_subscription(String, f"status/{who}", lambda m: heard.append(json.loads(m.data)),
                                  profile("latched"))
@@ -283,6 +286,9 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
             msg = Odometry()
             msg.header.stamp.nanosec = k * 1_000_000
             odom.publish(msg)
+            if k:   # the plant's progress status, as every 50 steps of a run: the reference's clock
+                status.publish(String(data=json.dumps({"node": "plant", "state": "running", "ready": True,
+                                                       "steps": 50 * k, "t": 0.05 * k})))
             t_last = time.monotonic()
             t_next = time.monotonic() + 0.5
             while time.monotonic() < t_next:
@@ -301,7 +307,11 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
     assert "though it is still on the graph" in text
     assert 2.0 <= waited < 30.0
     if who == "reference":
-        assert len(sent) >= 7       # it answered each slow step
+        # It answered each progress: segments of 10 ms up to 0.25 s (its lookahead) past the
+        # plant's last t (0.30 s), plus the step it reaches into: 0 .. 0.56 s in 56 segments.
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in sent]
+        assert stamps == [i * 10_000_000 for i in range(56)]
+        assert all(len(m.points) == 10 for m in sent)
     else:
         # the bag is closed (metadata.yaml) and holds the steps it took before the plant stuck
         from rosbags.rosbag2 import Reader
@@ -339,9 +349,10 @@ def test_default_parameters_and_the_recorder_hears_every_step(tmp_path, ros_doma
     assert "recorder found in the graph" in logs["plant"].read_text()
     run = read_run(tmp_path / "bag")
     assert run.plant_status["state"] == "done" and len(run.t) == 2000
-    for topic in ("/clock", "/odom", "/reference", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
+    for topic in ("/clock", "/odom", "/cmd/thrust", "/cmd/attitude", "/cmd/torque",
                   "/diagnostics/position", "/diagnostics/attitude"):
         assert run.counts[topic] == 2000, topic
+    assert run.counts["/reference"] == 200   # segments of 10 steps
     assert "warning" not in analyze(tmp_path / "bag")
 
 
@@ -385,7 +396,7 @@ def test_a_plant_without_graph_nodes_holds_the_start_for_a_recorder_still_coming
     assert "joined the run late" not in logs["recorder"].read_text()
     run = read_run(tmp_path / "bag")
     assert run.plant_status["state"] == "done" and len(run.t) == 1000 and run.t[0] == 0.0
-    assert run.counts["/odom"] == run.counts["/reference"] == run.counts["/cmd/torque"] == 1000
+    assert run.counts["/odom"] == run.counts["/cmd/torque"] == 1000 and run.counts["/reference"] == 100
 
 
 def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
@@ -485,6 +496,10 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
                 args += ["-p", f"payload:={sc.payload}", "-p", f"tau:={sc.tau}"]
             if name in ("plant", "reference"):
                 args += ["-p", f"duration:={sc.duration}"]
+            if name == "reference" and ns == "uav2":
+                # segments of another length (the position loop decodes them; the last is
+                # shorter: 1000 steps = 142 * 7 + 6) reaching further ahead
+                args += ["-p", "segment:=7", "-p", "lookahead:=1.5"]
             if name == "recorder":
                 args += ["-p", f"bag:={tmp_path / ns}"]
             _launch(procs, logs, f"{ns}/{name}", args, tmp_path / f"{ns}_{name}.log")
@@ -499,6 +514,7 @@ def test_two_vehicles_in_one_domain_each_equal_their_in_process_run(tmp_path, ro
         log = simulate(sc)
         assert run.plant_status["state"] == "done" and len(run.t) == len(log.t) == 1000
         assert "/clock" not in run.counts and run.counts[f"/{ns}/odom"] == 1000
+        assert run.counts[f"/{ns}/reference"] == {"uav1": 100, "uav2": 143}[ns]
         np.testing.assert_allclose(run.odom, np.array([encode_state(x) for x in log.x]), atol=1e-9, rtol=0)
         np.testing.assert_allclose(run.u, log.u, atol=1e-9, rtol=0)
         results[ns] = analyze(tmp_path / ns)["rmse"]

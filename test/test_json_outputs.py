@@ -279,7 +279,7 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert fl["round_trips_per_s"] == 2250.0 and fl["processes_floor_steps_per_s"] == 1500.0
     assert out["processes_real_time_factor"] == 0.5                     # 2 s simulated in 4 s of stepping
     assert out["processes_of_floor"] == pytest.approx(0.5 / 1.5, abs=1e-3)
-    assert fl["composed_floor_steps_per_s"] == 2500.0                   # 1 / (8 x 50 us)
+    assert fl["composed_floor_steps_per_s"] == 2857.1                   # 1 / (7 x 50 us)
     # 500 steps a second: half a core is 1 ms of CPU a step
     assert out["processes_cpu_us_per_step"] == {"plant": 1000.0, "recorder": 500.0, "total": 1500.0}
     # at 1.5 ms of CPU a step, each core gives at most 667 steps a second
@@ -313,9 +313,9 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     assert ("the nodes' own work a step (the graph's CPU a step less its stand-in's in the shaped floor): "
             "plant 600 us, recorder 450 us") in text
     # and which speed targets this measured: 0.5x and 0.33 of the floor miss; the composed
-    # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2500 steps/s) = 0.2 of their floor
+    # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2857 steps/s) = 0.17 of their floor
     assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "
-            "processes / floor >= 0.7: missed (0.33); composed / floor >= 0.7: missed (0.20)") in text
+            "processes / floor >= 0.7: missed (0.33); composed / floor >= 0.7: missed (0.17)") in text
 
 
 def test_bench_graph_says_which_targets_each_round_met():

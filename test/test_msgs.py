@@ -340,3 +340,70 @@ def test_a_reference_with_more_points_reads_its_first_point():
     more = bytes(serialize_message(msg))
     assert not read.reader.has_shape(more)
     assert read(more) == read(raw)
+
+
+def _random_refs(rng, n):
+    from fo_quad_msgs.reference import RefSample
+
+    return [RefSample(pos=tuple(rng.normal(size=3)), vel=tuple(rng.normal(size=3)), acc=tuple(rng.normal(size=3)),
+                      jerk=(0.0, 0.0, 0.0), yaw=float(rng.uniform(-3, 3)), yaw_rate=float(rng.normal()))
+            for _ in range(n)]
+
+
+@pytest.mark.parametrize("points,step_ns", [(10, 1_000_000), (3, 4_000_000), (1, 1_000_000)])
+def test_a_reference_segment_is_the_message_fill_segment_builds_and_reads_back_point_by_point(points, step_ns):
+    # The reference node sends segments as bytes from a template; each must be the message
+    # the field-by-field path builds (point i at the stamp plus i * step), and the position
+    # loop's reader must give every point at its own time, from the bytes or, for any other
+    # shape (the run's shorter last segment), from rclpy's deserialization.
+    pytest.importorskip("rclpy")
+    from geometry_msgs.msg import Transform, Twist
+    from rclpy.serialization import deserialize_message, serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+    from fo_quad_msgs.codec import euler_to_quat
+    from fo_quad_msgs.convert import fill_segment, reference_from_values
+    from fo_quad_msgs.ros.raw import segment_packer, segment_reader
+
+    rng = np.random.default_rng(5)
+    pack, read = segment_packer(points, step_ns), segment_reader(points, step_ns)
+    for ns in [0, 999_999_999, 29_990_000_000] + [int(v) for v in rng.integers(0, 10**12, 10)]:
+        for n in sorted({points, max(1, points - 1), 1}):
+            refs = _random_refs(rng, n)
+            raw = pack(ns, refs)
+            want = fill_segment(refs, ns, step_ns, MultiDOFJointTrajectory(), MultiDOFJointTrajectoryPoint,
+                                Transform, Twist)
+            back = deserialize_message(raw, MultiDOFJointTrajectory)
+            assert back == want
+            assert len(raw) == len(bytes(serialize_message(want)))
+            assert [p.time_from_start.sec * 10**9 + p.time_from_start.nanosec for p in back.points] == \
+                [i * step_ns for i in range(n)]
+            assert read.reader.has_shape(raw) == (n == points)
+            got = read(raw)
+            assert [g[0] for g in got] == [ns + i * step_ns for i in range(n)]
+            for (_, v), r in zip(got, refs):
+                assert v == tuple(r.pos) + euler_to_quat(0.0, 0.0, r.yaw) + tuple(r.vel) + (r.yaw_rate,) + tuple(r.acc)
+                s = reference_from_values(v, r.yaw)
+                assert (s.pos, s.vel, s.acc, s.yaw_rate) == (r.pos, r.vel, r.acc, r.yaw_rate)
+                assert s.yaw == pytest.approx(r.yaw, abs=1e-12)
+
+
+def test_the_segment_reader_reads_a_one_point_reference_at_its_stamp():
+    # A reference from another publisher (one point a message, as this node once sent it)
+    # reads as one sample at its stamp.
+    pytest.importorskip("rclpy")
+    from fo_quad_msgs.ros.raw import reference_packer, reference_reader, segment_reader
+
+    rng = np.random.default_rng(8)
+    r = _random_refs(rng, 1)[0]
+    raw = reference_packer()(7_000_000, r)
+    assert segment_reader(10, 1_000_000)(raw) == [reference_reader()(raw)]
+    assert segment_reader(10, 1_000_000)(raw)[0][0] == 7_000_000
+
+
+def test_a_segment_of_no_points_is_refused():
+    pytest.importorskip("rclpy")
+    from fo_quad_msgs.ros.raw import segment_packer
+
+    with pytest.raises(ValueError, match="at least one point"):
+        segment_packer(0, 1_000_000)

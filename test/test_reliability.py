@@ -147,8 +147,8 @@ def test_two_graphs_at_once_are_isolated(tmp_path):
         assert run.scenario["controller"] == scs[i].controller
         # Every step is recorded, from step 0 (the recorder is one of the graph's nodes, so the
         # plant waits for it), and is this graph's own: its commands equal its in-process run.
-        assert {t: run.counts[t] for t in ("/odom", "/cmd/thrust", "/cmd/torque", "/reference")} == dict.fromkeys(
-            ("/odom", "/cmd/thrust", "/cmd/torque", "/reference"), 1000)
+        assert {t: run.counts[t] for t in ("/odom", "/cmd/thrust", "/cmd/torque", "/reference")} == {
+            "/odom": 1000, "/cmd/thrust": 1000, "/cmd/torque": 1000, "/reference": 100}   # 10 steps a segment
         log = simulate(scs[i])
         np.testing.assert_array_equal(np.rint(run.t / 1e-3).astype(int), np.arange(1000))
         np.testing.assert_array_equal(run.u, log.u[:1000])

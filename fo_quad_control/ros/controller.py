@@ -178,13 +178,17 @@ class ControllerNodeMixin(FoQuadNode):
         self.extra = dict(values)
 
     # the plumbing both loops share
-    def pair_inputs(self, second_type, second_topic: str, second_reader) -> None:
+    def pair_inputs(self, second_type, second_topic: str, second_reader, *, second_qos: Optional[str] = None,
+                    many: bool = False) -> None:
         """Subscribe ``odom`` and ``second_topic``; call ``self.on_pair(ns, odom, other)`` once
         both messages of a control step (same stamp) are in, in whichever order they came.
 
         Both arrive as bytes and are read by :func:`~fo_quad_msgs.ros.raw.odometry_reader` and
-        ``second_reader`` (``raw -> (ns, values)``): ``odom`` is the 13 numbers
-        :func:`~fo_quad_msgs.codec.decode_state` takes, ``other`` the second reader's values.
+        ``second_reader`` (``raw -> (ns, values)``, or with ``many`` ``raw -> [(ns, values),
+        ...]``: a message that carries several steps, as the reference's segments do): ``odom``
+        is the 13 numbers :func:`~fo_quad_msgs.codec.decode_state` takes, ``other`` the second
+        reader's values.  ``second_qos`` fixes the second subscription's QoS class (else it
+        follows odom's: ``control``, or ``latest`` with a realtime plant).
 
         A message of a step already computed (a sample sent again while the graph starts)
         is dropped, so every step runs exactly once.  With a realtime plant the inputs keep
@@ -195,43 +199,63 @@ class ControllerNodeMixin(FoQuadNode):
         self._waiting = waiting
         self._last_ns = -1
 
-        readers = {"odom": odometry_reader(), second_topic: second_reader}
+        pairs = [0]
 
-        def make_cb(topic):
-            read = readers[topic]
-
-            def cb(raw):
-                ns, msg = read(raw)
-                if ns <= self._last_ns:
-                    return
-                mine, theirs = waiting[topic], waiting[other[topic]]
-                if ns in theirs:
-                    pair = {topic: msg, other[topic]: theirs.pop(ns)}
-                    self._last_ns = ns
-                    for d in (mine, theirs):   # halves of skipped steps (realtime) never pair now
+        def one(topic, ns, msg):
+            if ns <= self._last_ns:
+                return
+            mine, theirs = waiting[topic], waiting[other[topic]]
+            if ns in theirs:
+                pair = {topic: msg, other[topic]: theirs.pop(ns)}
+                self._last_ns = ns
+                pairs[0] += 1
+                if pairs[0] % 64 == 0:
+                    # Halves of skipped steps (realtime) can never pair now (anything at or
+                    # before the last step is dropped on arrival): let them go.  Not every
+                    # step: the reference's dict holds the samples ahead, a few hundred.
+                    for d in (mine, theirs):
                         for k in [k for k in d if k < ns]:
                             del d[k]
-                    self.on_pair(ns, pair["odom"], pair[second_topic])
-                else:
-                    mine[ns] = msg
+                self.on_pair(ns, pair["odom"], pair[second_topic])
+            else:
+                mine[ns] = msg
+
+        read_odom = odometry_reader()
+
+        def make_cb(topic):
+            if topic == "odom":
+                def cb(raw):
+                    ns, msg = read_odom(raw)
+                    one("odom", ns, msg)
+            elif many:
+                def cb(raw):
+                    for ns, msg in second_reader(raw):
+                        one(second_topic, ns, msg)
+            else:
+                def cb(raw):
+                    ns, msg = second_reader(raw)
+                    one(second_topic, ns, msg)
             return cb
 
         self._make_cb = make_cb
-        self._second = (second_type, second_topic)
+        self._second = (second_type, second_topic, second_qos)
         self._input_subs = []
         self._subscribe_inputs("control")
         self._realtime = False
         self.wall_timer(0.02, self._ready_tick)
 
     def _subscribe_inputs(self, qos: str) -> None:
-        """(Re)create the two input subscriptions with QoS class ``qos``."""
-        for sub in self._input_subs:
+        """(Re)create the input subscriptions with QoS class ``qos`` (a second input of a fixed
+        class is created once and kept).
+        """
+        second_type, second_topic, second_qos = self._second
+        keep = [s for s in self._input_subs[1:] if second_qos is not None]
+        for sub in self._input_subs[:1] + ([] if keep else self._input_subs[1:]):
             self.destroy_subscription(sub)
-        second_type, second_topic = self._second
-        self._input_subs = [
-            self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos), raw=True),
-            self.create_subscription(second_type, second_topic, self._make_cb(second_topic), profile(qos),
-                                     raw=True)]
+        odom = self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos), raw=True)
+        second = keep or [self.create_subscription(second_type, second_topic, self._make_cb(second_topic),
+                                                   profile(second_qos or qos), raw=True)]
+        self._input_subs = [odom] + second
         self._watch_sub = [(t, s) for t, s in self._watch_sub if t not in ("odom", second_topic)]
         self.watch_subscription("odom", self._input_subs[0])
         self.watch_subscription(second_topic, self._input_subs[1])

@@ -23,7 +23,7 @@ from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import NOMINAL
 from fo_quad_control.ros.controller import ControllerNodeMixin, finite_or_none
-from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.contract import NODES, REFERENCE_SEGMENT
 from fo_quad_msgs.codec import decode_state
 from fo_quad_msgs.convert import ns_to_s, reference_from_values
 from fo_quad_msgs.params import spec_of
@@ -31,7 +31,7 @@ from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import attitude_codec, reference_reader, thrust_codec
+from fo_quad_msgs.ros.raw import attitude_codec, segment_reader, thrust_codec
 
 __all__ = ["PositionControllerNode", "main"]
 
@@ -67,7 +67,11 @@ class PositionControllerNode(ControllerNodeMixin, Node):
             self.watch_ready(t, p)
         self.prev_x = None
         self.prev_yaw = None
-        self.pair_inputs(MultiDOFJointTrajectory, "reference", reference_reader())
+        # The reference comes in segments sent ahead (transient-local: kept for a late reader),
+        # whatever the plant's mode.
+        self.pair_inputs(MultiDOFJointTrajectory, "reference", segment_reader(REFERENCE_SEGMENT,
+                                                                    int(round(self.control_dt * 1e9))),
+                         second_qos="trajectory", many=True)
         # bytes from templates: no per-step message conversion
         self._pack_thrust, self._pack_att = thrust_codec.packer(), attitude_codec.packer()
         self.publish_status(**self.status_fields())

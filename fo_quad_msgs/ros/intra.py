@@ -2,7 +2,7 @@
 
 In a composed graph the five nodes share one process and one executor.  Over DDS each message
 still goes writer -> reader history -> executor event -> take -> callback, about 35 us a
-delivery here, and a step makes fifteen deliveries.  Like rclcpp's intra-process
+delivery here, and a step makes twelve deliveries.  Like rclcpp's intra-process
 communication, the bus hands the very bytes a node publishes to the callbacks of the
 subscriptions of the same process, in publish order, through a queue the executor drains:
 
@@ -12,7 +12,9 @@ subscriptions of the same process, in publish order, through a queue the executo
 * a stream subscription of a bus node is not a DDS subscription: it hears the publishers of
   its process only (in a composed graph every stream's publisher is one of them);
 * readiness counts both: a publisher's subscription count is its DDS readers plus the bus's
-  subscribers of that topic, a subscription's publisher count the bus's publishers.
+  subscribers of that topic, a subscription's publisher count the bus's publishers;
+* the reference's segments (QoS class ``trajectory``: transient-local, a DDS history for
+  readers that join late) stay on DDS, a message every ten steps.
 
 Delivery never runs inside ``publish`` (a node would re-enter itself: the plant's odometry
 leads, through both loops, back to the plant's own command callbacks): ``publish`` queues a

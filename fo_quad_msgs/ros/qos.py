@@ -16,6 +16,10 @@ _PROFILES = {
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
     "clock": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE),
+    # The reference's segments: sent ahead of the plant, and kept for a reader that joins
+    # late (a recorder or position loop started after the reference).
+    "trajectory": QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
     # A controller's inputs in realtime mode (ROS's sensor-data choice): only the newest sample
     # waits, so a reader that falls behind skips to the present instead of working through a
     # growing backlog, and best effort, so a sample lost in transport is skipped too rather
@@ -28,7 +32,7 @@ _PROFILES = {
 
 
 def profile(kind: str) -> QoSProfile:
-    """The QoS profile of a contract QoS class (``control``, ``clock``, ``latched``), or
+    """The QoS profile of a contract QoS class (``control``, ``clock``, ``trajectory``, ``latched``), or
     ``latest`` (the controllers' inputs in realtime mode).
     """
     return _PROFILES[kind]

@@ -25,7 +25,8 @@ from typing import Any, List, Sequence, Tuple
 from rclpy.serialization import deserialize_message, serialize_message
 
 __all__ = ["RawTemplate", "RawReader", "odometry_packer", "odometry_reader", "clock_packer",
-           "stamped_packer", "stamped_reader", "reference_packer", "reference_reader", "thrust_codec",
+           "stamped_packer", "stamped_reader", "reference_packer", "reference_reader", "segment_packer",
+           "segment_reader", "thrust_codec",
            "torque_codec", "attitude_codec"]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
@@ -338,21 +339,39 @@ torque_codec = _Codec(_stamped("WrenchStamped", "base_link"), ("wrench.torque.x"
 attitude_codec = _Codec(_stamped("Vector3Stamped", "world"), ("vector.x", "vector.y", "vector.z"))
 
 
-def _reference():
+_POINT = (tuple(f"transforms[0].translation.{a}" for a in _XYZ)
+          + tuple(f"transforms[0].rotation.{a}" for a in "xyzw")
+          + tuple(f"velocities[0].linear.{a}" for a in _XYZ) + ("velocities[0].angular.z",)
+          + tuple(f"accelerations[0].linear.{a}" for a in _XYZ))
+#: Numbers of one reference point (:func:`~fo_quad_msgs.convert.reference_from_values`).
+POINT_VALUES = len(_POINT)
+
+
+def _segment(points: int, step_ns: int):
     from geometry_msgs.msg import Transform, Twist
     from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-    from fo_quad_msgs.convert import fill_reference
+    from fo_quad_msgs.convert import fill_segment
     from fo_quad_msgs.reference import RefSample
 
+    if points < 1:
+        raise ValueError(f"a reference segment holds at least one point, got {points}")
     zero = RefSample(pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0), yaw=0.0)
-    msg = fill_reference(zero, 0, MultiDOFJointTrajectory(), MultiDOFJointTrajectoryPoint, Transform, Twist)
-    pt = "points[0]"
-    paths = (tuple(f"{pt}.transforms[0].translation.{a}" for a in _XYZ)
-             + tuple(f"{pt}.transforms[0].rotation.{a}" for a in "xyzw")
-             + tuple(f"{pt}.velocities[0].linear.{a}" for a in _XYZ) + (f"{pt}.velocities[0].angular.z",)
-             + tuple(f"{pt}.accelerations[0].linear.{a}" for a in _XYZ))
+    msg = fill_segment((zero,) * points, 0, step_ns, MultiDOFJointTrajectory(), MultiDOFJointTrajectoryPoint,
+                       Transform, Twist)
+    paths = tuple(f"points[{i}].{f}" for i in range(points) for f in _POINT)
     return msg, paths
+
+
+def _reference():
+    return _segment(1, 0)
+
+
+def _ref_values(ref) -> tuple:
+    from fo_quad_msgs.codec import euler_to_quat
+
+    return (tuple(ref.pos) + euler_to_quat(0.0, 0.0, ref.yaw) + tuple(ref.vel) + (ref.yaw_rate,)
+            + tuple(ref.acc))
 
 
 def reference_packer():
@@ -360,13 +379,10 @@ def reference_packer():
     sample ``ref`` at ``ns``, as bytes (the message :func:`~fo_quad_msgs.convert.fill_reference`
     fills).
     """
-    from fo_quad_msgs.codec import euler_to_quat
-
     pack_ = stamped_packer(*_reference())
 
     def pack(ns: int, ref) -> bytes:
-        return pack_(ns, tuple(ref.pos) + euler_to_quat(0.0, 0.0, ref.yaw) + tuple(ref.vel) + (ref.yaw_rate,)
-                     + tuple(ref.acc))
+        return pack_(ns, _ref_values(ref))
     pack.template = pack_.template
     return pack
 
@@ -377,3 +393,53 @@ def reference_reader():
     linear acceleration); :func:`~fo_quad_msgs.convert.reference_from_values` makes the sample.
     """
     return stamped_reader(*_reference())
+
+
+def segment_packer(points: int, step_ns: int):
+    """``pack(ns, refs)``: a reference segment of ``points`` samples ``refs`` (point ``i`` at
+    ``ns + i * step_ns``) as the bytes of the message
+    :func:`~fo_quad_msgs.convert.fill_segment` fills.  A segment of another length (the run's
+    last, say) is built as a message and serialized.
+    """
+    pack_ = stamped_packer(*_segment(points, step_ns))
+
+    def pack(ns: int, refs: Sequence[Any]) -> bytes:
+        if len(refs) != points:
+            from geometry_msgs.msg import Transform, Twist
+            from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+            from fo_quad_msgs.convert import fill_segment
+
+            return bytes(serialize_message(fill_segment(refs, ns, step_ns, MultiDOFJointTrajectory(),
+                                                        MultiDOFJointTrajectoryPoint, Transform, Twist)))
+        vals: tuple = ()
+        for r in refs:
+            vals += _ref_values(r)
+        return pack_(ns, vals)
+    pack.template = pack_.template
+    return pack
+
+
+def segment_reader(points: int, step_ns: int):
+    """``read(raw) -> [(ns, values), ...]``: every point of a serialized reference message at
+    its own time (stamp plus ``time_from_start``) with its 14 numbers.  A message shaped like
+    :func:`segment_packer`'s (``points`` points ``step_ns`` apart) is unpacked from its bytes,
+    any other (one point per message, another length) deserialized.
+    """
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from fo_quad_msgs.convert import reference_points
+
+    msg, paths = _segment(points, step_ns)
+    rd = RawReader(msg, _STAMP + paths)
+    n = POINT_VALUES
+    offsets = tuple(i * int(step_ns) for i in range(points))
+
+    def read(raw: bytes) -> list:
+        if rd.has_shape(raw):
+            v = rd.read(raw)
+            t0 = _ns(v[0], v[1])
+            return [(t0 + off, v[2 + i * n:2 + (i + 1) * n]) for i, off in enumerate(offsets)]
+        return reference_points(deserialize_message(raw, MultiDOFJointTrajectory))
+    read.reader = rd
+    return read

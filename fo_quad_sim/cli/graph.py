@@ -641,7 +641,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
                   f"between two processes{around}"
                   f" -> {fl['processes_floor_steps_per_s']:.0f} steps/s for three hops "
                   f"(RTF {fl['processes_floor_real_time_factor']:.2f}x); {fl['message_cost_us']:.1f} us a message "
-                  f"in one process -> {fl['composed_floor_steps_per_s']:.0f} steps/s for eight "
+                  f"in one process -> {fl['composed_floor_steps_per_s']:.0f} steps/s for seven "
                   f"(RTF {fl['composed_floor_real_time_factor']:.2f}x)")
             if repeat == 1 and not 1 / DRIFT_WARN <= fl["drift"] <= DRIFT_WARN:
                 print(f"note: the machine's speed moved during the run over processes (the ping-pong after it ran "

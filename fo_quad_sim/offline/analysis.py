@@ -308,7 +308,7 @@ def read_run(path: str | Path) -> RunData:
                     loop_status.setdefault(loop, {})[int(st.get("swaps", 0))] = st
         odom, truth = (_odometry_rows(per_step[k]) for k in ("odom", "truth"))
         refs = {ns: (x, y, z, quat_to_euler(qx, qy, qz, qw)[2])
-                for ns, (x, y, z, qx, qy, qz, qw) in _stamped_rows(per_step["reference"], REFERENCE_FIELDS)}
+                for ns, (x, y, z, qx, qy, qz, qw) in _reference_rows(per_step["reference"], deserialize)}
         thrust = {ns: v[0] for ns, v in _stamped_rows(per_step["thrust"], ("wrench.force.z",))}
         torque = {ns: tuple(v) for ns, v in _stamped_rows(
             per_step["torque"], tuple(f"wrench.torque.{a}" for a in "xyz"))}
@@ -360,8 +360,10 @@ ODOMETRY_FIELDS = (tuple(f"pose.pose.position.{a}" for a in "xyz")
                     + tuple(f"pose.pose.orientation.{a}" for a in "xyzw")
                     + tuple(f"twist.twist.linear.{a}" for a in "xyz")
                     + tuple(f"twist.twist.angular.{a}" for a in "xyz"))
-REFERENCE_FIELDS = (tuple(f"points.0.transforms.0.translation.{a}" for a in "xyz")
-                     + tuple(f"points.0.transforms.0.rotation.{a}" for a in "xyzw"))
+#: What the analysis reads of each reference point: its time offset, position and rotation.
+POINT_FIELDS = (("time_from_start.sec", "time_from_start.nanosec")
+                + tuple(f"transforms.0.translation.{a}" for a in "xyz")
+                + tuple(f"transforms.0.rotation.{a}" for a in "xyzw"))
 STAMP_FIELDS = ("header.stamp.sec", "header.stamp.nanosec")
 
 
@@ -397,6 +399,35 @@ def _stamped_rows(items: list, fields: Tuple[str, ...]) -> list:
         vals = np.column_stack([cols[f] for f in fields]).tolist()
         for i, ns, v in zip(idx, stamps, vals):
             rows[i] = (ns, v)
+    return rows
+
+
+def _reference_rows(items: list, deserialize) -> list:
+    """``(ns, (x, y, z, qx, qy, qz, qw))`` of every point of each ``(msgtype, raw)`` reference
+    message (a segment of points, or one point a message), each at its own time: the stamp
+    plus its ``time_from_start``.  Messages of one size are read as columns, with the point
+    count of the first; a group that does not read that way is decoded message by message.
+    """
+    from fo_quad_msgs.convert import reference_points
+
+    groups: Dict[tuple, list] = {}
+    for mt, raw in items:
+        groups.setdefault((mt, len(raw)), []).append(raw)
+    rows: list = []
+    for (mt, _size), raws in groups.items():
+        try:
+            n = len(deserialize(raws[0], mt).points)
+            per = [tuple(f"points.{i}.{f}" for f in POINT_FIELDS) for i in range(n)]
+            cols = read_columns(raws, mt, STAMP_FIELDS + tuple(f for p in per for f in p), typestore())
+        except (IndexError, AttributeError, TypeError):
+            for raw in raws:
+                rows.extend((ns, v[:7]) for ns, v in reference_points(deserialize(raw, mt)))
+            continue
+        t0 = cols["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + cols["header.stamp.nanosec"]
+        for p in per:
+            t = (t0 + cols[p[0]].astype(np.int64) * 1_000_000_000 + cols[p[1]]).tolist()
+            vals = np.column_stack([cols[f] for f in p[2:]]).tolist()
+            rows.extend(zip(t, vals))
     return rows
 
 

@@ -49,7 +49,7 @@ def rosbags_qos(kind: str):
     zero = QosTime(0, 0)
     latched = kind == "latched"
     return Qos(QosHistory.KEEP_LAST, 1 if latched else 10_000, QosReliability.RELIABLE,
-               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+               QosDurability.TRANSIENT_LOCAL if kind in ("latched", "trajectory") else QosDurability.VOLATILE,
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)
 
 

@@ -8,7 +8,8 @@ step floor over processes is two thirds of the round-trip rate.
 
 ``one_process_message_cost``: the same ping-pong between two nodes of one process under one
 executor (as a composed graph runs): seconds per message delivered.  A composed step moves
-eight messages, so its floor is one over eight times that.
+seven messages (eight until the reference sent its samples in segments), so its floor is one
+over seven times that.
 
 Run as a module, ``pong`` is the answering side (``python -m fo_quad_sim.ros.pingpong pong``).
 """
@@ -160,7 +161,7 @@ def floor_of(rt: float, cost: float, control_dt: float = 0.001) -> Dict[str, flo
     message in one process.
     """
     steps_proc = rt * 2.0 / 3.0          # three hops a step, two a round trip
-    steps_comp = 1.0 / (8.0 * cost)      # eight messages a step
+    steps_comp = 1.0 / (7.0 * cost)      # seven messages a step
     return {"round_trips_per_s": round(rt, 1), "message_cost_us": round(cost * 1e6, 2),
             "processes_floor_steps_per_s": round(steps_proc, 1), "composed_floor_steps_per_s": round(steps_comp, 1),
             "processes_floor_real_time_factor": round(steps_proc * control_dt, 3),
@@ -172,10 +173,12 @@ def floor_of(rt: float, cost: float, control_dt: float = 0.001) -> Dict[str, flo
 #: role -> (subscribes, publishes) on the graph's topics (under ``floor/``), as the five nodes do
 SHAPE = {
     "plant": (("cmd/thrust", "cmd/torque"), ("clock", "odom")),
-    "reference": (("odom",), ("reference",)),
-    "position": (("odom", "reference"), ("cmd/thrust", "cmd/attitude", "diagnostics/position")),
+    # The reference sends its segments ahead and wakes only for the plant's progress statuses
+    # (a few a simulated tenth of a second): nothing a step.
+    "reference": ((), ()),
+    "position": (("odom",), ("cmd/thrust", "cmd/attitude", "diagnostics/position")),
     "attitude": (("odom", "cmd/attitude"), ("cmd/torque", "diagnostics/attitude")),
-    "recorder": (("clock", "odom", "reference", "cmd/thrust", "cmd/attitude", "cmd/torque",
+    "recorder": (("clock", "odom", "cmd/thrust", "cmd/attitude", "cmd/torque",
                   "diagnostics/position", "diagnostics/attitude"), ()),
 }
 
@@ -190,18 +193,16 @@ def _shape_types():
 def _shape_bytes() -> Dict[str, Any]:
     """One message per topic, serialized as the nodes send it (their templates and layouts)."""
     from fo_quad_control.contract import diagnostics_layout
-    from fo_quad_msgs.reference import RefSample
     from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, reference_packer, stamped_packer
+    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, stamped_packer
 
     w, a = WrenchStamped(), Vector3Stamped()
-    ref = RefSample(pos=(1.0, 2.0, 3.0), vel=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0), jerk=(0.0, 0.0, 0.0), yaw=0.1)
     diag = {loop: FixedLayoutPublisher(None, diagnostics_layout(loop)) for loop in ("position", "attitude")}
-    return {"clock": clock_packer(), "odom": odometry_packer(), "reference": reference_packer(),
+    return {"clock": clock_packer(), "odom": odometry_packer(),
             "cmd/thrust": stamped_packer(w, ("wrench.force.z",)), "cmd/torque": stamped_packer(
                 w, ("wrench.torque.x", "wrench.torque.y", "wrench.torque.z")),
             "cmd/attitude": stamped_packer(a, ("vector.x", "vector.y", "vector.z")),
-            "diagnostics/position": diag["position"], "diagnostics/attitude": diag["attitude"], "_ref": ref}
+            "diagnostics/position": diag["position"], "diagnostics/attitude": diag["attitude"]}
 
 
 def _shape_node(ctx, role: str, state: Optional[dict] = None):
@@ -213,18 +214,15 @@ def _shape_node(ctx, role: str, state: Optional[dict] = None):
     subs, pubs_ = SHAPE[role]
     pubs = {t: node.create_publisher(types[t], f"floor/{t}", profile("clock" if t == "clock" else "control"))
             for t in pubs_}
-    # what a step waits for (the position loop's reference of a step was sent a step ahead)
-    need = ("odom",) if role == "position" else subs
+    need = subs   # what a step waits for (the position loop's reference came ahead)
     have: Dict[str, set] = {t: set() for t in need}
-    ref, n_pos, n_att = pk["_ref"], len(pk["diagnostics/position"].labels), len(pk["diagnostics/attitude"].labels)
+    n_pos, n_att = len(pk["diagnostics/position"].labels), len(pk["diagnostics/attitude"].labels)
     step = 1_000_000
 
     def send(ns: int) -> None:
         if role == "plant":   # odometry first, as the plant sends it
             pubs["odom"].publish(pk["odom"](ns, [0.0] * 12))
             pubs["clock"].publish(pk["clock"](ns))
-        elif role == "reference":
-            pubs["reference"].publish(pk["reference"](ns + step, ref))
         elif role == "position":
             pubs["cmd/thrust"].publish(pk["cmd/thrust"](ns, (20.0,)))
             pubs["cmd/attitude"].publish(pk["cmd/attitude"](ns, (0.0, 0.0, 0.0)))
@@ -289,13 +287,12 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
         node, pubs, subs, send = _shape_node(ctx, "plant", state)
         ex = make_executor(executor, context=ctx)
         ex.add_node(node)
-        want = {"clock": 1, "odom": 4}   # the recorder; reference, both loops and the recorder
+        want = {"clock": 1, "odom": 3}   # the recorder; both loops and the recorder
         t_end = time.monotonic() + timeout
 
         def matched():
             return (all(p.get_subscription_count() >= want[t] for t, p in pubs.items())
                     and all(s.get_publisher_count() >= 1 for s in subs)
-                    and node.count_subscribers("floor/reference") >= 2
                     and node.count_subscribers("floor/cmd/attitude") >= 2
                     and node.count_subscribers("floor/diagnostics/position") >= 1
                     and node.count_subscribers("floor/diagnostics/attitude") >= 1)

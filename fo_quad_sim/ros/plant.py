@@ -43,7 +43,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_control.params import NOMINAL
-from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES
+from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES, PROGRESS_STATUS_S
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
@@ -149,6 +149,7 @@ class PlantNode(FoQuadNode, Node):
         self.last_publish = time.monotonic()
         self.control_steps = 0
         self._next_progress = max(1, self.n_steps // 10)
+        self._status_every = max(1, int(round(PROGRESS_STATUS_S / self.sc.control_dt)))
         self._progress_at = time.monotonic()
         self.publish_status(state="waiting", steps=0, mode=self.mode)
         self._last_tick = time.monotonic()
@@ -372,6 +373,8 @@ class PlantNode(FoQuadNode, Node):
             if self.plant.k >= self.n_steps:
                 break
         self.control_steps += 1
+        if self.control_steps % self._status_every == 0 and self.plant.k < self.n_steps:
+            self.publish_status(steps=self.control_steps, t=self.plant.t)
         if self.plant.k >= self._next_progress or (self.control_steps % 100 == 0
                                                     and time.monotonic() - self._progress_at > 1.0):
             # every tenth of the run, and at least once a second of wall time (progress bars)

@@ -54,8 +54,8 @@ class SimClock:
     def tap(self, typ: str, sink: Callable[[int, bytes], None]) -> Callable[[Any], None]:
         """A raw-subscription callback for type ``typ`` that calls ``sink(ns, bytes)``.
 
-        A stamped message repeated byte for byte (the reference sends step 0 again until the
-        run starts) is the same message: passed on once.
+        A stamped message repeated byte for byte (sent again by a publisher) is the same
+        message: passed on once.
         """
         stamped = typ in STAMPED_TYPES
         diag = (DiagnosticsReader(lambda raw, _t: deserialize_message(raw, Float64MultiArray))
@@ -236,9 +236,9 @@ class RecorderNode(FoQuadNode, Node):
             # difference that the machine's spread did not hide: docs/node_graph.md.)
             lower_priority(self, "realtime plant: the control loops come first")
         if st.get("mode") == "realtime" and rt in self.counts and rt not in self.stream:
-            # Realtime: the plant's streams (and the reference's) have one message per step;
-            # the controllers skip steps when they fall behind, so they are not counted.
-            self.stream = [t for t in self.stream if BY_NAME[t].publisher in ("plant", "reference")] + [rt]
+            # Realtime: the plant's streams have one message per step; the controllers skip
+            # steps when they fall behind, so they are not counted.
+            self.stream = [t for t in self.stream if BY_NAME[t].publisher == "plant"] + [rt]
         if st.get("state") in FINAL_STATES and self.expected is None:
             self.expected = int(st.get("steps", 0))
             self.done_at = time.monotonic()
@@ -257,9 +257,9 @@ class RecorderNode(FoQuadNode, Node):
             self.publish_status(matched=True)
         if not self._status.get("ready") and self.publishers_matched() and (
                 self._have_first_reference or "reference" not in self.counts or self.run_started()):
-            # Ready once the reference of step 0 is in the bag: it is sent before the run
-            # starts (and again until it does), so a recorder that reported ready without it
-            # could let the run start having missed it.
+            # Ready once the reference of step 0 is in the bag: its segment is sent before the
+            # run starts (and kept for late readers), so a recorder that reported ready
+            # without it could let the run start having missed it.
             self.publish_status(ready=True)
         if self.expected is None or self.closed:
             return

@@ -1,35 +1,45 @@
 """``reference`` node: publishes the trajectory on ``reference`` (MultiDOFJointTrajectory).
 
-In lockstep the node publishes the sample for step ``k + 1`` when the plant's ``odom``
-of step ``k`` arrives (and the sample for step 0 before it reports ready), so the position loop
-already holds its reference when the odometry of a step arrives.  Each message is
-stamped with the time it describes; no sample beyond ``duration`` is sent.
-Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
-object), ``dt``, ``control_dt``, ``duration``, ``graph_nodes``.
+The trajectory goes out in segments of ``segment`` samples, one per control step (point ``i``
+holds at the header stamp plus ``time_from_start`` = ``i * control_dt``), sent ahead of the
+plant: at the start up to ``lookahead`` seconds, then, whenever the plant's status tells its
+progress (every 0.05 s of simulated time, ``steps`` and ``t``), up to ``lookahead`` seconds
+past it.  So the position loop holds the reference of a step before its odometry arrives,
+and the node wakes a few times per simulated tenth of a second instead of every step.  The
+topic is transient-local: a reader that joins late (a recorder or a position loop started
+after the reference) gets the segments sent so far.  No sample at or beyond ``duration`` is
+sent.  Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
+object), ``dt``, ``control_dt``, ``duration``, ``segment``, ``lookahead``, ``graph_nodes``.
 """
 
 from __future__ import annotations
 
 import json
-import time
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
 from rclpy.node import Node
-from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.contract import NODES, PROGRESS_STATUS_S, REFERENCE_SEGMENT
 from fo_quad_msgs.convert import ns_to_s
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.params import spec_of
+from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import odometry_reader, reference_packer
+from fo_quad_msgs.ros.raw import segment_packer
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
 
-__all__ = ["ReferenceNode", "main"]
+__all__ = ["ReferenceNode", "main", "SEGMENT", "LOOKAHEAD"]
+
+#: Samples a segment holds (``segment``): 10 ms of reference at 1 kHz a message.
+SEGMENT = ParamSpec("samples of the reference a message holds (one per control step)", lo=1, hi=10_000,
+                    integer=True)
+#: How far ahead of the plant's last progress the segments reach (``lookahead``), simulated
+#: seconds: more than the plant's progress period, so a step never waits for its reference.
+LOOKAHEAD = ParamSpec("how far ahead of the plant's last progress status the segments reach", "s",
+                      lo=2 * PROGRESS_STATUS_S, hi=3600.0)
 
 
 class ReferenceNode(FoQuadNode, Node):
@@ -43,6 +53,8 @@ class ReferenceNode(FoQuadNode, Node):
         self.dt = declare(self, "dt", d.dt, spec=spec_of(Scenario, "dt"))
         self.control_dt = declare(self, "control_dt", d.control_dt, spec=spec_of(Scenario, "control_dt"))
         self.duration = declare(self, "duration", d.duration, spec=spec_of(Scenario, "duration"))
+        self.segment = declare(self, "segment", REFERENCE_SEGMENT, spec=SEGMENT)
+        self.lookahead = declare(self, "lookahead", 0.25, spec=LOOKAHEAD)
         graph = declare(self, "graph_nodes", list(NODES[:4]), "nodes of the graph")
         try:
             Scenario(trajectory=name, trajectory_params=json.loads(tparams), dt=self.dt,
@@ -52,52 +64,45 @@ class ReferenceNode(FoQuadNode, Node):
             raise ConfigError(f"reference: bad parameters: {exc}") from None
         self.step_ns = dt_ns(self.control_dt)
         self.end_ns = int(round(self.duration / self.dt)) * dt_ns(self.dt)
+        self.lookahead_ns = int(round(self.lookahead * 1e9))
         self.setup_common("reference", graph)
-        self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("control"))
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, "reference", profile("trajectory"))
         self.watch_ready("reference", self.pub)
-        # Step on this vehicle's own plant (its odometry), not on the global /clock, so two
-        # namespaced graphs in one domain never drive each other.
-        sub = self.create_subscription(Odometry, "odom", self._on_odom, profile("control"), raw=True)
-        self.watch_subscription("odom", sub)
-        # bytes from and into templates: no per-step message conversion
-        self._pack, self._read_odom = reference_packer(), odometry_reader()
-        self.sent_first = False
-        self.last_sent = -1
+        self._pack = segment_packer(self.segment, self.step_ns)   # bytes from a template
+        self.next_ns = 0          # stamp of the first sample not sent yet
+        self.plant_ns = 0         # the plant's time in its last progress status
+        self.segments = 0
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
+        self._send_ahead()        # transient-local: readers that match later get these too
         self.wall_timer(0.02, self._tick)
         self.refuse_fixed_parameters()
 
-    def _send(self, ns: int):
-        if ns >= self.end_ns or ns <= self.last_sent:
-            return
-        self.pub.publish(self._pack(ns, self.traj(ns_to_s(ns))))
-        self.last_sent = ns
+    def _send_ahead(self) -> None:
+        """Send segments until they reach ``lookahead`` past the plant's last progress (or the end)."""
+        until = min(self.end_ns, self.plant_ns + self.lookahead_ns + self.step_ns)
+        while self.next_ns < until:
+            n = min(self.segment, -(-(self.end_ns - self.next_ns) // self.step_ns))
+            ns = self.next_ns
+            refs = [self.traj(ns_to_s(ns + i * self.step_ns)) for i in range(n)]
+            self.pub.publish(self._pack(ns, refs))
+            self.next_ns = ns + n * self.step_ns
+            self.segments += 1
 
     def _tick(self):
-        if not self.sent_first and self.publishers_matched():
-            self._send(0)
-            self.sent_first = True
-            self._resent = time.monotonic()
+        if not self._status.get("ready") and self.publishers_matched():
             self.publish_status(ready=True)
-        elif self.sent_first and self.last_sent == 0 and not self.run_started() \
-                and time.monotonic() - self._resent > 0.1:
-            # Until the run starts, send step 0 again every 0.1 s: a reader that matched our
-            # writer after the first send would otherwise never get it (volatile QoS), and
-            # the position loop cannot compute step 0 without it.  Readers drop repeats.
-            self.pub.publish(self._pack(0, self.traj(0.0)))
-            self._resent = time.monotonic()
 
-    def _on_odom(self, raw):
-        self._send(self._read_odom(raw)[0] + self.step_ns)
+    def on_plant_status(self, status: Dict[str, Any]) -> None:
+        """The plant's progress moves the segments' horizon; its end ends the node."""
+        t = status.get("t")
+        if isinstance(t, (int, float)) and not isinstance(t, bool):
+            self.plant_ns = max(self.plant_ns, int(round(float(t) * 1e9)))
+            self._send_ahead()
+        super().on_plant_status(status)
 
-    def progress_mark(self) -> int:
-        """The last sample sent (one per step of the plant)."""
-        return self.last_sent
-
-    def on_graph_grew(self, name: str) -> None:
-        """A node joined before the start: send the first sample again once it is matched."""
-        self.sent_first = False
-        self.last_sent = -1
+    def progress_mark(self) -> Any:
+        """The plant's last progress heard (every 0.05 s of its simulated time)."""
+        return self.plant_ns
 
 
 def main(args: Optional[List[str]] = None) -> int:

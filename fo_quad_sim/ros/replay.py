@@ -27,10 +27,14 @@ from fo_quad_sim.offline.derived import DERIVED
 __all__ = ["replay"]
 
 
-def _latched(conn) -> bool:
-    """Whether the bag recorded ``conn`` as transient-local (latched)."""
-    return any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL"
-               for q in getattr(conn.ext, "offered_qos_profiles", []) or [])
+def _qos_class(conn) -> str:
+    """The contract QoS class ``conn`` was recorded with: ``latched`` (transient-local, depth
+    1), ``trajectory`` (transient-local, deeper: the reference's segments) or ``control``.
+    """
+    for q in getattr(conn.ext, "offered_qos_profiles", []) or []:
+        if getattr(q.durability, "name", "") == "TRANSIENT_LOCAL":
+            return "latched" if getattr(q, "depth", 1) <= 1 else "trajectory"
+    return "control"
 
 
 def _is(topic: str, name: str) -> bool:
@@ -38,9 +42,14 @@ def _is(topic: str, name: str) -> bool:
     return topic == name or topic.endswith("/" + name.lstrip("/"))
 
 
-def _contract_latched(topic: str) -> bool:
-    """Latched by the contract (for a bag without its metadata)."""
-    return any(spec.qos == "latched" and _is(topic, spec.name) for spec in TOPICS)
+def _contract_qos_class(topic: str) -> str:
+    """The contract's QoS class of ``topic``, as :func:`_qos_class` names it (for a bag without
+    its metadata).
+    """
+    for spec in TOPICS:
+        if _is(topic, spec.name) and spec.qos in ("latched", "trajectory"):
+            return spec.qos
+    return "control"
 
 
 def _derived(topic: str) -> bool:
@@ -91,9 +100,9 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
         salvaged = msgs
         log(f"replay: warning: {warning}")
     if reader is not None:
-        channels = {c.topic: (c.msgtype, _latched(c)) for c in reader.connections}
+        channels = {c.topic: (c.msgtype, _qos_class(c)) for c in reader.connections}
     else:
-        channels = {m[0]: (m[1], _contract_latched(m[0])) for m in salvaged}
+        channels = {m[0]: (m[1], _contract_qos_class(m[0])) for m in salvaged}
     if topics:
         missing = sorted(set(topics) - set(channels))
         if missing:
@@ -103,7 +112,7 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     wanted = set(topics) if topics else set(channels)
     channels = {t: v for t, v in channels.items() if t in wanted}
     missing_types = {}
-    for topic, (msgtype, _is_latched) in list(channels.items()):
+    for topic, (msgtype, _qos) in list(channels.items()):
         try:
             msg_class(msgtype)
         except (ImportError, AttributeError, ValueError):
@@ -141,8 +150,8 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     published = 0
     try:
         pubs = {}
-        for topic, (msgtype, latched) in channels.items():
-            qos = profile("latched" if latched else "control")   # the contract's profiles, as recorded
+        for topic, (msgtype, qos_class) in channels.items():
+            qos = profile(qos_class)   # the contract's profiles, as recorded
             pubs[topic] = node.create_publisher(msg_class(msgtype), topic, qos)
         if wait_subscribers:
             import json
