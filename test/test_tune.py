@@ -305,6 +305,12 @@ def test_cli_tune_writes_a_gains_file_that_sim_replays(tmp_path):
                          "--checkpoint", str(ck), "--json"], capture_output=True, text=True, timeout=600)
     assert p2.returncode == 0, p2.stderr
     assert json.loads(p2.stdout)["gains"] == res["gains"]
+    # without --json the start line says what a candidate costs (the same finished checkpoint)
+    p3 = subprocess.run([str(FO_QUAD), "tune", "--config", str(conf), "--out", str(tmp_path / "g3.yaml"),
+                         "--checkpoint", str(ck)], capture_output=True, text=True, timeout=600)
+    assert p3.returncode == 0, p3.stderr
+    assert p3.stderr.splitlines()[0] == ("fo-quad tune: lqr, 1 gains (r), DE 2 generations x 6 candidates on 2 "
+                                         "scenario(s); cost: the worst scenario's")
 
 
 def test_cli_tune_on_samples_names_them_and_its_file_flies_each_vehicle_again(tmp_path):

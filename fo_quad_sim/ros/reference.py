@@ -5,7 +5,8 @@ holds at the header stamp plus ``time_from_start`` = ``i * control_dt``), sent a
 plant: at the start up to ``lookahead`` seconds, then, whenever the plant's status tells its
 progress (every 0.05 s of simulated time, ``steps`` and ``t``), up to ``lookahead`` seconds
 past it.  So the position loop holds the reference of a step before its odometry arrives,
-and the node wakes a few times per simulated tenth of a second instead of every step.  The
+and the node takes the plant's progress twenty times a simulated second instead of an
+odometry every step.  The
 topic is transient-local: a reader that joins late (a recorder or a position loop started
 after the reference) gets the segments sent so far.  No sample at or beyond ``duration`` is
 sent.  Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
