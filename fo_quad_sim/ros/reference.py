@@ -6,11 +6,11 @@ plant: at the start up to ``lookahead`` seconds, then, whenever the plant's stat
 progress (every 0.05 s of simulated time, ``steps`` and ``t``), up to ``lookahead`` seconds
 past it.  So the position loop holds the reference of a step before its odometry arrives,
 and the node takes the plant's progress twenty times a simulated second instead of an
-odometry every step.  The
-topic is transient-local: a reader that joins late (a recorder or a position loop started
-after the reference) gets the segments sent so far.  No sample at or beyond ``duration`` is
-sent.  Parameters: ``trajectory`` (helix | hover | figure8), ``trajectory_params`` (JSON
-object), ``dt``, ``control_dt``, ``duration``, ``segment``, ``lookahead``, ``graph_nodes``.
+odometry every step.  The topic is transient-local: a reader that joins late (a recorder or
+a position loop started after the reference) gets the segments sent so far.  No sample at
+or beyond ``duration`` is sent.  Parameters: ``trajectory`` (helix | hover | figure8),
+``trajectory_params`` (JSON object), ``dt``, ``control_dt``, ``duration``, ``segment``,
+``lookahead``, ``graph_nodes``.
 """
 
 from __future__ import annotations
@@ -72,7 +72,6 @@ class ReferenceNode(FoQuadNode, Node):
         self._pack = segment_packer(self.segment, self.step_ns)   # bytes from a template
         self.next_ns = 0          # stamp of the first sample not sent yet
         self.plant_ns = 0         # the plant's time in its last progress status
-        self.segments = 0
         self.publish_status(trajectory=name, trajectory_params=json.loads(tparams))
         self._send_ahead()        # transient-local: readers that match later get these too
         self.wall_timer(0.02, self._tick)
@@ -87,7 +86,6 @@ class ReferenceNode(FoQuadNode, Node):
             refs = [self.traj(ns_to_s(ns + i * self.step_ns)) for i in range(n)]
             self.pub.publish(self._pack(ns, refs))
             self.next_ns = ns + n * self.step_ns
-            self.segments += 1
 
     def _tick(self):
         if not self._status.get("ready") and self.publishers_matched():
