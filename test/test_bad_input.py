@@ -39,6 +39,12 @@ def _strict(text):
     (["bench", "--batch-seconds", "inf", "--no-graph", "--no-paper"], "--batch-seconds must be in (0, 600] s"),
     (["bench-graph", "--repeat", "0"], "--repeat must be at least 1, got 0"),
     (["bench-graph", "--repeat", "-2", "--no-floor"], "--repeat must be at least 1, got -2"),
+    (["run", "--pin", "fast"], "pin item 'fast': expected NODE=CPU[+CPU...]; pin is auto, off, or"),
+    (["run", "--pin", "plnt=0"], "pin item 'plnt=0': no node 'plnt' in this graph (nodes: plant, reference,"),
+    (["run", "--pin", "plant=4096"], "pin item 'plant=4096': CPU 4096 is not one this process may run on (CPUs 0"),
+    (["run", "--pin", "plant=0,plant=0"], "pin item 'plant=0': plant is placed twice"),
+    (["bench-graph", "--pin", "recorder=one"], "pin item 'recorder=one': CPUs are whole numbers joined by '+'"),
+    (["bench-graph", "--pin", "recorder="], "pin item 'recorder=': expected NODE=CPU[+CPU...]"),
     (["swap", "pid9000"], "LAW must be one of"),
     (["swap", "lqr", "--set", "r=5"], "--set takes LAW.FIELD=VALUE"),
 ])

@@ -109,6 +109,56 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
     _assert_layout_reads_the_bag(bag)
 
 
+def _thread_cpus(pid):
+    """The set of CPUs each thread of process ``pid`` may run on, from /proc (empty once gone)."""
+    out = []
+    for status in Path(f"/proc/{pid}/task").glob("*/status"):
+        try:
+            line = next(ln for ln in status.read_text().splitlines() if ln.startswith("Cpus_allowed_list:"))
+        except (OSError, StopIteration):
+            continue
+        cpus = set()
+        for part in line.split(":", 1)[1].strip().split(","):
+            lo, _, hi = part.partition("-")
+            cpus.update(range(int(lo), int(hi or lo) + 1))
+        out.append(frozenset(cpus))
+    return out
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="placing processes apart needs two CPUs")
+def test_placed_node_processes_run_every_thread_on_their_cpus_and_fly_the_same(tmp_path, ros_domain):
+    # --pin as a user writes it: the plant on the first CPU, the recorder on the last, the rest
+    # where the scheduler puts them; every thread of each node (its DDS threads too) stays there
+    allowed = sorted(os.sched_getaffinity(0))
+    first, last = allowed[0], allowed[-1]
+    sc = Scenario(controller="fopid", duration=2.0, payload=2.0, tau=0.05, initial_yaw=float(np.pi))
+    seen, stop = {}, threading.Event()
+
+    def on_start(procs):
+        def sample():
+            while not stop.is_set():
+                for name, p in procs.items():
+                    threads = _thread_cpus(p.pid)
+                    if len(threads) > len(seen.get(name, ())):   # the most threads seen (DDS up)
+                        seen[name] = threads
+                stop.wait(0.1)
+        threading.Thread(target=sample, daemon=True).start()
+
+    try:
+        res = run_graph(sc, bag=str(tmp_path / "bag"), domain=ros_domain, on_start=on_start,
+                        pin=f"plant={first},recorder={last}")
+    finally:
+        stop.set()
+    assert res.ok, res.error
+    assert res.cpus == {"plant": [first], "recorder": [last]}
+    assert set(seen) == {"recorder", "reference", "position_controller", "attitude_controller", "plant"}
+    for name, threads in seen.items():
+        assert len(threads) >= 4, (name, threads)   # the interpreter and the DDS threads
+        want = {"plant": {first}, "recorder": {last}}.get(name, set(allowed))
+        assert all(t == want for t in threads), (name, threads)
+    _assert_matches_in_process(tmp_path / "bag", sc)
+
+
 def _assert_layout_reads_the_bag(bag):
     """Every topic of the shipped Foxglove layout is in the bag with the type it expects, and
     every plotted message path resolves to a number on the recorded messages."""

@@ -233,10 +233,11 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     import fo_quad_sim.offline.analysis as analysis
     import fo_quad_sim.ros.pingpong as pingpong
 
-    calls, pings = [], iter([3000.0, 1500.0])
+    calls, pings, placed = [], iter([3000.0, 1500.0]), []
 
-    def run_graph(sc, *, bag, compose=False, intra_process=None, **kw):
+    def run_graph(sc, *, bag, compose=False, intra_process=None, pin="auto", **kw):
         calls.append("composed" if compose else "processes")
+        placed.append(("graph", pin))
         return types.SimpleNamespace(error=None, wall_time=5.0)
 
     class Cpu:
@@ -249,16 +250,18 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
         def switch_rates(self):
             return {"plant": 5000.0, "recorder": 2500.0, "total": 7500.0}
 
-    def ping_pong(seconds):
+    def ping_pong(seconds, cpus=None):
         calls.append("ping-pong")
+        placed.append(("ping-pong", cpus))
         return next(pings)
 
     def one_process(seconds):
         calls.append("one-process")
         return 50e-6
 
-    def shaped(seconds, stats=None):
+    def shaped(seconds, stats=None, cpus=None):
         calls.append("shaped")
+        placed.append(("shaped", cpus))
         stats["cpu_us_per_step"] = 600.0
         stats["cpu_us_per_step_by_role"] = {"plant": 400.0, "reference": 50.0, "position": 60.0,
                                             "attitude": 40.0, "recorder": 50.0}
@@ -270,12 +273,16 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     monkeypatch.setattr(pingpong, "two_process_round_trips", ping_pong)
     monkeypatch.setattr(pingpong, "one_process_message_cost", one_process)
     monkeypatch.setattr(pingpong, "graph_shaped_floor", shaped)
-    args = types.SimpleNamespace(duration=2.0, no_floor=False)
+    args = types.SimpleNamespace(duration=2.0, no_floor=False, pin="off")
     out = graph._bench_round(args, types.SimpleNamespace(control_dt=0.001))
+    # unplaced: the floors too
+    assert placed == [("ping-pong", None), ("graph", "off"), ("ping-pong", None), ("graph", "off"),
+                      ("graph", "off"), ("shaped", {})]
 
     assert calls == ["ping-pong", "processes", "ping-pong", "composed", "composed", "one-process", "shaped"]
     fl = out["floor"]
     assert (fl["round_trips_per_s_before"], fl["round_trips_per_s_after"], fl["drift"]) == (3000.0, 1500.0, 0.5)
+    assert fl["placed"] is False   # (--pin off)
     assert fl["round_trips_per_s"] == 2250.0 and fl["processes_floor_steps_per_s"] == 1500.0
     assert out["processes_real_time_factor"] == 0.5                     # 2 s simulated in 4 s of stepping
     assert out["processes_of_floor"] == pytest.approx(0.5 / 1.5, abs=1e-3)
@@ -298,7 +305,7 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
 
     # the printed summary says the floor moved across the run
     pings = iter([3000.0, 1500.0])
-    monkeypatch.setattr(pingpong, "two_process_round_trips", lambda seconds: next(pings))
+    monkeypatch.setattr(pingpong, "two_process_round_trips", lambda seconds, cpus=None: next(pings))
     graph.cmd_bench_graph(types.SimpleNamespace(duration=2.0, no_floor=False, controller="lqr", sets=None,
                                                 foxglove=None, realtime=None, repeat=1, json=False))
     text = capsys.readouterr().out
@@ -316,6 +323,37 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     # runs (2 s simulated in 4 s) miss 2.5x, and 0.5 / (2857 steps/s) = 0.17 of their floor
     assert ("targets: RTF over processes >= 1.5: missed (0.50); RTF composed >= 2.5: missed (0.50); "
             "processes / floor >= 0.7: missed (0.33); composed / floor >= 0.7: missed (0.17)") in text
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="placing processes apart needs two CPUs")
+def test_bench_graph_places_its_floors_as_it_places_the_graph(monkeypatch):
+    # With the node processes pinned, the ping-pong's two processes each get a CPU of their own
+    # and each stand-in of the shaped floor its node's CPUs (stand-ins that log their calls).
+    import types
+
+    import fo_quad_sim.cli.graph as graph
+    import fo_quad_sim.launch.bringup as bringup
+    import fo_quad_sim.offline.analysis as analysis
+    import fo_quad_sim.ros.pingpong as pingpong
+
+    a, b = sorted(os.sched_getaffinity(0))[:2]
+    placed = []
+    monkeypatch.setattr(bringup, "run_graph", lambda sc, *, bag, pin="auto", **kw: (
+        placed.append(("graph", pin)), types.SimpleNamespace(error=None, wall_time=5.0))[1])
+    monkeypatch.setattr(analysis, "read_run", lambda _bag: types.SimpleNamespace(plant_status={"wall_s": 4.0}))
+    monkeypatch.setattr(graph, "SteppingCpu", lambda _logs: types.SimpleNamespace(
+        on_start=None, result=lambda: None, switch_rates=lambda: None))
+    monkeypatch.setattr(pingpong, "two_process_round_trips", lambda seconds, cpus=None: (
+        placed.append(("ping-pong", cpus)), 3000.0)[1])
+    monkeypatch.setattr(pingpong, "one_process_message_cost", lambda seconds: 50e-6)
+    monkeypatch.setattr(pingpong, "graph_shaped_floor", lambda seconds, stats=None, cpus=None: (
+        placed.append(("shaped", cpus)), 1200.0)[1])
+    pin = f"plant={a},position_controller={a},recorder={b}"
+    graph._bench_round(types.SimpleNamespace(duration=2.0, no_floor=False, pin=pin),
+                       types.SimpleNamespace(control_dt=0.001))
+    pair = (frozenset({a}), frozenset({b}))
+    assert placed == [("ping-pong", pair), ("graph", pin), ("ping-pong", pair), ("graph", pin), ("graph", pin),
+                      ("shaped", {"plant": {a}, "position": {a}, "recorder": {b}})]
 
 
 def test_bench_graph_says_which_targets_each_round_met():

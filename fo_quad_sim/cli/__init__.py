@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
     run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
     run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")
+    run.add_argument("--pin", default="auto", metavar="PLAN",
+                     help="CPUs of the node processes: auto (on a two-CPU machine the plant and the position "
+                          "loop on one, the others on the other; elsewhere none), off, or NODE=CPU[+CPU],... ")
     run.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                      help="serve the run live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
                           "(default 8765); connect from Foxglove or Lichtblick")
@@ -107,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "'q=[1000, 20, 100]'")
     bench.add_argument("--control-dt", type=float, default=0.004,
                        help="control period of the --realtime runs [s] (default 0.004: 250 Hz)")
+    bench.add_argument("--pin", default="auto", metavar="PLAN",
+                       help="CPUs of the node processes, as for run (auto, off or NODE=CPU[+CPU],...)")
     bench.add_argument("--json", action="store_true")
     pp = sub.add_parser("paper", help="run the paper's grids A-D and write the report (tables, figures, claims)")
     pp.add_argument("--grids", default="A,B,C,D", help="comma-separated subset of A,B,C,D")

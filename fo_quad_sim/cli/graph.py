@@ -10,7 +10,8 @@ import time
 from typing import Any, Dict, List, Optional
 
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.spawn import cpu_seconds
+from fo_quad_msgs.contract import NODES
+from fo_quad_msgs.spawn import allowed_cpus, cpu_plan, cpu_seconds, describe_plan
 from fo_quad_sim.cli.common import check_output, format_summary, scenario_from_args, strict_json
 from fo_quad_sim.cli.progress import Bar, wanted
 
@@ -20,7 +21,7 @@ def _default_bag(sc) -> str:
     return os.path.join("bags", time.strftime("%Y%m%d-%H%M%S") + f"-{sc.controller}")
 
 
-def _stepping_rtf(sc, live: bool) -> tuple:
+def _stepping_rtf(sc, live: bool, pin: str = "auto") -> tuple:
     """One lockstep run over processes: its real-time factor (plant's first to last step) and,
     with ``live``, the share of the odometry a client subscribed to every topic received.
     """
@@ -42,7 +43,7 @@ def _stepping_rtf(sc, live: bool) -> tuple:
                 s.bind(("127.0.0.1", 0))
                 port = s.getsockname()[1]
             client = LiveClient(f"ws://127.0.0.1:{port}", keep=False).start()
-        res = run_graph(sc, bag=f"{tmp}/bag", foxglove=port)
+        res = run_graph(sc, bag=f"{tmp}/bag", foxglove=port, pin=pin)
         if res.error:
             raise RuntimeError(res.error)
         run = read_run(f"{tmp}/bag")
@@ -69,7 +70,7 @@ def _bench_live(args, sc, out) -> int:
             order = (False, True) if i % 2 == 0 else (True, False)
             r = {}
             for live in order:
-                r[live] = _stepping_rtf(sc, live)
+                r[live] = _stepping_rtf(sc, live, _pin(args))
                 bar.to(2 * i + len(r))
             pairs.append({"off_rtf": round(r[False][0], 3), "on_rtf": round(r[True][0], 3),
                           "client_got": round(r[True][1], 4)})
@@ -87,6 +88,11 @@ def _bench_live(args, sc, out) -> int:
         print(f"on / off (median of {len(pairs)}): {out['median_on_over_off']:.3f} -> slowdown "
               f"{100 * out['slowdown']:.1f} % (target <= 10 %)")
     return 0
+
+
+def _pin(args) -> str:
+    """The ``--pin`` of a bench command (``fo-quad bench`` calls bench-graph without one: auto)."""
+    return getattr(args, "pin", "auto")
 
 
 def _bench_gains(args) -> Dict[str, Any]:
@@ -127,7 +133,7 @@ def _bench_realtime(args, out) -> int:
         for i in range(args.realtime):
             tmp = tempfile.mkdtemp(prefix="fo_quad_bench_rt_")
             try:
-                res = run_graph(sc, bag=f"{tmp}/bag", mode="realtime")
+                res = run_graph(sc, bag=f"{tmp}/bag", mode="realtime", pin=_pin(args))
                 row: Dict[str, Any] = {"ok": res.ok, "error": res.error or None}
                 if res.ok:
                     a = analyze(f"{tmp}/bag")
@@ -190,6 +196,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not (isinstance(args.timeout, float) and TIMEOUT.contains(args.timeout)):
         raise ConfigError(f"--timeout must be {TIMEOUT.range_text()} s (lockstep: wall time to wait for a command), "
                           f"got {args.timeout!r}")
+    plan = cpu_plan(args.pin, NODES) if not args.compose else {}
     bag = args.bag or _default_bag(sc)
     if os.path.exists(bag):
         raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
@@ -200,18 +207,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"fo-quad run: {sc.controller}, payload {sc.payload:g}, tau {sc.tau:g} s, "
               f"{sc.duration:g} s simulated -> {bag}", file=sys.stderr, flush=True)
+        if plan:
+            print(f"node processes: {describe_plan(plan)} (--pin {args.pin})", file=sys.stderr, flush=True)
         if args.foxglove is not None:
             print(f"live view: ws://127.0.0.1:{args.foxglove} (Foxglove or Lichtblick: Open connection -> "
                   "Foxglove WebSocket; layout config/foxglove/fo_quad.json)", file=sys.stderr, flush=True)
     with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
         res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
-                        log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove)
+                        log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove,
+                        pin=args.pin)
         if not res.error:
             bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:
         print(f"  node logs kept in {res.log_dir}", file=sys.stderr)
     summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
-                               "codes": res.codes, "error": res.error or None}
+                               "codes": res.codes, "error": res.error or None, "cpus": res.cpus}
     try:
         summary.update(analyze(bag))
     except BagError as exc:
@@ -441,7 +451,13 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         from fo_quad_sim.ros.pingpong import floor_of, graph_shaped_floor, one_process_message_cost, \
             two_process_round_trips
     out: Dict[str, Any] = {}
-    round_trips = [two_process_round_trips(3.0)] if floors else []
+    # The floors are placed as the graph is: when its node processes are pinned, the ping-pong's
+    # two processes each get a CPU of their own (the fastest two processes can go; unplaced, it
+    # measured about a tenth slower here) and the shaped floor's stand-ins the CPUs of their nodes.
+    plan = cpu_plan(_pin(args), NODES)
+    cpus = allowed_cpus()
+    pair = (frozenset({cpus[0]}), frozenset({cpus[1]})) if plan and len(cpus) >= 2 else None
+    round_trips = [two_process_round_trips(3.0, cpus=pair)] if floors else []
     # composed: streams intra-process (what --compose does); composed_dds: the same one
     # process with every message over DDS, as before the bus
     for label, compose, intra in (("processes", False, None), ("composed", True, True),
@@ -450,7 +466,7 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         try:
             # over processes: where the CPU goes while the plant steps
             cpu = None if compose else SteppingCpu(f"{tmp}/logs")
-            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra,
+            res = run_graph(sc, bag=f"{tmp}/bag", compose=compose, intra_process=intra, pin=_pin(args),
                             **({} if cpu is None else {"log_dir": f"{tmp}/logs", "on_start": cpu.on_start}))
             if cpu is not None:
                 shares = cpu.result()
@@ -478,7 +494,7 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         if label == "processes" and floors:
-            round_trips.append(two_process_round_trips(3.0))
+            round_trips.append(two_process_round_trips(3.0, cpus=pair))
     out["composed_over_processes"] = round(out["composed_real_time_factor"] / out["processes_real_time_factor"], 3)
     if floors:
         # The bare rclpy floor on this machine, now, with the graph's message types, QoS and
@@ -486,7 +502,7 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         before, after = round_trips
         fl = floor_of((before + after) / 2.0, one_process_message_cost(3.0), sc.control_dt)
         fl.update(round_trips_per_s_before=round(before, 1), round_trips_per_s_after=round(after, 1),
-                  drift=round(after / before, 3))
+                  drift=round(after / before, 3), placed=pair is not None)
         out["floor"] = fl
         out["processes_of_floor"] = round(out["processes_real_time_factor"] / fl["processes_floor_real_time_factor"], 3)
         out["composed_of_floor"] = round(out["composed_real_time_factor"] / fl["composed_floor_real_time_factor"], 3)
@@ -499,7 +515,8 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
         # floor of this graph's shape (the ping-pong above has one reader per message, the graph
         # up to four, and two more processes on the same two cores).
         stats: Dict[str, float] = {}
-        shaped = graph_shaped_floor(seconds=3.0, stats=stats)
+        shaped = graph_shaped_floor(seconds=3.0, stats=stats,
+                                    cpus={r: plan[n] for r, n in SHAPE_ROLE_NODE.items() if n in plan})
         out["shaped_floor_steps_per_s"] = round(shaped, 1)
         out["shaped_floor_real_time_factor"] = round(shaped * sc.control_dt, 3)
         out["processes_of_shaped_floor"] = round(out["processes_real_time_factor"] / (shaped * sc.control_dt), 3)
@@ -583,6 +600,8 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     sc = Scenario(controller=args.controller, duration=args.duration, gains=_bench_gains(args),
                   divergence_bound=max(100.0, 0.2 * args.duration + 100.0))
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
+    # where the node processes run (a bad --pin fails here, before any run)
+    out["cpus"] = {n: sorted(c) for n, c in cpu_plan(_pin(args), NODES).items()}
     if args.foxglove:
         return _bench_live(args, sc, out)
     if args.realtime:
@@ -609,6 +628,7 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
               + (f"; medians of {repeat} rounds" if repeat > 1 else ""))
         print(f"separate processes: {out['processes_wall_s']:.2f} s wall, real-time factor "
               f"{out['processes_real_time_factor']:.2f}x")
+        print(f"  node processes: {describe_plan(out['cpus'])} (--pin {_pin(args)})")
         print(f"composed:           {out['composed_wall_s']:.2f} s wall, real-time factor "
               f"{out['composed_real_time_factor']:.2f}x (streams intra-process, as --compose runs)")
         print(f"composed over DDS:  {out['composed_dds_wall_s']:.2f} s wall, real-time factor "

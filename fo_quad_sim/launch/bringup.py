@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import json
 import math
 import os
@@ -30,7 +31,7 @@ from typing import Callable, Dict, List, Optional, Union
 import yaml
 
 from fo_quad_msgs.errors import GraphError
-from fo_quad_msgs.spawn import module_argv
+from fo_quad_msgs.spawn import cpu_plan, module_argv, pin_to
 from fo_quad_sim.model.scenario import Scenario
 
 __all__ = ["stale_shm_files", "clean_stale_shm",
@@ -224,6 +225,9 @@ class GraphResult:
     hung: List[str] = field(default_factory=list)
     #: A composed run's messages delivered intra-process (None: the streams went over DDS).
     intra_process: Optional[int] = None
+    #: The CPUs each node process was placed on (``pin``); a node not listed ran where the
+    #: scheduler put it (all of them in a composed run).
+    cpus: Dict[str, List[int]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -243,7 +247,8 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
               timeout: float = 5.0, domain: Optional[int] = None, log_dir: Optional[str] = None,
               progress: Union[bool, Callable[[float], None]] = False,
               on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
-              foxglove: Optional[int] = None, intra_process: Optional[bool] = None) -> GraphResult:
+              foxglove: Optional[int] = None, intra_process: Optional[bool] = None,
+              pin: str = "auto") -> GraphResult:
     """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
 
     ``progress``: a callable gets the simulated time [s] the plant has reached, four times a
@@ -255,7 +260,11 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
     ``foxglove``: serve the run live on this port (the recorder does, see :mod:`fo_quad_sim.ros.live`).
     ``intra_process`` (composed runs): deliver the streams intra-process (default: yes in
     lockstep, see :func:`intra_process_wanted`); False: over DDS in the one process.
+    ``pin``: on which CPUs each node process runs (:func:`fo_quad_msgs.spawn.cpu_plan`; ``auto``
+    places them on a two-CPU machine, nothing elsewhere); a composed run is one process and
+    stays where the scheduler puts it.
     """
+    plan = cpu_plan(pin, START_ORDER)   # (a bad value fails before anything starts)
     lease = DomainLease() if domain is None else None
     try:
         env = graph_env(lease.domain if lease else domain)
@@ -267,7 +276,7 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
         # The children hold the domain's lock too (the same open lock file): if this process is
         # killed, the domain stays taken until the last of them has left.
         fds = (lease.fileno(),) if lease else ()
-        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds)
+        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds, plan)
     finally:
         if lease:
             lease.release()
@@ -293,22 +302,26 @@ def _progress_t(log: Path) -> float:
         return 0.0
 
 
-def _default_signals() -> None:
-    """In a node's child process: SIGINT and SIGTERM at their defaults, whatever we inherited,
-    so the SIGINT that stops a node is never ignored.
+def _default_signals(cpus=None) -> None:
+    """In a node's child process, before it runs: SIGINT and SIGTERM at their defaults, whatever
+    we inherited, so the SIGINT that stops a node is never ignored; and its CPUs, when placed
+    (every thread it starts keeps them).
     """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    pin_to(cpus)
 
 
-def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration, fds=()) -> GraphResult:
+def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration, fds=(),
+                   plan=None) -> GraphResult:
     tmp = Path(tempfile.mkdtemp(prefix="fo_quad_"))
     pfile = write_params(params, tmp / "params.yaml")
     logs = Path(log_dir) if log_dir else tmp
     logs.mkdir(parents=True, exist_ok=True)
     procs: Dict[str, subprocess.Popen] = {}
     t0 = time.monotonic()
-    result = GraphResult(bag=bag)
+    plan = {n: c for n, c in (plan or {}).items() if n in params}
+    result = GraphResult(bag=bag, cpus={n: sorted(c) for n, c in plan.items()})
     interrupted = False
     stopped: set = set()
     hung: List[str] = []
@@ -320,7 +333,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             procs[name] = subprocess.Popen(   # the nodes run the code this process runs
                 module_argv(NODE_MODULES[name], env) + ["--ros-args", "--params-file", str(pfile)],
                 env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
-                preexec_fn=_default_signals, pass_fds=fds)
+                preexec_fn=functools.partial(_default_signals, plan.get(name)), pass_fds=fds)
         plant = procs["plant"]
         if on_start:
             on_start(procs)

@@ -16,12 +16,13 @@ Run as a module, ``pong`` is the answering side (``python -m fo_quad_sim.ros.pin
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import subprocess
 import sys
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, FrozenSet, Optional, Tuple
 
 import rclpy
 from rclpy.task import Future
@@ -30,7 +31,7 @@ from nav_msgs.msg import Odometry
 
 from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.spawn import cpu_seconds, module_argv
+from fo_quad_msgs.spawn import cpu_seconds, module_argv, pin_to, running_on
 
 __all__ = ["two_process_round_trips", "one_process_message_cost", "floor", "floor_of", "graph_shaped_floor", "SHAPE"]
 
@@ -106,14 +107,25 @@ def _measure(ex, node, pub, state, send, seconds: float, timeout: float = 20.0) 
     return state["n"] / (time.monotonic() - t0)
 
 
-def two_process_round_trips(seconds: float = 3.0, executor: Optional[str] = None) -> float:
-    """Round trips per second between two processes (Odometry out, WrenchStamped back)."""
+def two_process_round_trips(seconds: float = 3.0, executor: Optional[str] = None,
+                            cpus: Optional[Tuple[FrozenSet[int], FrozenSet[int]]] = None) -> float:
+    """Round trips per second between two processes (Odometry out, WrenchStamped back).
+
+    ``cpus``: the CPUs of this process's side and of the other process (as the graph's node
+    processes are placed, :func:`fo_quad_msgs.spawn.cpu_plan`); None: where the scheduler puts them.
+    """
+    with running_on(cpus[0] if cpus else None):
+        return _two_process_round_trips(seconds, executor, cpus[1] if cpus else None)
+
+
+def _two_process_round_trips(seconds, executor, pong_cpus) -> float:
     prepare_environment()
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
     pong = subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["pong"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=functools.partial(pin_to, pong_cpus) if pong_cpus else None)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     node = ex = None
@@ -261,7 +273,8 @@ def _shape_node(ctx, role: str, state: Optional[dict] = None):
 
 
 def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, timeout: float = 30.0,
-                       stats: Optional[Dict[str, float]] = None) -> float:
+                       stats: Optional[Dict[str, float]] = None,
+                       cpus: Optional[Dict[str, FrozenSet[int]]] = None) -> float:
     """Lockstep steps per second of the graph's five processes when they compute nothing: the
     same topics, fan-out, message types (sent as the nodes send them), QoS and executor.
 
@@ -270,14 +283,24 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
     step: what moving a step's messages costs, to set beside the graph's CPU a step; and
     ``cpu_us_per_step_by_role``: the same for each process, keyed by the role it plays
     (``plant``, ``reference``, ``position``, ``attitude``, ``recorder``; :data:`SHAPE`).
+
+    ``cpus``: the CPUs of each role's process, keyed by role (the graph's placement); a role
+    not in it runs where the scheduler puts it.
     """
+    cpus = cpus or {}
+    with running_on(cpus.get("plant")):
+        return _graph_shaped_floor(seconds, executor, timeout, stats, cpus)
+
+
+def _graph_shaped_floor(seconds, executor, timeout, stats, cpus) -> float:
     prepare_environment()
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
     roles = ("reference", "position", "attitude", "recorder")
     helpers = [subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["shape", role], env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                preexec_fn=functools.partial(pin_to, cpus[role]) if cpus.get(role) else None)
                for role in roles]
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
