@@ -627,6 +627,68 @@ def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
                                                                     abs=1e-3)
 
 
+def _children_thread_cpus(seen, stop):
+    """Sample, until ``stop``, the CPUs of every thread of this process's children running our
+    ping-pong module: ``seen[pid]`` = (role argument, the thread sets of the most threads seen).
+    """
+    me = os.getpid()
+    while not stop.is_set():
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) != me:
+                    continue
+                argv = (entry / "cmdline").read_bytes().split(b"\0")
+            except (OSError, IndexError, ValueError):
+                continue
+            if b"fo_quad_sim.ros.pingpong" not in argv:
+                continue
+            threads = _thread_cpus(entry.name)
+            role = [x for x in argv[argv.index(b"fo_quad_sim.ros.pingpong") + 1:] if x]
+            if len(threads) > len(seen.get(entry.name, (None, ()))[1]):
+                seen[entry.name] = (b" ".join(role).decode(), threads)
+        stop.wait(0.05)
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="placing processes apart needs two CPUs")
+def test_placed_floors_run_each_process_where_it_was_placed(ros_domain):
+    # bench-graph places its floors as it places the graph: the ping-pong's two sides a CPU
+    # each, the shaped floor's stand-ins their nodes' CPUs; the calling thread is given back
+    # its own placement after each
+    from fo_quad_sim.ros.pingpong import graph_shaped_floor, two_process_round_trips
+
+    allowed = os.sched_getaffinity(0)
+    a, b = sorted(allowed)[:2]
+    seen, stop = {}, threading.Event()
+    th = threading.Thread(target=_children_thread_cpus, args=(seen, stop), daemon=True)
+    th.start()
+    try:
+        rate = two_process_round_trips(0.5, cpus=(frozenset({a}), frozenset({b})))
+    finally:
+        stop.set()
+        th.join()
+    assert rate > 20 and os.sched_getaffinity(0) == allowed
+    (role, threads), = seen.values()
+    assert role.endswith("pong") and len(threads) >= 4 and all(t == {b} for t in threads), (role, threads)
+
+    seen, stop = {}, threading.Event()
+    th = threading.Thread(target=_children_thread_cpus, args=(seen, stop), daemon=True)
+    th.start()
+    try:
+        rate = graph_shaped_floor(seconds=0.5, cpus={"plant": frozenset({a}), "position": frozenset({a}),
+                                                     "recorder": frozenset({b})})
+    finally:
+        stop.set()
+        th.join()
+    assert rate > 20 and os.sched_getaffinity(0) == allowed
+    by_role = {role.split()[-1]: threads for role, threads in seen.values()}
+    assert set(by_role) == {"reference", "position", "attitude", "recorder"}
+    want = {"position": {a}, "recorder": {b}, "reference": allowed, "attitude": allowed}
+    for role, threads in by_role.items():
+        assert len(threads) >= 4 and all(t == want[role] for t in threads), (role, threads)
+
+
 def test_a_released_context_leaves_no_reader_behind(ros_domain):
     # The floors and the composed graph build one context after another in one process. A
     # context that is only shut down keeps its DDS participant until the garbage collector

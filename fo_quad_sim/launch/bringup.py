@@ -302,7 +302,7 @@ def _progress_t(log: Path) -> float:
         return 0.0
 
 
-def _default_signals(cpus=None) -> None:
+def _child_setup(cpus=None) -> None:
     """In a node's child process, before it runs: SIGINT and SIGTERM at their defaults, whatever
     we inherited, so the SIGINT that stops a node is never ignored; and its CPUs, when placed
     (every thread it starts keeps them).
@@ -333,7 +333,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             procs[name] = subprocess.Popen(   # the nodes run the code this process runs
                 module_argv(NODE_MODULES[name], env) + ["--ros-args", "--params-file", str(pfile)],
                 env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
-                preexec_fn=functools.partial(_default_signals, plan.get(name)), pass_fds=fds)
+                preexec_fn=functools.partial(_child_setup, plan.get(name)), pass_fds=fds)
         plant = procs["plant"]
         if on_start:
             on_start(procs)

@@ -287,7 +287,11 @@ def graph_shaped_floor(seconds: float = 3.0, executor: Optional[str] = None, tim
     ``cpus``: the CPUs of each role's process, keyed by role (the graph's placement); a role
     not in it runs where the scheduler puts it.
     """
-    cpus = cpus or {}
+    cpus = dict(cpus or {})
+    if cpus:
+        # a stand-in placed nowhere runs where this process may, not where its plant side is held
+        free = frozenset(os.sched_getaffinity(0))
+        cpus.update({r: free for r in ("reference", "position", "attitude", "recorder") if not cpus.get(r)})
     with running_on(cpus.get("plant")):
         return _graph_shaped_floor(seconds, executor, timeout, stats, cpus)
 
