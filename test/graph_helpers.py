@@ -32,3 +32,19 @@ def hung_report(res):
         lines = log.read_text(errors="replace").splitlines() if log.exists() else ["(no log)"]
         out.append(f"--- {name}\n" + "\n".join(lines[-60:]))
     return "\n".join(out)
+
+
+def thread_cpus(pid):
+    """The set of CPUs each thread of process ``pid`` may run on, from /proc (empty once gone)."""
+    out = []
+    for status in Path(f"/proc/{pid}/task").glob("*/status"):
+        try:
+            line = next(ln for ln in status.read_text().splitlines() if ln.startswith("Cpus_allowed_list:"))
+        except (OSError, StopIteration):
+            continue
+        cpus = set()
+        for part in line.split(":", 1)[1].strip().split(","):
+            lo, _, hi = part.partition("-")
+            cpus.update(range(int(lo), int(hi or lo) + 1))
+        out.append(frozenset(cpus))
+    return out

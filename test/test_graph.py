@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from graph_helpers import hung_report, kill_when_running
+from graph_helpers import hung_report, kill_when_running, thread_cpus
 
 from fo_quad_msgs.codec import encode_state
 from fo_quad_msgs.contract import REFERENCE_SEGMENT
@@ -109,22 +109,6 @@ def test_graph_equals_in_process_and_bag_is_complete(tmp_path, ros_domain):
     _assert_layout_reads_the_bag(bag)
 
 
-def _thread_cpus(pid):
-    """The set of CPUs each thread of process ``pid`` may run on, from /proc (empty once gone)."""
-    out = []
-    for status in Path(f"/proc/{pid}/task").glob("*/status"):
-        try:
-            line = next(ln for ln in status.read_text().splitlines() if ln.startswith("Cpus_allowed_list:"))
-        except (OSError, StopIteration):
-            continue
-        cpus = set()
-        for part in line.split(":", 1)[1].strip().split(","):
-            lo, _, hi = part.partition("-")
-            cpus.update(range(int(lo), int(hi or lo) + 1))
-        out.append(frozenset(cpus))
-    return out
-
-
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="placing processes apart needs two CPUs")
 def test_placed_node_processes_run_every_thread_on_their_cpus_and_fly_the_same(tmp_path, ros_domain):
     # --pin as a user writes it: the plant on the first CPU, the recorder on the last, the rest
@@ -138,7 +122,7 @@ def test_placed_node_processes_run_every_thread_on_their_cpus_and_fly_the_same(t
         def sample():
             while not stop.is_set():
                 for name, p in procs.items():
-                    threads = _thread_cpus(p.pid)
+                    threads = thread_cpus(p.pid)
                     if len(threads) > len(seen.get(name, ())):   # the most threads seen (DDS up)
                         seen[name] = threads
                 stop.wait(0.1)
@@ -644,7 +628,7 @@ def _children_thread_cpus(seen, stop):
                 continue
             if b"fo_quad_sim.ros.pingpong" not in argv:
                 continue
-            threads = _thread_cpus(entry.name)
+            threads = thread_cpus(entry.name)
             role = [x for x in argv[argv.index(b"fo_quad_sim.ros.pingpong") + 1:] if x]
             if len(threads) > len(seen.get(entry.name, (None, ()))[1]):
                 seen[entry.name] = (b" ".join(role).decode(), threads)

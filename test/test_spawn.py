@@ -5,9 +5,10 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
-from pathlib import Path
+from graph_helpers import thread_cpus
 
 from fo_quad_msgs import spawn
 from fo_quad_msgs.spawn import module_argv, package_root
@@ -126,24 +127,6 @@ def test_a_bad_placement_is_refused_naming_the_item(pin, needle):
     assert needle in str(exc.value)
 
 
-def _allowed_of(pid="self"):
-    """The CPUs each thread of process ``pid`` may run on (from /proc), one set a thread."""
-    out = []
-    for status in Path(f"/proc/{pid}/task").glob("*/status"):
-        for line in status.read_text().splitlines():
-            if line.startswith("Cpus_allowed_list:"):
-                out.append(_cpu_list(line.split(":", 1)[1].strip()))
-    return out
-
-
-def _cpu_list(text):
-    cpus = set()
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        cpus.update(range(int(lo), int(hi or lo) + 1))
-    return cpus
-
-
 def test_a_placed_block_runs_its_thread_and_the_threads_it_starts_there_then_restores_it():
     import threading
 
@@ -174,7 +157,7 @@ def test_a_child_placed_before_it_runs_has_every_thread_there():
                              preexec_fn=lambda: pin_to(frozenset({cpu})))
     try:
         assert child.stdout.readline().strip() == "up"
-        threads = _allowed_of(child.pid)
+        threads = thread_cpus(child.pid)
         assert len(threads) == 4 and all(t == {cpu} for t in threads)
     finally:
         child.kill()
