@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
         ("share/" + package_name + "/config/foxglove", sorted(glob("config/foxglove/*.json"))),
+        ("share/" + package_name + "/launch", sorted(glob("launch/*.launch.py"))),
         # Executables where `ros2 run fo_quad <exe>` looks (lib/<package>); pip ignores
         # setup.cfg's install_scripts, so they ship as data files too.
         ("lib/" + package_name, sorted(glob("scripts/*"))),
@@ -27,7 +28,8 @@ setup(
         # ROS 2 Jazzy from PyPI wheels; on a full Jazzy install these come from the distro.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-std-msgs", "ros-jazzy-geometry-msgs",
                 "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
-                "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python", "ros-jazzy-visualization-msgs"],
+                "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python", "ros-jazzy-visualization-msgs",
+                "ros-jazzy-diagnostic-msgs"],
         "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support", "websockets"],
     },
     zip_safe=True,

@@ -12,7 +12,11 @@ QoS classes (built into rclpy profiles by :mod:`fo_quad_msgs.ros.qos`):
 * ``clock``    -- reliable, volatile, keep-last 10000: ``/clock`` from the plant;
 * ``trajectory`` -- reliable, transient-local, keep-last 10000: the reference's segments (a
   reader that joins late gets the segments still ahead of the plant, and those before);
-* ``latched``  -- reliable, transient-local, keep-last 1: scenario and status.
+* ``latched``  -- reliable, transient-local, keep-last 1: scenario and status;
+* ``diagnostics`` -- reliable, volatile, keep-last 100: ``/diagnostics`` (ROS tools' default
+  reliability and durability, a deeper queue);
+* ``latest``   -- best effort, volatile, keep-last 1: a controller's inputs with a realtime plant
+  (no topic of its own: a class the controllers switch their input subscriptions to).
 """
 
 from __future__ import annotations
@@ -22,8 +26,11 @@ from typing import Dict, Iterable, Tuple
 
 from fo_quad_msgs.params import ParamSpec
 
-__all__ = ["TopicSpec", "TOPICS", "NODES", "BY_NAME", "STREAM_TOPICS", "expected_subscribers",
-           "topics_published_by"]
+__all__ = ["TopicSpec", "TOPICS", "NODES", "ANY_NODE", "BY_NAME", "STREAM_TOPICS", "expected_subscribers",
+           "topics_published_by", "LOOP_OUTPUTS", "own_only_topics"]
+
+#: The publisher of a topic every fo_quad node publishes (``/diagnostics``).
+ANY_NODE = "*"
 
 NODES: Tuple[str, ...] = ("plant", "reference", "position_controller", "attitude_controller", "recorder")
 
@@ -34,8 +41,8 @@ class TopicSpec:
 
     name: str
     type: str                   # ROS 2 type name, e.g. "nav_msgs/msg/Odometry"
-    qos: str                    # "control" | "clock" | "trajectory" | "latched"
-    publisher: str              # node that publishes it
+    qos: str                    # "control" | "clock" | "trajectory" | "latched" | "diagnostics"
+    publisher: str              # node that publishes it (ANY_NODE: every node)
     subscribers: Tuple[str, ...]
     description: str
     per_step: bool = True       # one message per control step
@@ -81,6 +88,9 @@ TOPICS: Tuple[TopicSpec, ...] = (
               "trajectory and readiness as JSON", per_step=False),
     TopicSpec("status/recorder", "std_msgs/msg/String", "latched", "recorder", (),
               "recorder readiness and bag path as JSON", per_step=False),
+    TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "diagnostics", ANY_NODE, ("recorder",),
+              "each node's health for ROS tools (rqt_robot_monitor, Foxglove's Diagnostics panels): level, "
+              "message and key/values, about once a second of wall time and on every change", per_step=False),
 )
 
 BY_NAME: Dict[str, TopicSpec] = {t.name: t for t in TOPICS}
@@ -96,6 +106,23 @@ def expected_subscribers(topic: str, graph_nodes: Iterable[str]) -> int:
 def topics_published_by(node: str) -> Tuple[TopicSpec, ...]:
     """The topics that ``node`` publishes."""
     return tuple(t for t in TOPICS if t.publisher == node)
+
+
+#: The graph's two loops, which a node of any project may hold in place of ours, with the
+#: topics such a node publishes (the contract: docs/contract.md).  The first topic names the
+#: loop's holder: a publisher of it that has no ``status/<loop>`` topic is an *external* loop.
+LOOP_OUTPUTS: Dict[str, Tuple[str, ...]] = {
+    "position_controller": ("cmd/thrust", "cmd/attitude"),
+    "attitude_controller": ("cmd/torque",),
+}
+
+
+def own_only_topics(role: str) -> Tuple[str, ...]:
+    """What only our node of ``role`` publishes (its status, its diagnostics): not expected of
+    an external node holding that loop.
+    """
+    outputs = LOOP_OUTPUTS.get(role, ())
+    return tuple(t.name for t in TOPICS if t.publisher == role and t.name not in outputs)
 
 
 #: Simulated time between the running plant's progress statuses (``steps``, ``t``): the

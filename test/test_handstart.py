@@ -630,3 +630,13 @@ def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample
     # measured here: about 3 switches a sample with the default, 0.14 with the shipped profile
     assert per_sample["default"] > 1.0, per_sample
     assert per_sample["shipped"] < 0.5, per_sample
+
+
+@pytest.mark.parametrize("node", ["position_controller", "attitude_controller"])
+def test_an_unknown_law_ends_a_controller_node_with_the_laws_it_has(tmp_path, ros_domain, node):
+    out = subprocess.run([str(LIB / node), "--ros-args", "-p", "controller:=bogus"], capture_output=True, text=True,
+                         timeout=60)
+    text = out.stdout + out.stderr
+    assert out.returncode == 2, text
+    assert f"{node}: bad parameters: controller must be one of ['fopid', 'lqr', 'rbf_adfobc'], got 'bogus'" in text
+    assert "Traceback" not in text

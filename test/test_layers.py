@@ -75,5 +75,5 @@ def test_package_xml_lists_every_run_time_dependency():
         for key in keys[name]:
             assert key in deps, f"package.xml lacks {key} (for {req})"
     for ros_pkg in ("rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "trajectory_msgs", "rosgraph_msgs",
-                    "rcl_interfaces", "visualization_msgs", "tf2_msgs"):
+                    "rcl_interfaces", "visualization_msgs", "tf2_msgs", "diagnostic_msgs", "launch", "launch_ros"):
         assert ros_pkg in deps

@@ -77,9 +77,13 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
         self.apply_pending(t, x, sp)
         u = self.law.step(t, x, sp)
         self.last_output = tuple(u)
-        self.pub_torque.publish(self._pack_torque(ns, tuple(float(s) for s in u)))
+        torque = self._pack_torque(ns, tuple(float(s) for s in u))
+        self.pub_torque.publish(torque)
+        self.sent = ((self.pub_torque, torque),)
         self._diag.publish(self.diagnostics_row(t))
         self.steps += 1
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad attitude_controller``."""
     return run_node(AttitudeControllerNode, args, name="attitude_controller")

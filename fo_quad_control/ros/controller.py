@@ -56,6 +56,9 @@ class ControllerNodeMixin(FoQuadNode):
             # beta is one parameter of the node ("beta"), not a gain of each law that has one.
             self.gains[name] = declare_dataclass(self, name, REGISTRY[name].config_type, skip=("beta",))
         extra_params()
+        if self.law_name not in self.gains:
+            raise ConfigError(f"{self.loop}: bad parameters: controller must be one of {available()}, "
+                              f"got {self.law_name!r}")
         self.setup_common(self.loop, graph)
         try:
             self.law = self._build_law(self.law_name, self.gains[self.law_name])
@@ -99,6 +102,10 @@ class ControllerNodeMixin(FoQuadNode):
         return {"controller": self.law_name, "gains": self.gains.get(self.law_name, {}), "swaps": self.swaps,
                 "since": self.since, "laws": self._laws,
                 "pending": None if self.pending is None else {"controller": self.pending[0], "at": self.pending[4]}}
+
+    def diagnostic_values(self) -> Dict[str, Any]:
+        """``/diagnostics``: the status fields, and the steps this loop computed so far."""
+        return {**super().diagnostic_values(), "step": self.steps}
 
     # ---- parameter changes ---------------------------------------------------
     def _on_set(self, params):
@@ -191,18 +198,26 @@ class ControllerNodeMixin(FoQuadNode):
         follows odom's: ``control``, or ``latest`` with a realtime plant).
 
         A message of a step already computed (a sample sent again while the graph starts)
-        is dropped, so every step runs exactly once.  With a realtime plant the inputs keep
-        only the newest sample (QoS ``latest``): a loop that falls behind skips steps.
+        is dropped, so every step runs exactly once; an odometry of the step last computed,
+        sent again, gets that step's commands (``self.sent``, set by ``on_pair``) again.  With
+        a realtime plant the inputs keep only the newest sample (QoS ``latest``): a loop that
+        falls behind skips steps.
         """
         waiting: Dict[str, Dict[int, Any]] = {"odom": {}, second_topic: {}}
         other = {"odom": second_topic, second_topic: "odom"}
         self._waiting = waiting
         self._last_ns = -1
+        self.sent: tuple = ()     # (publisher, bytes) of the commands of the step last computed
 
         pairs = [0]
 
         def one(topic, ns, msg):
             if ns <= self._last_ns:
+                if ns == self._last_ns and topic == "odom":
+                    # The plant sends step 0 again while an external loop has not answered
+                    # it: the commands of that step go out again (readers drop a repeat).
+                    for pub, raw in self.sent:
+                        pub.publish(raw)
                 return
             mine, theirs = waiting[topic], waiting[other[topic]]
             if ns in theirs:

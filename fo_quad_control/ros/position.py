@@ -108,10 +108,15 @@ class PositionControllerNode(ControllerNodeMixin, Node):
         cmd = self.law.step(t, x, ref)
         self.last_output = getattr(self.law, "last_virtual", None)
         # The setpoint first: the attitude loop computes on it while the thrust goes out.
-        self.pub_att.publish(self._pack_att(ns, tuple(float(s) for s in cmd.setpoint)))
-        self.pub_thrust.publish(self._pack_thrust(ns, (float(cmd.u1),)))
+        att = self._pack_att(ns, tuple(float(s) for s in cmd.setpoint))
+        self.pub_att.publish(att)
+        thrust = self._pack_thrust(ns, (float(cmd.u1),))
+        self.pub_thrust.publish(thrust)
+        self.sent = ((self.pub_att, att), (self.pub_thrust, thrust))
         self._diag.publish(self.diagnostics_row(t))
         self.steps += 1
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """``ros2 run fo_quad position_controller``."""
     return run_node(PositionControllerNode, args, name="position_controller")

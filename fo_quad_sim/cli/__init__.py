@@ -50,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(run)
     run.add_argument("--bag", metavar="DIR", help="bag directory to write (default bags/<time>-<controller>)")
     run.add_argument("--compose", action="store_true", help="all nodes in one process, one executor")
+    run.add_argument("--attitude-node", metavar="CMD", dest="attitude_node", default=None,
+                     help="a command that starts your own attitude-loop node in place of ours "
+                          "(docs/contract.md), e.g. 'python3 examples/attitude_pd/attitude_pd.py'")
+    run.add_argument("--position-node", metavar="CMD", dest="position_node", default=None,
+                     help="likewise, your own position-loop node in place of ours")
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="plant timing")
     run.add_argument("--timeout", type=float, default=5.0, help="lockstep: seconds to wait for a command")
     run.add_argument("--logs", metavar="DIR", help="keep each node's log in DIR")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import threading
 import time
@@ -185,6 +186,30 @@ def _check_free_port(port: int) -> None:
                               "choose another port") from exc
 
 
+def external_nodes(args: argparse.Namespace) -> Dict[str, List[str]]:
+    """``--attitude-node`` / ``--position-node``: loop -> the command (argv) of the user's node."""
+    import shlex
+
+    out: Dict[str, List[str]] = {}
+    for flag, loop in (("attitude_node", "attitude_controller"), ("position_node", "position_controller")):
+        cmd = getattr(args, flag, None)
+        if cmd is None:
+            continue
+        opt = "--" + flag.replace("_", "-")
+        try:
+            argv = shlex.split(cmd)
+        except ValueError as exc:
+            raise ConfigError(f"{opt} {cmd!r}: {exc}") from None
+        if not argv:
+            raise ConfigError(f"{opt} needs a command, got {cmd!r}")
+        if shutil.which(argv[0]) is None:
+            raise ConfigError(f"{opt}: {argv[0]!r} is not an executable file or a command on PATH")
+        if args.compose:
+            raise ConfigError(f"{opt} runs your node as a process of its own: it does not go with --compose")
+        out[loop] = argv
+    return out
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run ``fo-quad run``: graph, bag, analysis.  Exit 0 done, 1 graph error, 3 unstable."""
     from fo_quad_sim.launch.bringup import run_graph
@@ -196,6 +221,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not (isinstance(args.timeout, float) and TIMEOUT.contains(args.timeout)):
         raise ConfigError(f"--timeout must be {TIMEOUT.range_text()} s (lockstep: wall time to wait for a command), "
                           f"got {args.timeout!r}")
+    external = external_nodes(args)
     plan = cpu_plan(args.pin, NODES) if not args.compose else {}
     bag = args.bag or _default_bag(sc)
     if os.path.exists(bag):
@@ -215,7 +241,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
         res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
                         log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove,
-                        pin=args.pin)
+                        pin=args.pin, external=external)
         if not res.error:
             bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:

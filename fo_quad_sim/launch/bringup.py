@@ -30,6 +30,7 @@ from typing import Callable, Dict, List, Optional, Union
 
 import yaml
 
+from fo_quad_msgs.contract import LOOP_OUTPUTS
 from fo_quad_msgs.errors import GraphError
 from fo_quad_msgs.spawn import cpu_plan, module_argv, pin_to
 from fo_quad_sim.model.scenario import Scenario
@@ -248,7 +249,7 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
               progress: Union[bool, Callable[[float], None]] = False,
               on_start: Optional[Callable[[Dict[str, subprocess.Popen]], None]] = None,
               foxglove: Optional[int] = None, intra_process: Optional[bool] = None,
-              pin: str = "auto") -> GraphResult:
+              pin: str = "auto", external: Optional[Dict[str, List[str]]] = None) -> GraphResult:
     """Run the graph on ``sc`` until the plant finishes; return exit codes and the bag path.
 
     ``progress``: a callable gets the simulated time [s] the plant has reached, four times a
@@ -263,20 +264,32 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
     ``pin``: on which CPUs each node process runs (:func:`fo_quad_msgs.spawn.cpu_plan`; ``auto``
     places them on a two-CPU machine, nothing elsewhere); a composed run is one process and
     stays where the scheduler puts it.
+    ``external``: loop (``position_controller``, ``attitude_controller``) -> the command of a
+    node of the user's own that holds that loop instead of ours (docs/contract.md); it gets the
+    graph's environment (domain, loopback DDS) and no parameter file.
     """
     plan = cpu_plan(pin, START_ORDER)   # (a bad value fails before anything starts)
     lease = DomainLease() if domain is None else None
     try:
         env = graph_env(lease.domain if lease else domain)
         params = node_parameters(sc, bag=bag, mode=mode, timeout=timeout, foxglove=foxglove)
+        external = dict(external or {})
+        unknown = sorted(set(external) - set(LOOP_OUTPUTS))
+        if unknown:
+            raise GraphError(f"only the loops {sorted(LOOP_OUTPUTS)} can be your own nodes, not {unknown}")
+        for loop in external:
+            params.pop(loop)
         if compose:
+            if external:
+                raise GraphError("a node of your own runs as a process of its own: not with compose")
             if intra_process is not None:
                 env["FO_QUAD_INTRA_PROCESS"] = "1" if intra_process else "0"
             return _run_composed(params, env, bag)
         # The children hold the domain's lock too (the same open lock file): if this process is
         # killed, the domain stays taken until the last of them has left.
         fds = (lease.fileno(),) if lease else ()
-        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds, plan)
+        return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds, plan,
+                              external)
     finally:
         if lease:
             lease.release()
@@ -313,25 +326,28 @@ def _child_setup(cpus=None) -> None:
 
 
 def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, duration, fds=(),
-                   plan=None) -> GraphResult:
+                   plan=None, external=None) -> GraphResult:
     tmp = Path(tempfile.mkdtemp(prefix="fo_quad_"))
     pfile = write_params(params, tmp / "params.yaml")
     logs = Path(log_dir) if log_dir else tmp
     logs.mkdir(parents=True, exist_ok=True)
     procs: Dict[str, subprocess.Popen] = {}
     t0 = time.monotonic()
-    plan = {n: c for n, c in (plan or {}).items() if n in params}
+    external = external or {}
+    plan = {n: c for n, c in (plan or {}).items() if n in params or n in external}
     result = GraphResult(bag=bag, cpus={n: sorted(c) for n, c in plan.items()})
     interrupted = False
     stopped: set = set()
     hung: List[str] = []
     try:
         for name in START_ORDER:
-            if name not in params:
+            if name not in params and name not in external:
                 continue
             out = open(logs / f"{name}.log", "w")
-            procs[name] = subprocess.Popen(   # the nodes run the code this process runs
-                module_argv(NODE_MODULES[name], env) + ["--ros-args", "--params-file", str(pfile)],
+            argv = external.get(name) or (   # our nodes run the code this process runs
+                module_argv(NODE_MODULES[name], env) + ["--ros-args", "--params-file", str(pfile)])
+            procs[name] = subprocess.Popen(
+                argv,
                 env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
                 preexec_fn=functools.partial(_child_setup, plan.get(name)), pass_fds=fds)
         plant = procs["plant"]

@@ -56,11 +56,20 @@ class RunData:
 
         Each is ``{"loop", "law", "t_start", "t_end", "steps", "gains"}``: ``t_end`` is the
         last step of the segment, ``gains`` the law's parameters the controller node
-        reported for it (None when the bag holds no status of that loop).
+        reported for it (None when the bag holds no status of that loop).  A loop held by a
+        node of another project (the plant's ``external``) is one segment of law
+        ``external`` over the whole run, with ``node``, that node's name.
         """
         out = []
+        external = self.external_loops()
         for loop in ("position", "attitude"):
             d = self.diagnostics.get(loop) or {}
+            if f"{loop}_controller" in external and len(self.t):
+                # a loop of another project's node: no diagnostics, one segment over the run
+                out.append({"loop": loop, "law": "external", "node": external[f"{loop}_controller"],
+                            "t_start": float(self.t[0]), "t_end": float(self.t[-1]), "steps": int(len(self.t)),
+                            "gains": None})
+                continue
             if "t" not in d or not len(d["t"]):
                 continue
             t = d["t"]
@@ -75,6 +84,11 @@ class RunData:
                             "steps": int(i1 - i0 + 1),
                             "gains": st.get("gains") if st.get("controller") == names[i0] else None})
         return out
+
+
+    def external_loops(self) -> Dict[str, str]:
+        """The loops a node of another project held (loop -> its node), as the plant reported them."""
+        return dict(self.plant_status.get("external") or {})
 
 
 def _law_names(d: Dict[str, np.ndarray], statuses: Dict[int, Dict[str, Any]]) -> np.ndarray:
@@ -109,8 +123,9 @@ def controller_label(segments: list) -> Optional[str]:
     seq: Dict[str, list] = {}
     for s in segments:
         laws = seq.setdefault(s["loop"], [])
-        if not laws or laws[-1] != s["law"]:
-            laws.append(s["law"])
+        law = f"external ({s['node']})" if s.get("node") else s["law"]
+        if not laws or laws[-1] != law:
+            laws.append(law)
     if not seq:
         return None
     chains = {loop: " -> ".join(laws) for loop, laws in seq.items()}
@@ -465,6 +480,8 @@ def analyze(path: str | Path, window: Optional[Tuple[float, float]] = None) -> D
         "payload": sc.get("payload"), "tau": sc.get("tau"), "duration": sc.get("duration"),
         "stable": bool(stable), "cause": cause, "steps": int(len(run.t)), "window": list(w),
     }
+    if run.external_loops():
+        out["external"] = run.external_loops()
     if state == "interrupted":
         out["interrupted"] = True
     expected = run.plant_status.get("steps")

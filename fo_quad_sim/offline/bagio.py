@@ -47,8 +47,7 @@ def rosbags_qos(kind: str):
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     zero = QosTime(0, 0)
-    latched = kind == "latched"
-    return Qos(QosHistory.KEEP_LAST, 1 if latched else 10_000, QosReliability.RELIABLE,
+    return Qos(QosHistory.KEEP_LAST, {"latched": 1, "diagnostics": 100}.get(kind, 10_000), QosReliability.RELIABLE,
                QosDurability.TRANSIENT_LOCAL if kind in ("latched", "trajectory") else QosDurability.VOLATILE,
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)
 

@@ -31,7 +31,7 @@ def _plot(title: str, series: List[Tuple[str, str]]) -> Dict[str, Any]:
 def layout() -> Dict[str, Any]:
     """The layout: a 3-D view of the vehicle, reference and flown path, and plots of u1..u4,
     position against reference, attitude setpoints and errors, the delay estimate and the
-    law running in each loop.
+    law running in each loop; and a Diagnostics summary of every node's ``/diagnostics``.
     """
     ref = "/reference.points[0].transforms[0].translation"
     panels = {
@@ -69,6 +69,9 @@ def layout() -> Dict[str, Any]:
         "Plot!law": _plot("law per loop (index into " + ", ".join(available()) + "); swaps", [
             (_diag("position", "law"), "position law"), (_diag("attitude", "law"), "attitude law"),
             (_diag("position", "swap"), "position swaps"), (_diag("attitude", "swap"), "attitude swaps")]),
+        # every node's /diagnostics (level, message, key/values), worst first
+        "DiagnosticSummary!health": {"topicToRender": "/diagnostics", "pinnedIds": [], "hardwareIdFilter": "",
+                                     "sortByLevel": True},
     }
     mosaic = {
         "direction": "row", "splitPercentage": 45,
@@ -78,7 +81,8 @@ def layout() -> Dict[str, Any]:
             "first": {"direction": "row", "splitPercentage": 50,
                       "first": {"direction": "column", "first": "Plot!position", "second": "Plot!attitude"},
                       "second": {"direction": "column", "first": "Plot!thrust", "second": "Plot!torques"}},
-            "second": {"direction": "row", "first": "Plot!delay", "second": "Plot!law"},
+            "second": {"direction": "row", "splitPercentage": 33, "first": "Plot!delay",
+                       "second": {"direction": "row", "first": "Plot!law", "second": "DiagnosticSummary!health"}},
         },
     }
     return {"configById": panels, "globalVariables": {}, "userNodes": {}, "linkedGlobalVariables": [],
@@ -94,6 +98,7 @@ EXPECTED_TYPES = {
     "/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
     "/diagnostics/position": "std_msgs/msg/Float64MultiArray",
     "/diagnostics/attitude": "std_msgs/msg/Float64MultiArray",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 
 
@@ -103,6 +108,8 @@ def topics_used(lay: Dict[str, Any]) -> Dict[str, List[str]]:
     for cfg in lay["configById"].values():
         for t in cfg.get("topics", {}):
             out.setdefault(t, [])
+        if "topicToRender" in cfg:
+            out.setdefault(cfg["topicToRender"], [])
         for p in cfg.get("paths", []):
             topic, _, rest = p["value"].partition(".")
             out.setdefault(topic, []).append(rest)

@@ -43,7 +43,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from fo_quad_control.params import NOMINAL
-from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, NODES, PROGRESS_STATUS_S
+from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, LOOP_OUTPUTS, NODES, PROGRESS_STATUS_S
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
@@ -67,6 +67,9 @@ JOIN_WINDOW = ParamSpec("with graph_nodes not given: wall time after the plant c
 #: A gap between two of the plant's 20 ms housekeeping ticks longer than this [s] means the
 #: plant process itself was paused.
 PAUSE_S = 1.0
+#: Wall time after which the odometry of step 0 goes out again while an external loop has not
+#: answered it [s].
+RESEND_S = 0.2
 #: Labels of ``diagnostics/plant`` (realtime mode), sorted as every diagnostics layout is.
 RT_LAYOUT = ("cmd_age_thrust", "cmd_age_torque", "lateness", "t", "u1", "u2", "u3", "u4")
 
@@ -206,15 +209,27 @@ class PlantNode(FoQuadNode, Node):
                                       f"waiting for the step's commands again")
             self.last_publish = now
         if not self.started:
-            waiting = [n for n in self.others if not self.ready_nodes.get(n)]
+            external = self.external_loops()
+            waiting = [n for n in self.others if not self.ready_nodes.get(n) and n not in external]
             if not waiting and self.publishers_matched():
                 if self._joining(now):
                     return
                 self._start()
             elif now - self.t_wall0 > self.startup_timeout:
+                named = [f"{n} (no fo_quad {n} and no node publishing "
+                         f"{self.resolve_topic_name(LOOP_OUTPUTS[n][0])})"
+                         if n in LOOP_OUTPUTS and n not in self._peer_status else n for n in waiting]
                 self._fail(f"startup timeout after {self.startup_timeout:g} s: not ready: "
-                           f"{', '.join(waiting + self.unmatched()) or '?'}", 1)
+                           f"{', '.join(named + self.unmatched()) or '?'}", 1)
             return
+        if self._external and self.control_steps == 0 and not (0 in self.thrust and 0 in self.torque) \
+                and now - self._sent_at > RESEND_S:
+            # An external loop's readers may match the odometry's writer a moment after that
+            # writer matched them (discovery runs both ways; only the writer's side can be seen
+            # from here), and a volatile reader drops what came before: step 0 goes out again
+            # until its commands are in.  Our nodes answer a repeat with the commands they sent.
+            self._sent_at = now
+            self.pub_odom.publish(self._odom_raw)
         if self.mode == "lockstep" and now - self.last_publish > self.timeout:
             k = self.plant.ns
             missing = [t for t, have in (("cmd/thrust", k in self.thrust), ("cmd/torque", k in self.torque))
@@ -235,12 +250,14 @@ class PlantNode(FoQuadNode, Node):
 
     def _start(self):
         self.started = True
+        self.fix_external_loops(self.external_loops())
         self.t_run0 = time.monotonic()
         msg = String()
         msg.data = self.scenario_json or json.dumps(self.sc.to_dict())
         self.pub_scn.publish(msg)
-        self.publish_status(state="running", ready=True, steps=0, mode=self.mode)
-        self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode")
+        self.publish_status(state="running", ready=True, steps=0, mode=self.mode, external=self._external)
+        held = "".join(f"; {loop} held by {node} (external)" for loop, node in sorted(self._external.items()))
+        self.get_logger().info(f"starting: {self.n_steps * self.sc.dt:g} s in {self.mode} mode{held}")
         self._publish_step()
         # Realtime: the wall clock starts once step 0's commands are in (below), so the
         # one-time costs of a graph's first messages (type support, transport buffers, each
@@ -251,13 +268,15 @@ class PlantNode(FoQuadNode, Node):
         # Odometry first: the loops wait for it; /clock (which no loop steps on) follows.
         ns = self.plant.ns
         if self.noise is None:
-            self.pub_odom.publish(self._pack_odom(ns, self.plant.x))
+            self._odom_raw = self._pack_odom(ns, self.plant.x)
+            self.pub_odom.publish(self._odom_raw)
         else:
-            self.pub_odom.publish(self._pack_odom(ns, self.noise.observe(self.plant.x)))
+            self._odom_raw = self._pack_odom(ns, self.noise.observe(self.plant.x))
+            self.pub_odom.publish(self._odom_raw)
             self.pub_truth.publish(self._pack_odom(ns, self.plant.x))
         if self.pub_clock is not None:
             self.pub_clock.publish(self._pack_clock(ns))
-        self.last_publish = time.monotonic()
+        self.last_publish = self._sent_at = time.monotonic()
 
     def _on_thrust(self, raw):
         ns, (u1,) = self._read_thrust(raw)
@@ -352,6 +371,15 @@ class PlantNode(FoQuadNode, Node):
         out["deadline_misses"] = int(np.count_nonzero(lat > self.sc.control_dt))
         span = max(len(lat), 1) * self.sc.control_dt
         out["loop_rate_hz"] = {"thrust": round(self._rx[0] / span, 1), "torque": round(self._rx[1] / span, 1)}
+        return out
+
+    def diagnostic_values(self) -> Dict:
+        """``/diagnostics``: the status fields; in realtime mode, the lateness and command age so far."""
+        out = super().diagnostic_values()
+        if self.mode == "realtime" and self._rt_log["lateness"]:
+            st = self.realtime_summary()
+            out.update(lateness_p99_ms=st["lateness_p99_ms"], age_torque_p99_ms=st["age_torque_p99_ms"],
+                       deadline_misses=st["deadline_misses"])
         return out
 
     def _latency_note(self) -> str:

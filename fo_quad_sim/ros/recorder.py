@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, String
 
-from fo_quad_msgs.contract import BY_NAME, NODES, TOPICS, TopicSpec
+from fo_quad_msgs.contract import ANY_NODE, BY_NAME, NODES, TOPICS, TopicSpec, own_only_topics
 from fo_quad_msgs.convert import DiagnosticsReader
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, lower_priority, run_node
@@ -40,7 +40,10 @@ from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMP
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
-__all__ = ["RecorderNode", "main"]
+__all__ = ["RecorderNode", "main", "CUSTOM_EXTERNAL_KEY"]
+
+#: ``metadata.yaml`` custom data: the loops held by nodes of other projects (loop -> node), JSON.
+CUSTOM_EXTERNAL_KEY = "fo_quad.external_loops"
 
 
 class SimClock:
@@ -82,9 +85,10 @@ class SimClock:
 
 def tapped_topics(node, graph: Sequence[str], *, record_clock: bool, own: str = "recorder") -> List[TopicSpec]:
     """The contract's topics a tap of node ``node`` subscribes to: those published by a node
-    of ``graph`` (not by ``own``), the global ``/clock`` only with ``record_clock``.
+    of ``graph`` (not by ``own``) or by every node (``/diagnostics``), the global ``/clock``
+    only with ``record_clock``.
     """
-    return [spec for spec in TOPICS if spec.publisher != own and spec.publisher in graph
+    return [spec for spec in TOPICS if spec.publisher != own and (spec.publisher in graph or spec.publisher == ANY_NODE)
             and (spec.name != "/clock" or record_clock)]
 
 
@@ -149,6 +153,7 @@ class RecorderNode(FoQuadNode, Node):
         self.control_dt = None   # from the scenario: the steps a late recorder did not see
         self._said_late = False
         self._have_first_reference = False
+        self._external_noted = False
         for spec in specs:
             name = self.resolve_topic_name(spec.name)
             conn = self.writer.add_connection(name, spec.type, typestore=ts,
@@ -239,6 +244,16 @@ class RecorderNode(FoQuadNode, Node):
             # Realtime: the plant's streams have one message per step; the controllers skip
             # steps when they fall behind, so they are not counted.
             self.stream = [t for t in self.stream if BY_NAME[t].publisher == "plant"] + [rt]
+        external = st.get("external")
+        if external and not self._external_noted and not self.closed:
+            # A loop held by another project's node sends its commands only: the bag says so,
+            # and the streams only our node of that loop publishes are not waited for.
+            self._external_noted = True
+            skip = {t for loop in external for t in own_only_topics(loop)}
+            self.stream = [t for t in self.stream if t not in skip]
+            self.writer.set_custom_data(CUSTOM_EXTERNAL_KEY, json.dumps(external))
+            self.get_logger().info("external loops: " + ", ".join(f"{k} held by {v}" for k, v in
+                                                                   sorted(external.items())))
         if st.get("state") in FINAL_STATES and self.expected is None:
             self.expected = int(st.get("steps", 0))
             self.done_at = time.monotonic()

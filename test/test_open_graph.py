@@ -1,0 +1,203 @@
+"""The graph's contract is its topics: a node of another project, here the plain-rclpy examples
+under examples/ (no fo_quad import), holds a loop in place of ours and is flown in lockstep."""
+
+import importlib.util
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fo_quad_msgs.contract import LOOP_OUTPUTS, own_only_topics
+from fo_quad_sim.cli import main
+from fo_quad_sim.offline.analysis import analyze
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+ATTITUDE_PD = EXAMPLES / "attitude_pd" / "attitude_pd.py"
+POSITION_PD = EXAMPLES / "position_pd" / "position_pd.py"
+DURATION = 3.0
+
+
+def test_an_external_loop_is_expected_to_publish_its_commands_only():
+    assert LOOP_OUTPUTS == {"position_controller": ("cmd/thrust", "cmd/attitude"),
+                            "attitude_controller": ("cmd/torque",)}
+    assert own_only_topics("attitude_controller") == ("diagnostics/attitude", "status/attitude_controller")
+    assert own_only_topics("position_controller") == ("diagnostics/position", "status/position_controller")
+
+
+def _example(path):
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _messages(bag, topics):
+    from rosbags.highlevel import AnyReader
+
+    out = {t: {} for t in topics}
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            assert ns not in out[conn.topic], f"{conn.topic} holds stamp {ns} twice"
+            out[conn.topic][ns] = msg
+    return out
+
+
+def _check_attitude_answers(bag):
+    """Every step's torque is the example's PD law on that step's odometry and setpoint."""
+    pd = _example(ATTITUDE_PD)
+    m = _messages(bag, ("/odom", "/cmd/attitude", "/cmd/torque"))
+    steps = int(round(DURATION / 0.001))
+    assert sorted(m["/cmd/torque"]) == [k * 1_000_000 for k in range(steps)]
+    worst = 0.0
+    for ns, tq in m["/cmd/torque"].items():
+        o, sp = m["/odom"][ns], m["/cmd/attitude"][ns]
+        roll, pitch, yaw = pd.euler_zyx(o.pose.pose.orientation)
+        w = o.twist.twist.angular
+        rates = pd.euler_rates(roll, pitch, w.x, w.y, w.z)
+        err = (sp.vector.x - roll, sp.vector.y - pitch, pd.wrap(sp.vector.z - yaw))
+        want = [i * (225.0 * e - 27.0 * r) for i, e, r in zip(pd.INERTIA, err, rates)]
+        got = (tq.wrench.torque.x, tq.wrench.torque.y, tq.wrench.torque.z)
+        worst = max(worst, max(abs(a - b) for a, b in zip(got, want)))
+    assert worst < 1e-12
+
+
+def _health(bag):
+    """``/diagnostics`` of a bag: status name -> [(level, message, values)] in the order recorded."""
+    from rosbags.highlevel import AnyReader
+
+    out = {}
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        assert conns and conns[0].msgtype == "diagnostic_msgs/msg/DiagnosticArray"
+        for conn, _t, raw in reader.messages(connections=conns):
+            for st in reader.deserialize(raw, conn.msgtype).status:
+                out.setdefault(st.name, []).append((st.level, st.message, {kv.key: kv.value for kv in st.values}))
+    return out
+
+
+def _check_health(bag, ours):
+    """Each of our nodes said how it is on /diagnostics; an external loop, which has no such topic, did not."""
+    h = _health(bag)
+    assert set(h) == {f"fo_quad/{n}" for n in ours}, sorted(h)
+    level, message, values = h["fo_quad/plant"][-1]
+    assert (level, message, values["state"]) == (0, "done", "done")
+    for loop in ("position_controller", "attitude_controller"):
+        if loop in ours:
+            last = h[f"fo_quad/{loop}"][-1][2]
+            assert last["controller"] == "rbf_adfobc" and int(last["step"]) > 0
+    assert json.loads(h["fo_quad/plant"][-1][2]["external"]) == json.loads(values["external"])
+
+
+def _check_bag(bag, loop, node):
+    out = analyze(bag)
+    assert out["stable"] is True and out["cause"] is None, out
+    assert out["steps"] == int(round(DURATION / 0.001))
+    assert "warning" not in out, out["warning"]
+    assert out["external"] == {loop: node}
+    seg = [s for s in out["segments"] if s["law"] == "external"]
+    assert [(s["loop"], s["node"], s["steps"]) for s in seg] == [(loop.split("_")[0], node, out["steps"])]
+    assert f"external ({node})" in out["controller"]
+    assert math.isfinite(out["rmse"])
+    return out
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("order", [
+    ("attitude_pd", "recorder", "reference", "position_controller", "plant"),      # the plant last
+    ("plant", "position_controller", "recorder", "reference", "attitude_pd"),      # the plant first
+])
+def test_the_example_attitude_node_flies_by_hand_with_our_four_nodes(tmp_path, ros_domain, order):
+    from test_handstart import LIB, _launch, _stop_all, _wait_all
+
+    procs, logs = {}, {}
+    try:
+        for name in order:
+            if name == "attitude_pd":
+                args = [sys.executable, str(ATTITUDE_PD)]
+            else:
+                args = [str(LIB / name), "--ros-args"]
+                if name in ("plant", "reference"):
+                    args += ["-p", f"duration:={DURATION}"]
+                if name == "recorder":
+                    args += ["-p", f"bag:={tmp_path / 'bag'}"]
+            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
+        _wait_all(procs, logs, timeout=120)
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    assert "attitude_controller held by /attitude_pd (external)" in logs["plant"].read_text()
+    assert not any("Traceback" in log.read_text() for log in logs.values())
+    _check_bag(tmp_path / "bag", "attitude_controller", "/attitude_pd")
+    _check_attitude_answers(tmp_path / "bag")
+    _check_health(tmp_path / "bag", ("plant", "reference", "position_controller", "recorder"))
+
+
+@pytest.mark.ros
+def test_the_example_position_node_flies_by_hand_with_our_four_nodes(tmp_path, ros_domain):
+    from test_handstart import LIB, _launch, _stop_all, _wait_all
+
+    procs, logs = {}, {}
+    order = ("plant", "position_pd", "attitude_controller", "recorder", "reference")
+    try:
+        for name in order:
+            args = [sys.executable, str(POSITION_PD)] if name == "position_pd" else [str(LIB / name), "--ros-args"]
+            if name in ("plant", "reference"):
+                args += ["-p", f"duration:={DURATION}"]
+            if name == "recorder":
+                args += ["-p", f"bag:={tmp_path / 'bag'}"]
+            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
+        _wait_all(procs, logs, timeout=120)
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    out = _check_bag(tmp_path / "bag", "position_controller", "/position_pd")
+    assert out["controller"] == "position external (/position_pd), attitude rbf_adfobc"
+    _check_health(tmp_path / "bag", ("plant", "reference", "attitude_controller", "recorder"))
+
+
+@pytest.mark.ros
+def test_fo_quad_run_flies_your_own_attitude_node(tmp_path, ros_domain, capsys):
+    code = main(["run", "--duration", str(DURATION), "--bag", str(tmp_path / "bag"), "--pin", "off",
+                 "--attitude-node", f"{sys.executable} {ATTITUDE_PD}", "--json"])
+    out, _err = capsys.readouterr()
+    assert code == 0, out
+    summary = json.loads(out)
+    assert summary["codes"] == {n: 0 for n in ("recorder", "reference", "position_controller",
+                                                "attitude_controller", "plant")}
+    _check_bag(tmp_path / "bag", "attitude_controller", "/attitude_pd")
+    _check_attitude_answers(tmp_path / "bag")
+
+
+@pytest.mark.ros
+def test_a_plant_alone_names_the_loops_nobody_holds(tmp_path, ros_domain):
+    from test_handstart import LIB
+
+    t0 = time.monotonic()
+    out = subprocess.run([str(LIB / "plant"), "--ros-args", "-p", "startup_timeout:=1.5"], capture_output=True,
+                         text=True, timeout=60)
+    text = out.stdout + out.stderr
+    assert out.returncode == 1 and time.monotonic() - t0 < 30
+    assert "attitude_controller (no fo_quad attitude_controller and no node publishing /cmd/torque)" in text
+    assert "position_controller (no fo_quad position_controller and no node publishing /cmd/thrust)" in text
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--attitude-node", ""], "--attitude-node needs a command"),
+    (["--attitude-node", "no-such-command-here --x"], "'no-such-command-here' is not an executable file"),
+    (["--position-node", "'unclosed"], "--position-node \"'unclosed\": No closing quotation"),
+    (["--attitude-node", "python3 x.py", "--compose"], "it does not go with --compose"),
+])
+def test_a_bad_node_command_is_refused_before_anything_starts(tmp_path, capsys, argv, needle):
+    code = main(["run", "--duration", "1", "--bag", str(tmp_path / "bag")] + argv)
+    _out, err = capsys.readouterr()
+    assert code == 2 and needle in err, err
+    assert not (tmp_path / "bag").exists()
