@@ -30,7 +30,7 @@ setup(
                 "ros-jazzy-nav-msgs", "ros-jazzy-trajectory-msgs", "ros-jazzy-rosgraph-msgs",
                 "ros-jazzy-rcl-interfaces", "ros-jazzy-ament-index-python", "ros-jazzy-visualization-msgs",
                 "ros-jazzy-diagnostic-msgs"],
-        "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support", "websockets"],
+        "test": ["pytest", "hypothesis", "ruff", "import-linter", "mcap-ros2-support", "websockets", "wheel"],
     },
     zip_safe=True,
     maintainer="fo_quad maintainers",

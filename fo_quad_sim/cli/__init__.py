@@ -180,7 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
     so.add_argument("--controller", default="lqr")
     so.add_argument("--json", action="store_true")
-    sub.add_parser("controllers", help="list the registered controllers")
+    ct = sub.add_parser("controllers", help="list the registered laws (ours and installed plugins')")
+    ct.add_argument("--params", action="store_true", help="each law's parameters, defaults, units and ranges")
     return parser
 
 

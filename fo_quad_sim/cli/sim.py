@@ -27,9 +27,26 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_controllers(args: argparse.Namespace) -> int:
-    """``fo-quad controllers``: the registered laws."""
-    from fo_quad_control.contract import REGISTRY, available
+    """``fo-quad controllers``: the registered laws (ours and the installed plugins'), each with
+    its description and, with ``--params``, its parameters; the plugins left out, with why.
+    """
+    from dataclasses import MISSING, fields
+
+    from fo_quad_control.contract import BUILTIN, LEFT_OUT, REGISTRY, available
+    from fo_quad_msgs.params import spec_of
 
     for name in available():
-        print(f"{name:12s} {REGISTRY[name].description}")
+        spec = REGISTRY[name]
+        origin = "" if name in BUILTIN else f"  (plugin: {spec.config_type.__module__})"
+        print(f"{name:12s} {spec.description}{origin}")
+        if not args.params:
+            continue
+        for f in fields(spec.config_type):
+            if f.name.startswith("_"):
+                continue
+            default = f.default if f.default is not MISSING else f.default_factory()
+            ps = spec_of(f)
+            print(f"    {name}.{f.name} = {default!r}" + (f"  {ps.describe()}" if ps is not None else ""))
+    for name, why in sorted(LEFT_OUT.items()):
+        print(f"{name:12s} left out: {why}")
     return 0

@@ -47,8 +47,8 @@ from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, LOOP_OUTPUTS, NODES, PROGRES
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import (FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process,
-                                   run_node)
+from fo_quad_msgs.ros.node import (DIAGNOSTICS_PERIOD_S, FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode,
+                                   declare, exit_process, run_node)
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, thrust_codec, torque_codec
 from fo_quad_sim.model.noise import MeasurementNoise
@@ -164,6 +164,7 @@ class PlantNode(FoQuadNode, Node):
         self._rt_diag = FixedLayoutPublisher(self.pub_rt, RT_LAYOUT)
         self._rt_warned = False
         self._rx = [0, 0]          # thrust and torque commands received (one per step a loop computed)
+        self._rt_diag_at, self._rt_diag_values = -DIAGNOSTICS_PERIOD_S, {}
 
     # ---- parameters -------------------------------------------------
     def _on_set(self, params):
@@ -376,10 +377,14 @@ class PlantNode(FoQuadNode, Node):
     def diagnostic_values(self) -> Dict:
         """``/diagnostics``: the status fields; in realtime mode, the lateness and command age so far."""
         out = super().diagnostic_values()
-        if self.mode == "realtime" and self._rt_log["lateness"]:
-            st = self.realtime_summary()
-            out.update(lateness_p99_ms=st["lateness_p99_ms"], age_torque_p99_ms=st["age_torque_p99_ms"],
-                       deadline_misses=st["deadline_misses"])
+        if self.mode == "realtime" and getattr(self, "_rt_log", {}).get("lateness"):   # (none before the start)
+            now = time.monotonic()
+            if now - self._rt_diag_at >= DIAGNOSTICS_PERIOD_S:   # (a summary reads the whole run so far)
+                st = self.realtime_summary()
+                self._rt_diag_at, self._rt_diag_values = now, {
+                    "lateness_p99_ms": st["lateness_p99_ms"], "age_torque_p99_ms": st["age_torque_p99_ms"],
+                    "deadline_misses": st["deadline_misses"]}
+            out.update(self._rt_diag_values)
         return out
 
     def _latency_note(self) -> str:

@@ -27,12 +27,13 @@ batches (runs alone only what differs in a shared field, such as the time step).
 
 from __future__ import annotations
 
+import sys
 from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
 from fo_quad_control.config import freeze
-from fo_quad_control.contract import get_spec
+from fo_quad_control.contract import BUILTIN, get_spec
 from fo_quad_control.laws.fopid import PER_RUN as FOPID_PER_RUN
 from fo_quad_control.laws.lqr import PER_RUN as LQR_PER_RUN
 from fo_quad_control.laws.rbf_adfobc import BatchError, RBFAttitudeBatch, RBFPositionBatch
@@ -62,6 +63,11 @@ def batch_key(sc: Scenario):
     """Hashable key of the runs ``sc`` can share a batch with."""
     return tuple(freeze(getattr(sc, f)) for f in SHARED)
 
+
+#: The laws with a batched form (fo_quad's own); a plugin's law is flown one run at a time.
+BATCHED = BUILTIN
+#: The unbatched laws this process has said so of (once each).
+_SAID_UNBATCHED: set = set()
 
 #: Gains that may differ between the runs of one group, per law (the law takes one value per run).
 PER_RUN_GAINS = {"fopid": FOPID_PER_RUN, "lqr": LQR_PER_RUN}
@@ -249,11 +255,21 @@ def simulate_batch(scenarios: Sequence[Scenario], *,
 
 def simulate_many(scenarios: Sequence[Scenario], *, max_batch: Optional[int] = None,
                   progress: Optional[Callable[[int, int], None]] = None) -> List[SimLog]:
-    """Logs of ``scenarios`` (in order), batching every group that can share a batch."""
+    """Logs of ``scenarios`` (in order), batching every group that can share a batch; a law
+    without a batched form (a plugin's) is flown one run at a time, said once per law on stderr.
+    """
     scs = list(scenarios)
     out: List[Optional[SimLog]] = [None] * len(scs)
     groups: Dict[object, List[int]] = {}
     for i, sc in enumerate(scs):
+        if sc.controller not in BATCHED:
+            # a law of a plugin: the batched loops are ours alone; its runs go one at a time
+            if sc.controller not in _SAID_UNBATCHED:
+                _SAID_UNBATCHED.add(sc.controller)
+                print(f"fo_quad: law {sc.controller!r} has no batched form: its runs are flown one at a time",
+                      file=sys.stderr)
+            out[i] = simulate(sc)
+            continue
         key = batch_key(sc)
         groups.setdefault(key, []).append(i)
     for idx in groups.values():

@@ -44,11 +44,18 @@ from fo_quad_sim.model.scenario import Scenario, load_scenario
 from fo_quad_sim.study.sweep import LAWS, START_YAW
 
 __all__ = ["MonteCarloConfig", "sample_factors", "scenario_of", "scenarios", "summarize", "worst_cases",
-           "run_montecarlo", "write_report", "law_setup", "FACTORS", "QUANTILES", "MC_LAWS"]
+           "run_montecarlo", "write_report", "law_setup", "FACTORS", "QUANTILES", "MC_LAWS", "mc_laws"]
 
 #: The laws a study may fly: the sweeps' labels and the literal law of the paper's Section 4
 #: (``variant: paper``), which the paper sweeps leave out because it diverges at once.
 MC_LAWS = dict(LAWS, rbf_adfobc_paper=("rbf_adfobc", {"variant": "paper"}))
+
+
+def mc_laws() -> Dict[str, Tuple[str, Dict[str, Any]]]:
+    """:data:`MC_LAWS` and every other registered law (a plugin's) under its own name, default gains."""
+    from fo_quad_control.contract import available
+
+    return {**{n: (n, {}) for n in available()}, **MC_LAWS}
 
 #: The sampled factors, in the order of the scatter plots.
 FACTORS = ("m_scale", "Ix_scale", "Iy_scale", "Iz_scale", "payload", "tau", "gust_x", "gust_y", "gust_z",
@@ -97,9 +104,9 @@ class MonteCarloConfig:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"montecarlo seed must be a whole number >= 0, got {self.seed!r}")
         laws = tuple(self.laws)
-        bad = [law for law in laws if law not in MC_LAWS and law not in self.variants]
+        bad = [law for law in laws if law not in mc_laws() and law not in self.variants]
         if not laws or bad or len(set(laws)) != len(laws):
-            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(MC_LAWS)}"
+            raise ConfigError(f"montecarlo laws must be distinct names among {sorted(mc_laws())}"
                               + (f" or the variants {sorted(self.variants)}" if self.variants else "")
                               + f", got {list(laws)!r}")
         object.__setattr__(self, "laws", laws)
@@ -176,13 +183,13 @@ def _variants(raw: Any) -> Dict[str, Dict[str, Any]]:
         if not isinstance(label, str) or not re.fullmatch(r"[a-z][a-z0-9_]{0,39}", label):
             raise ConfigError(f"montecarlo variant label {label!r}: lower-case letters, digits and _, "
                               "starting with a letter (it names files and runs)")
-        if label in MC_LAWS:
+        if label in mc_laws():
             raise ConfigError(f"montecarlo variant {label!r} would hide the law of that name; give it a label of "
                               "its own (e.g. lqr_tuned)")
         if not isinstance(spec, Mapping):
             raise ConfigError(f"montecarlo variant {label}: give {{law: NAME, gains: {{...}}}} or {{file: PATH}}, "
                               f"got {spec!r}")
-        if set(spec) == {"law", "controller", "gains"} and spec["law"] in (*MC_LAWS, spec["controller"]):
+        if set(spec) == {"law", "controller", "gains"} and spec["law"] in (*mc_laws(), spec["controller"]):
             # resolved already (the config in results.json)
             out[label] = {"law": spec["law"], "controller": spec["controller"], "gains": dict(spec["gains"])}
         elif set(spec) == {"file"}:
@@ -190,11 +197,11 @@ def _variants(raw: Any) -> Dict[str, Dict[str, Any]]:
             out[label] = {"law": sc.controller, "controller": sc.controller, "gains": dict(sc.gains)}
         elif "law" in spec and set(spec) <= {"law", "gains"}:
             law, gains = spec["law"], spec.get("gains", {}) or {}
-            if law not in MC_LAWS:
-                raise ConfigError(f"montecarlo variant {label}: law must be one of {sorted(MC_LAWS)}, got {law!r}")
+            if law not in mc_laws():
+                raise ConfigError(f"montecarlo variant {label}: law must be one of {sorted(mc_laws())}, got {law!r}")
             if not isinstance(gains, Mapping):
                 raise ConfigError(f"montecarlo variant {label}: gains must map gain names to values, got {gains!r}")
-            controller, base_gains = MC_LAWS[law]
+            controller, base_gains = mc_laws()[law]
             out[label] = {"law": law, "controller": controller, "gains": dict(base_gains, **gains)}
         else:
             raise ConfigError(f"montecarlo variant {label}: give {{law: NAME, gains: {{...}}}} or {{file: PATH}}, "
@@ -214,7 +221,7 @@ def law_setup(cfg: MonteCarloConfig, law: str) -> Tuple[str, Dict[str, Any], flo
     if law in cfg.variants:
         v = cfg.variants[law]
         return v["controller"], dict(v["gains"]), START_YAW.get(v["law"], 0.0)
-    controller, gains = MC_LAWS[law]
+    controller, gains = mc_laws()[law]
     return controller, dict(gains), START_YAW.get(law, 0.0)
 
 
