@@ -297,6 +297,9 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
 #: Parameters of every node that take effect when set on a running node (read when used).
 LIVE_PARAMETERS = frozenset({"startup_timeout", "stall_timeout", "use_sim_time"})
 
+#: Wall time a loop must be seen held by a node with no fo_quad status before it counts as
+#: external [s] (the plant starts no earlier).
+EXTERNAL_SETTLE_S = 0.5
 #: Wall time between two ``/diagnostics`` messages of a node whose health did not change [s].
 DIAGNOSTICS_PERIOD_S = 1.0
 #: Status fields that count progress: a new value alone is not a change of health.
@@ -497,6 +500,7 @@ class FoQuadNode:
         self._external: Dict[str, str] = {}
         self._external_fixed = False
         self._external_at = -1.0
+        self._external_since: Dict[str, float] = {}
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
             declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
             declare(self, "stall_timeout", STALL_S, spec=STALL_TIMEOUT)
@@ -738,7 +742,10 @@ class FoQuadNode:
                 continue
             if self.count_publishers(self.resolve_topic_name(f"status/{loop}")) > 0:
                 continue
-            infos = self.get_publishers_info_by_topic(self.resolve_topic_name(outputs[0]))
+            # (a node named as our loop is ours, its status not discovered yet: discovery
+            # announces a node's endpoints in no fixed order)
+            infos = [i for i in self.get_publishers_info_by_topic(self.resolve_topic_name(outputs[0]))
+                     if i.node_name != loop]
             if infos:
                 out[loop] = infos[0].node_namespace.rstrip("/") + "/" + infos[0].node_name
         return out
@@ -751,10 +758,14 @@ class FoQuadNode:
         if not self._external_fixed and now - self._external_at >= 0.1:
             self._external_at = now
             found = self.find_external_loops()
-            for loop in sorted(set(found) - set(self._external)):
-                self.get_logger().info(f"{loop}: held by {found[loop]}, a node with no fo_quad status "
+            # One look is not enough: a node of ours whose status writer is discovered after
+            # its command writer would pass for external for a moment.
+            self._external_since = {k: self._external_since.get(k, now) for k in found}
+            held = {k: v for k, v in found.items() if now - self._external_since[k] >= EXTERNAL_SETTLE_S}
+            for loop in sorted(set(held) - set(self._external)):
+                self.get_logger().info(f"{loop}: held by {held[loop]}, a node with no fo_quad status "
                                        f"(an external loop: ready once its topics are matched)")
-            self._external = found
+            self._external = held
         return self._external
 
     def fix_external_loops(self, loops: Dict[str, str]) -> None:
