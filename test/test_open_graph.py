@@ -201,3 +201,35 @@ def test_a_bad_node_command_is_refused_before_anything_starts(tmp_path, capsys, 
     _out, err = capsys.readouterr()
     assert code == 2 and needle in err, err
     assert not (tmp_path / "bag").exists()
+
+
+CONTRACT = Path(__file__).resolve().parents[1] / "docs" / "contract.md"
+
+
+@pytest.mark.ros
+def test_a_node_written_from_the_contract_page_alone_flies_with_our_four_nodes(tmp_path, ros_domain):
+    import re
+
+    from test_handstart import LIB, _launch, _stop_all, _wait_all
+
+    blocks = {b.partition("\n")[0][len("# file: "):]: b.partition("\n")[2]
+              for b in re.findall(r"```python\n(.*?)```", CONTRACT.read_text(), flags=re.S) if b.startswith("# file: ")}
+    assert list(blocks) == ["my_attitude.py"]
+    node = tmp_path / "my_attitude.py"
+    node.write_text(blocks["my_attitude.py"])
+    procs, logs = {}, {}
+    order = ("plant", "reference", "my_attitude", "recorder", "position_controller")
+    try:
+        for name in order:
+            args = [sys.executable, str(node)] if name == "my_attitude" else [str(LIB / name), "--ros-args"]
+            if name in ("plant", "reference"):
+                args += ["-p", f"duration:={DURATION}"]
+            if name == "recorder":
+                args += ["-p", f"bag:={tmp_path / 'bag'}"]
+            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
+        _wait_all(procs, logs, timeout=120)
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    _check_bag(tmp_path / "bag", "attitude_controller", "/my_attitude")

@@ -213,12 +213,15 @@ def test_bad_tune_samples_are_refused_by_name(samples, needle):
         _cfg(samples=samples)
 
 
-def test_tune_samples_need_a_law_a_study_flies(monkeypatch):
-    from fo_quad_sim.study import montecarlo
+def test_every_registered_law_is_one_a_study_flies_under_its_own_name():
+    # (a plugin's law too: test_plugins flies one in montecarlo and tune)
+    from fo_quad_control.contract import available
+    from fo_quad_sim.study.montecarlo import MC_LAWS, mc_laws
 
-    monkeypatch.delitem(montecarlo.MC_LAWS, "lqr")
-    with pytest.raises(ConfigError, match="law 'lqr' is not one a Monte Carlo study flies"):
-        _cfg(samples={"count": 2})
+    laws = mc_laws()
+    assert set(laws) == set(MC_LAWS) | set(available())
+    assert all(laws[n] == (n, {}) for n in available())
+    assert laws["rbf_adfobc_paper"] == ("rbf_adfobc", {"variant": "paper"})
 
 
 def test_shipped_tune_files_load():

@@ -190,6 +190,9 @@ class RecorderNode(FoQuadNode, Node):
 
     def _sink(self, topic, name, conn):
         live = self.live
+        # Every node's health (/diagnostics) keeps coming while the run stands still: it says
+        # nothing of the run's progress, which last_rx measures (a vanished or stuck plant).
+        run_topic = BY_NAME[topic].publisher != ANY_NODE
 
         def sink(ns, raw):
             if self.closed:
@@ -206,7 +209,8 @@ class RecorderNode(FoQuadNode, Node):
                 live.log(name, ns, raw)
             if topic == "odom":
                 self._write_derived(self.deriver.odom(ns, raw))
-            self.last_rx = time.monotonic()
+            if run_topic:
+                self.last_rx = time.monotonic()
             if topic == "reference" and ns == 0:
                 self._have_first_reference = True
         return sink

@@ -185,7 +185,7 @@ class TuneConfig:
         """
         if not self.samples:
             return None
-        from fo_quad_sim.study.montecarlo import MonteCarloConfig, mc_laws
+        from fo_quad_sim.study.montecarlo import MonteCarloConfig
 
         s = dict(self.samples)
         ranges = {"mass", "inertia", "payload", "tau", "gust", "jitter", "noise"}
@@ -195,9 +195,6 @@ class TuneConfig:
         count = s.pop("count", None)
         if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 10_000:
             raise ConfigError(f"tune samples count must be a whole number in 1..10000, got {count!r}")
-        if self.law not in mc_laws():
-            raise ConfigError(f"tune samples: law {self.law!r} is not one a Monte Carlo study flies "
-                              f"({sorted(mc_laws())})")
         try:
             return MonteCarloConfig(samples=count, seed=s.pop("seed", 0), laws=(self.law,),
                                     duration=30.0 if self.duration is None else self.duration, **s)
