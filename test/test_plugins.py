@@ -225,16 +225,22 @@ def test_a_running_graph_swaps_to_the_plugin_and_back(my_law, tmp_path, ros_doma
     th = threading.Thread(target=lambda: box.update(res=run_graph(sc, bag=str(tmp_path / "bag"), domain=ros_domain,
                                                                   log_dir=str(tmp_path / "logs"))), daemon=True)
     th.start()
-    for law in ("my_law", "lqr"):
-        time.sleep(2.0)
-        out = _cli("swap", law, "--lead", "1.0", "--json", timeout=120)
+    time.sleep(2.0)
+    # a gain out of the plugin's range is refused by its own check, and nothing changes
+    bad = _cli("swap", "my_law", "--set", "my_law.kp_pos=-1.0", "--lead", "1.0", timeout=120)
+    assert bad.returncode != 0 and "my_law.kp_pos must be > 0, got -1.0" in bad.stdout + bad.stderr
+    for law, sets in (("my_law", ["--set", "my_law.kp_pos=5.0"]), ("lqr", [])):
+        out = _cli("swap", law, *sets, "--lead", "1.0", "--json", timeout=120)
         assert out.returncode == 0, out.stdout + out.stderr
+        time.sleep(2.0)
     th.join(timeout=300)
     assert box["res"].ok, box["res"].error
     r = analyze(tmp_path / "bag")
     assert r["stable"] and r["controller"] == "lqr -> my_law -> lqr"
     for loop in ("position", "attitude"):
-        assert [s["law"] for s in r["segments"] if s["loop"] == loop] == ["lqr", "my_law", "lqr"]
+        segs = [s for s in r["segments"] if s["loop"] == loop]
+        assert [s["law"] for s in segs] == ["lqr", "my_law", "lqr"]
+        assert segs[1]["gains"] == {"kp_pos": 5.0, "kd_pos": 3.0, "kp_att": 400.0, "kd_att": 40.0}
 
 
 def test_montecarlo_and_tune_fly_the_plugin_one_run_at_a_time(my_law, tmp_path):
