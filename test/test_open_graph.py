@@ -233,3 +233,34 @@ def test_a_node_written_from_the_contract_page_alone_flies_with_our_four_nodes(t
     codes = {n: p.returncode for n, p in procs.items()}
     assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
     _check_bag(tmp_path / "bag", "attitude_controller", "/my_attitude")
+
+
+@pytest.mark.ros
+def test_ctrl_c_on_the_external_node_ends_the_graph_at_once(tmp_path, ros_domain):
+    import signal
+
+    from test_handstart import LIB, _launch, _stop_all, _wait_running
+
+    procs, logs = {}, {}
+    try:
+        for name in ("recorder", "attitude_pd", "reference", "position_controller", "plant"):
+            args = [sys.executable, str(ATTITUDE_PD)] if name == "attitude_pd" else [str(LIB / name), "--ros-args"]
+            if name == "recorder":
+                args += ["-p", f"bag:={tmp_path / 'bag'}"]
+            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
+        _wait_running(logs)
+        t0 = time.monotonic()
+        procs["attitude_pd"].send_signal(signal.SIGINT)
+        # it has no status to say so: the plant sees its command writer leave the graph
+        for p in procs.values():
+            p.wait(timeout=30)
+        elapsed = time.monotonic() - t0
+    finally:
+        _stop_all(procs)
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes == {"recorder": 0, "attitude_pd": 0, "reference": 0, "position_controller": 0, "plant": 1}, codes
+    assert elapsed < 2.0, f"the graph took {elapsed:.2f} s to end"
+    out = analyze(tmp_path / "bag")
+    assert out["interrupted"] is True and out["stable"] is True
+    assert out["cause"].startswith("attitude_controller (/attitude_pd, external) left the graph at t = ")
+    assert "Traceback" not in logs["attitude_pd"].read_text()

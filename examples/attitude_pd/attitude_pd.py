@@ -21,13 +21,18 @@ import rclpy  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-#: The per-step topics: reliable, volatile, a deep queue (the plant steps in lockstep with us).
-STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+#: What we read each step: reliable, the newest sample only (in lockstep a step brings one of
+#: each; with a realtime plant a node that falls behind skips to the present, as fo_quad's do).
+INPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE)
+#: What we send each step: reliable, a deep history, so a recorder seconds behind loses nothing.
+OUTPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 #: The plant's status: latched JSON.
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -70,9 +75,9 @@ class AttitudePD(Node):
         self.kd = self.declare_parameter("kd", 27.0).value
         self.odom, self.setpoint = {}, {}
         self.last, self.sent = -1, None
-        self.pub = self.create_publisher(WrenchStamped, "cmd/torque", STREAM)
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM)
-        self.create_subscription(Vector3Stamped, "cmd/attitude", self.on_setpoint, STREAM)
+        self.pub = self.create_publisher(WrenchStamped, "cmd/torque", OUTPUT)
+        self.create_subscription(Odometry, "odom", self.on_odom, INPUT)
+        self.create_subscription(Vector3Stamped, "cmd/attitude", self.on_setpoint, INPUT)
         self.create_subscription(String, "status/plant", self.on_plant, LATCHED)
         self.done = Future()
 
@@ -131,8 +136,12 @@ def main():
         rclpy.spin_until_future_complete(node, node.done)
         # let the last commands reach their readers before the writer goes away
         node.pub.wait_for_all_acked(Duration(seconds=2.0))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # (Ctrl-C: rclpy's own handler shut the context down under the wait)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -23,14 +23,19 @@ import rclpy  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import MultiDOFJointTrajectory  # noqa: E402
 
-#: The per-step topics: reliable, volatile, a deep queue (the plant steps in lockstep with us).
-STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+#: What we read each step: reliable, the newest sample only (in lockstep a step brings one of
+#: each; with a realtime plant a node that falls behind skips to the present, as fo_quad's do).
+INPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE)
+#: What we send each step: reliable, a deep history, so a recorder seconds behind loses nothing.
+OUTPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 #: The reference's segments are kept by their writer for late readers: ask for them.
 TRAJECTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
@@ -72,9 +77,9 @@ class PositionPID(Node):
         self.ki = self.declare_parameter("ki", 0.5).value
         self.odom, self.ref = {}, {}
         self.last, self.last_t, self.integral, self.sent = -1, None, [0.0, 0.0, 0.0], ()
-        self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", STREAM)
-        self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", STREAM)
-        self.create_subscription(Odometry, "odom", self.on_odom, STREAM)
+        self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", OUTPUT)
+        self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", OUTPUT)
+        self.create_subscription(Odometry, "odom", self.on_odom, INPUT)
         self.create_subscription(MultiDOFJointTrajectory, "reference", self.on_reference, TRAJECTORY)
         self.create_subscription(String, "status/plant", self.on_plant, LATCHED)
         self.done = Future()
@@ -153,8 +158,12 @@ def main():
         rclpy.spin_until_future_complete(node, node.done)
         for pub in (node.pub_att, node.pub_thrust):   # the last commands reach their readers first
             pub.wait_for_all_acked(Duration(seconds=2.0))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # (Ctrl-C: rclpy's own handler shut the context down under the wait)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -165,6 +165,7 @@ class PlantNode(FoQuadNode, Node):
         self._rt_warned = False
         self._rx = [0, 0]          # thrust and torque commands received (one per step a loop computed)
         self._rt_diag_at, self._rt_diag_values = -DIAGNOSTICS_PERIOD_S, {}
+        self._external_check_at = 0.0
 
     # ---- parameters -------------------------------------------------
     def _on_set(self, params):
@@ -223,6 +224,15 @@ class PlantNode(FoQuadNode, Node):
                 self._fail(f"startup timeout after {self.startup_timeout:g} s: not ready: "
                            f"{', '.join(named + self.unmatched()) or '?'}", 1)
             return
+        if self._external and now - self._external_check_at > 0.1:
+            # An external loop has no status to say it was stopped: its command writer leaving
+            # the graph says it (Ctrl-C on it ends the run at once, not after the lockstep timeout).
+            self._external_check_at = now
+            for loop, node in sorted(self._external.items()):
+                if self.count_publishers(self.resolve_topic_name(LOOP_OUTPUTS[loop][0])) == 0:
+                    self._end("interrupted", f"{loop} ({node}, external) left the graph at t = {self.plant.t:.3f} s",
+                              1)
+                    return
         if self._external and self.control_steps == 0 and not (0 in self.thrust and 0 in self.torque) \
                 and now - self._sent_at > RESEND_S:
             # An external loop's readers may match the odometry's writer a moment after that
