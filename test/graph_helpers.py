@@ -48,3 +48,38 @@ def thread_cpus(pid):
             cpus.update(range(int(lo), int(hi or lo) + 1))
         out.append(frozenset(cpus))
     return out
+
+
+def fly_by_hand(tmp_path, order, *, commands=None, params=None, duration=None, wait=True, timeout=120):
+    """Start the graph by hand, one executable (or command) a process, in ``order``, as a user
+    in one terminal per node would: ours are ``lib/fo_quad/<name>`` with default parameters but
+    ``params[name]`` (``-p`` items), the recorder's bag in ``tmp_path/bag`` and, with
+    ``duration``, the run's length on the plant and the reference; ``commands[name]`` is the
+    argv of a node of another project.  With ``wait`` every process is waited for (their
+    stacks and logs reported if one hangs) and all are stopped on the way out; returns
+    ``(procs, logs)``.
+    """
+    import sys
+
+    from test_handstart import _launch, _stop_all, _wait_all
+
+    lib = Path(sys.prefix) / "lib" / "fo_quad"
+    commands, params = commands or {}, params or {}
+    procs, logs = {}, {}
+    try:
+        for name in order:
+            if name in commands:
+                args = list(commands[name])
+            else:
+                args = [str(lib / name), "--ros-args"] + [a for p in params.get(name, ()) for a in ("-p", p)]
+                if duration is not None and name in ("plant", "reference"):
+                    args += ["-p", f"duration:={duration}"]
+                if name == "recorder":
+                    args += ["-p", f"bag:={tmp_path / 'bag'}"]
+            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
+        if wait:
+            _wait_all(procs, logs, timeout=timeout)
+    finally:
+        if wait:
+            _stop_all(procs)
+    return procs, logs

@@ -14,6 +14,7 @@ import pytest
 from fo_quad_msgs.contract import LOOP_OUTPUTS, own_only_topics
 from fo_quad_sim.cli import main
 from fo_quad_sim.offline.analysis import analyze
+from graph_helpers import fly_by_hand
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ATTITUDE_PD = EXAMPLES / "attitude_pd" / "attitude_pd.py"
@@ -95,6 +96,11 @@ def _check_health(bag, ours):
     assert json.loads(h["fo_quad/plant"][-1][2]["external"]) == json.loads(values["external"])
 
 
+def _all_exited_0(procs, logs):
+    codes = {n: p.returncode for n, p in procs.items()}
+    assert codes == {n: 0 for n in procs}, {n: logs[n].read_text()[-2000:] for n in procs if codes[n]}
+
+
 def _check_bag(bag, loop, node):
     out = analyze(bag)
     assert out["stable"] is True and out["cause"] is None, out
@@ -114,25 +120,9 @@ def _check_bag(bag, loop, node):
     ("plant", "position_controller", "recorder", "reference", "attitude_pd"),      # the plant first
 ])
 def test_the_example_attitude_node_flies_by_hand_with_our_four_nodes(tmp_path, ros_domain, order):
-    from test_handstart import LIB, _launch, _stop_all, _wait_all
-
-    procs, logs = {}, {}
-    try:
-        for name in order:
-            if name == "attitude_pd":
-                args = [sys.executable, str(ATTITUDE_PD)]
-            else:
-                args = [str(LIB / name), "--ros-args"]
-                if name in ("plant", "reference"):
-                    args += ["-p", f"duration:={DURATION}"]
-                if name == "recorder":
-                    args += ["-p", f"bag:={tmp_path / 'bag'}"]
-            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
-        _wait_all(procs, logs, timeout=120)
-    finally:
-        _stop_all(procs)
-    codes = {n: p.returncode for n, p in procs.items()}
-    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    procs, logs = fly_by_hand(tmp_path, order, commands={"attitude_pd": [sys.executable, str(ATTITUDE_PD)]},
+                              duration=DURATION)
+    _all_exited_0(procs, logs)
     assert "attitude_controller held by /attitude_pd (external)" in logs["plant"].read_text()
     assert not any("Traceback" in log.read_text() for log in logs.values())
     _check_bag(tmp_path / "bag", "attitude_controller", "/attitude_pd")
@@ -142,23 +132,10 @@ def test_the_example_attitude_node_flies_by_hand_with_our_four_nodes(tmp_path, r
 
 @pytest.mark.ros
 def test_the_example_position_node_flies_by_hand_with_our_four_nodes(tmp_path, ros_domain):
-    from test_handstart import LIB, _launch, _stop_all, _wait_all
-
-    procs, logs = {}, {}
     order = ("plant", "position_pd", "attitude_controller", "recorder", "reference")
-    try:
-        for name in order:
-            args = [sys.executable, str(POSITION_PD)] if name == "position_pd" else [str(LIB / name), "--ros-args"]
-            if name in ("plant", "reference"):
-                args += ["-p", f"duration:={DURATION}"]
-            if name == "recorder":
-                args += ["-p", f"bag:={tmp_path / 'bag'}"]
-            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
-        _wait_all(procs, logs, timeout=120)
-    finally:
-        _stop_all(procs)
-    codes = {n: p.returncode for n, p in procs.items()}
-    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    procs, logs = fly_by_hand(tmp_path, order, commands={"position_pd": [sys.executable, str(POSITION_PD)]},
+                              duration=DURATION)
+    _all_exited_0(procs, logs)
     out = _check_bag(tmp_path / "bag", "position_controller", "/position_pd")
     assert out["controller"] == "position external (/position_pd), attitude rbf_adfobc"
     _check_health(tmp_path / "bag", ("plant", "reference", "attitude_controller", "recorder"))
@@ -210,28 +187,15 @@ CONTRACT = Path(__file__).resolve().parents[1] / "docs" / "contract.md"
 def test_a_node_written_from_the_contract_page_alone_flies_with_our_four_nodes(tmp_path, ros_domain):
     import re
 
-    from test_handstart import LIB, _launch, _stop_all, _wait_all
-
     blocks = {b.partition("\n")[0][len("# file: "):]: b.partition("\n")[2]
               for b in re.findall(r"```python\n(.*?)```", CONTRACT.read_text(), flags=re.S) if b.startswith("# file: ")}
     assert list(blocks) == ["my_attitude.py"]
     node = tmp_path / "my_attitude.py"
     node.write_text(blocks["my_attitude.py"])
-    procs, logs = {}, {}
     order = ("plant", "reference", "my_attitude", "recorder", "position_controller")
-    try:
-        for name in order:
-            args = [sys.executable, str(node)] if name == "my_attitude" else [str(LIB / name), "--ros-args"]
-            if name in ("plant", "reference"):
-                args += ["-p", f"duration:={DURATION}"]
-            if name == "recorder":
-                args += ["-p", f"bag:={tmp_path / 'bag'}"]
-            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
-        _wait_all(procs, logs, timeout=120)
-    finally:
-        _stop_all(procs)
-    codes = {n: p.returncode for n, p in procs.items()}
-    assert codes == {n: 0 for n in order}, {n: logs[n].read_text()[-2000:] for n in order if codes[n]}
+    procs, logs = fly_by_hand(tmp_path, order, commands={"my_attitude": [sys.executable, str(node)]},
+                              duration=DURATION)
+    _all_exited_0(procs, logs)
     _check_bag(tmp_path / "bag", "attitude_controller", "/my_attitude")
 
 
@@ -239,15 +203,11 @@ def test_a_node_written_from_the_contract_page_alone_flies_with_our_four_nodes(t
 def test_ctrl_c_on_the_external_node_ends_the_graph_at_once(tmp_path, ros_domain):
     import signal
 
-    from test_handstart import LIB, _launch, _stop_all, _wait_running
+    from test_handstart import _stop_all, _wait_running
 
-    procs, logs = {}, {}
+    procs, logs = fly_by_hand(tmp_path, ("recorder", "attitude_pd", "reference", "position_controller", "plant"),
+                              commands={"attitude_pd": [sys.executable, str(ATTITUDE_PD)]}, wait=False)
     try:
-        for name in ("recorder", "attitude_pd", "reference", "position_controller", "plant"):
-            args = [sys.executable, str(ATTITUDE_PD)] if name == "attitude_pd" else [str(LIB / name), "--ros-args"]
-            if name == "recorder":
-                args += ["-p", f"bag:={tmp_path / 'bag'}"]
-            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
         _wait_running(logs)
         t0 = time.monotonic()
         procs["attitude_pd"].send_signal(signal.SIGINT)

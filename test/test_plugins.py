@@ -22,7 +22,6 @@ from fo_quad_control.laws.lqr import LQRConfig
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "my_law"
 FO_QUAD = str(Path(sys.prefix) / "bin" / "fo-quad")
-LIB = Path(sys.prefix) / "lib" / "fo_quad"
 LAWS = ["fopid", "lqr", "rbf_adfobc"]
 
 
@@ -187,21 +186,12 @@ def test_sim_flies_the_plugin_and_its_gains_reach_it(my_law, tmp_path):
 
 @pytest.mark.ros
 def test_the_graph_flies_the_plugin_by_parameter_as_in_process(my_law, tmp_path, ros_domain):
-    from test_handstart import _launch, _stop_all, _wait_all
+    from graph_helpers import fly_by_hand
 
-    procs, logs = {}, {}
-    try:
-        for name in ("plant", "recorder", "reference", "position_controller", "attitude_controller"):
-            args = [str(LIB / name), "--ros-args", "-p", "controller:=my_law"] \
-                if name.endswith("controller") else [str(LIB / name), "--ros-args"]
-            if name in ("plant", "reference"):
-                args += ["-p", "duration:=3.0"]
-            if name == "recorder":
-                args += ["-p", f"bag:={tmp_path / 'bag'}"]
-            _launch(procs, logs, name, args, tmp_path / f"{name}.log")
-        _wait_all(procs, logs, timeout=120)
-    finally:
-        _stop_all(procs)
+    law = ["controller:=my_law"]
+    procs, _logs = fly_by_hand(tmp_path, ("plant", "recorder", "reference", "position_controller",
+                                          "attitude_controller"),
+                               params={"position_controller": law, "attitude_controller": law}, duration=3.0)
     assert {n: p.returncode for n, p in procs.items()} == {n: 0 for n in procs}
     from fo_quad_sim.offline.analysis import analyze, read_run
 
