@@ -29,13 +29,14 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.utilities import get_default_context
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import String
 
 from fo_quad_msgs.contract import BY_NAME, LOOP_OUTPUTS, NODES, expected_subscribers
 from fo_quad_msgs.errors import FoQuadError
 from fo_quad_msgs.jsonio import strict_json
 from fo_quad_msgs.params import ParamSpec, spec_of
+from fo_quad_msgs.ros.external import ExternalLoopsMixin
+from fo_quad_msgs.ros.health import HealthMixin
 from fo_quad_msgs.ros.intra import BusSubscription, bus_of, on_bus
 from fo_quad_msgs.ros.qos import profile
 
@@ -297,13 +298,6 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
 #: Parameters of every node that take effect when set on a running node (read when used).
 LIVE_PARAMETERS = frozenset({"startup_timeout", "stall_timeout", "use_sim_time"})
 
-#: Wall time a loop must be seen held by a node with no fo_quad status before it counts as
-#: external [s] (the plant starts no earlier).
-EXTERNAL_SETTLE_S = 0.5
-#: Wall time between two ``/diagnostics`` messages of a node whose health did not change [s].
-DIAGNOSTICS_PERIOD_S = 1.0
-#: Status fields that count progress: a new value alone is not a change of health.
-PROGRESS_KEYS = frozenset({"steps", "t", "step"})
 
 #: The signals that stop a node: Ctrl-C and SIGTERM.
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
@@ -469,8 +463,10 @@ def stop_signals_in_process(only: Optional[str] = None):
         _STOP.update(sig=None, only=None)   # the next graph of this process starts afresh
 
 
-class FoQuadNode:
-    """Mixin for fo_quad nodes: status topic, readiness, a finish flag and exit code.
+class FoQuadNode(HealthMixin, ExternalLoopsMixin):
+    """Mixin for fo_quad nodes: status topic, readiness, a finish flag and exit code (its
+    ``/diagnostics`` from :class:`HealthMixin`, the loops of other projects' nodes from
+    :class:`ExternalLoopsMixin`).
 
     A node is *ready* when each of its stream publishers has matched the number of
     subscriptions the contract expects for the running ``graph_nodes``.
@@ -497,10 +493,7 @@ class FoQuadNode:
         self._plant_seen_at = time.monotonic()
         self._plant_check_at = 0.0
         self._peer_status: Dict[str, Dict[str, Any]] = {}
-        self._external: Dict[str, str] = {}
-        self._external_fixed = False
-        self._external_at = -1.0
-        self._external_since: Dict[str, float] = {}
+        self.setup_external_loops()
         if node_name != "plant":   # the plant waits for the others with a timeout of its own
             declare(self, "startup_timeout", 120.0, spec=STARTUP_TIMEOUT)
             declare(self, "stall_timeout", STALL_S, spec=STALL_TIMEOUT)
@@ -512,9 +505,7 @@ class FoQuadNode:
             if peer not in (node_name, "plant"):
                 self.create_subscription(String, f"status/{peer}", self._peer_cb(peer), profile("latched"))
         self._stop_timer = self.wall_timer(0.05, self._check_stop)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", profile("diagnostics"))
-        self._health_sent: Any = None
-        self.wall_timer(DIAGNOSTICS_PERIOD_S, lambda: self.publish_diagnostics(force=True))
+        self.setup_health()
 
     # ---- streams: DDS, or the process's intra-process bus (fo_quad_msgs.ros.intra) ------
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
@@ -727,51 +718,6 @@ class FoQuadNode:
                 out.append(f"{t} (publisher not matched yet)")
         return out
 
-    # ---- loops held by nodes of other projects ------------------------------------
-    def find_external_loops(self) -> Dict[str, str]:
-        """The graph's loops held by a node that is not one of ours: loop -> that node's name.
-
-        A loop is ours when a node publishes its ``status/<loop>`` topic; otherwise a node that
-        publishes the loop's first command topic (``cmd/thrust``, ``cmd/torque``) holds it, in
-        whatever language it is written: only DDS discovery is asked.
-        """
-        out: Dict[str, str] = {}
-        me = self._status["node"]
-        for loop, outputs in LOOP_OUTPUTS.items():
-            if loop not in self._graph_nodes or loop == me:
-                continue
-            if self.count_publishers(self.resolve_topic_name(f"status/{loop}")) > 0:
-                continue
-            # (a node named as our loop is ours, its status not discovered yet: discovery
-            # announces a node's endpoints in no fixed order)
-            infos = [i for i in self.get_publishers_info_by_topic(self.resolve_topic_name(outputs[0]))
-                     if i.node_name != loop]
-            if infos:
-                out[loop] = infos[0].node_namespace.rstrip("/") + "/" + infos[0].node_name
-        return out
-
-    def external_loops(self) -> Dict[str, str]:
-        """:meth:`find_external_loops` until the run starts (asked at most every 0.1 s), then the
-        plant's word (its ``running`` status lists them): fixed for the run.
-        """
-        now = time.monotonic()
-        if not self._external_fixed and now - self._external_at >= 0.1:
-            self._external_at = now
-            found = self.find_external_loops()
-            # One look is not enough: a node of ours whose status writer is discovered after
-            # its command writer would pass for external for a moment.
-            self._external_since = {k: self._external_since.get(k, now) for k in found}
-            held = {k: v for k, v in found.items() if now - self._external_since[k] >= EXTERNAL_SETTLE_S}
-            for loop in sorted(set(held) - set(self._external)):
-                self.get_logger().info(f"{loop}: held by {held[loop]}, a node with no fo_quad status "
-                                       f"(an external loop: ready once its topics are matched)")
-            self._external = held
-        return self._external
-
-    def fix_external_loops(self, loops: Dict[str, str]) -> None:
-        """The run's external loops, fixed from the start on."""
-        self._external, self._external_fixed = dict(loops), True
-
     # ---- who is in the graph ------------------------------------------------------
     def _peer_cb(self, name: str):
         def cb(msg):
@@ -821,55 +767,6 @@ class FoQuadNode:
         self._status_pub.publish(msg)
         if hasattr(self, "_diagnostics_pub"):
             self.publish_diagnostics()
-
-    # ---- /diagnostics: the node's health for ROS tools ----------------------------
-    def health(self) -> tuple:
-        """``(level, message)`` of the node's health: ERROR with the cause, WARN while stopped or
-        not ready (what it waits for), else OK with the run's state.
-        """
-        st = self._status
-        state = st.get("state")
-        if state == "error":
-            return DiagnosticStatus.ERROR, f"error: {st.get('error', '?')}"
-        if state == "stopped":
-            return DiagnosticStatus.WARN, f"stopped ({st.get('reason', 'signal')})"
-        if state in ("done", "interrupted"):
-            return DiagnosticStatus.OK if state == "done" else DiagnosticStatus.WARN, str(state)
-        plant = self._plant_state if self._status["node"] != "plant" else state
-        if plant in ("running", "done", "error", "interrupted"):
-            return DiagnosticStatus.OK, f"running ({plant})" if plant != "running" else "running"
-        if not st.get("ready"):
-            waiting = self.unmatched()
-            return DiagnosticStatus.WARN, "waiting" + (f" for {', '.join(waiting)}" if waiting else "")
-        return DiagnosticStatus.OK, "ready"
-
-    def diagnostic_values(self) -> Dict[str, Any]:
-        """Hook: the key/values of the node's ``/diagnostics`` status (default: its status fields,
-        and the external loops the graph has).
-        """
-        out = {k: v for k, v in self._status.items() if k not in ("node", "graph")}
-        if self._external:
-            out["external"] = self._external
-        return out
-
-    def publish_diagnostics(self, force: bool = False) -> None:
-        """Publish the node's health on ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``): on
-        every change of level, message or value (progress counters aside), and with ``force``
-        (the 1 Hz wall timer) whatever it is.
-        """
-        level, message = self.health()
-        values = self.diagnostic_values()
-        key = (level, message, {k: v for k, v in values.items() if k not in PROGRESS_KEYS})
-        if not force and key == self._health_sent:
-            return
-        self._health_sent = key
-        status = DiagnosticStatus(level=level, name="fo_quad" + self.get_fully_qualified_name(), message=message,
-                                  hardware_id="fo_quad" + (self.get_namespace().rstrip("/") or ""))
-        status.values = [KeyValue(key=k, value=v if isinstance(v, str) else strict_json(v, default=str))
-                         for k, v in sorted(values.items())]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics_pub.publish(arr)
 
     def finish(self, code: int = 0, *, flush: bool = False, within: float = 2.0) -> None:
         """End the node: ``run_node`` returns ``code``; the first call decides, later ones are ignored.

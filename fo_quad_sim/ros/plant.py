@@ -47,8 +47,9 @@ from fo_quad_msgs.contract import LOCKSTEP_TIMEOUT, LOOP_OUTPUTS, NODES, PROGRES
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-from fo_quad_msgs.ros.node import (DIAGNOSTICS_PERIOD_S, FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode,
-                                   declare, exit_process, run_node)
+from fo_quad_msgs.ros.health import DIAGNOSTICS_PERIOD_S
+from fo_quad_msgs.ros.node import (FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process,
+                                   run_node)
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, thrust_codec, torque_codec
 from fo_quad_sim.model.noise import MeasurementNoise
