@@ -762,11 +762,13 @@ class FoQuadNode(HealthMixin, ExternalLoopsMixin):
         too when the node's health changed.
         """
         self._status.update(fields_)
+        if hasattr(self, "_diagnostics_pub"):
+            # before the status: a recorder closes its bag soon after a final status, and the
+            # health that says so is to be in it
+            self.publish_diagnostics()
         msg = self._String()
         msg.data = strict_json(self._status, default=str)
         self._status_pub.publish(msg)
-        if hasattr(self, "_diagnostics_pub"):
-            self.publish_diagnostics()
 
     def finish(self, code: int = 0, *, flush: bool = False, within: float = 2.0) -> None:
         """End the node: ``run_node`` returns ``code``; the first call decides, later ones are ignored.
