@@ -115,12 +115,13 @@ def test_graph_command_json_is_strict(command, tmp_path, ros_domain):
             assert us["plant"] == pytest.approx(cpu["plant"] / 100.0 / steps_per_s * 1e6, rel=0.01)
             assert r["processes_cpu_bound_real_time_factor"] == pytest.approx(
                 os.cpu_count() / (us["total"] * 1e-6) / 1000.0, rel=0.01)
-            # context switches a step of every node process (each takes at least one message a
-            # step, and its threads sleep between them), and their sum
+            # context switches a step of every node process (each wakes during the run: the
+            # reference only on the plant's progress statuses, so no count a step is owed), and
+            # their sum; how many is the machine's to say, a benchmark's figure
             sw = r["processes_switches_per_step"]
             assert set(sw) == set(NODES) | {"total"}
             assert sw["total"] == pytest.approx(sum(v for n, v in sw.items() if n != "total"), abs=0.3)
-            assert min(v for n, v in sw.items() if n != "total") > 0.5 and sw["total"] > 5
+            assert min(v for n, v in sw.items() if n != "total") > 0 and sw["total"] > 5
 
 
 def test_cpu_seconds_of_a_process_match_its_own_clock():
