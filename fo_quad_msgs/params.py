@@ -19,12 +19,14 @@ Example::
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import MISSING, Field, dataclass, field, fields
 from typing import Any, Optional, Tuple
 
 from fo_quad_msgs.errors import ConfigError
 
-__all__ = ["ParamSpec", "param", "param_like", "spec_of", "check_fields", "check_number"]
+__all__ = ["ParamSpec", "param", "param_like", "spec_of", "check_fields", "check_number",
+           "MAX_SEED", "check_seed"]
 
 _META = "fo_quad"
 
@@ -104,7 +106,24 @@ def check_number(where: str, value: Any) -> float:
         raise ConfigError(f"{where} must be a number, got {value!r}")
     if not math.isfinite(value):
         raise ConfigError(f"{where} must be finite, got {value!r}")
+    if 0 < abs(value) < sys.float_info.min:
+        # a subnormal number: ROS parameter files cannot carry it (rcl reads it as a string)
+        raise ConfigError(f"{where} is too close to 0 ({value!r}, below {sys.float_info.min:g}): write 0 "
+                          f"or a number of at least that size")
     return float(value)
+
+
+#: The largest seed anywhere: a ROS integer parameter is a signed 64-bit integer, so a larger
+#: seed could be flown in-process but not by the node graph (nor replayed there).
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(where: str, value: Any) -> int:
+    """``value`` as a seed (a whole number in ``0..MAX_SEED``), or :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+        raise ConfigError(f"{where} must be a whole number in 0..{MAX_SEED} (2^63 - 1, what a ROS "
+                          f"integer parameter holds), got {value!r}")
+    return int(value)
 
 
 def param(default: Any = MISSING, *, doc: str = "", unit: str = "", lo: Optional[float] = None,

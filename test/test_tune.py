@@ -146,7 +146,7 @@ def test_parameters_map_the_unit_cube_on_their_scale_and_vector_entries():
     (dict(law="pid"), "tune law"),
     (dict(params=(Param("kz", 0.1, 1.0),)), "lqr has no gain 'kz'"),
     (dict(optimizer="ga"), "optimizer must be de or pso"),
-    (dict(population=2), "population must be a whole number >= 5"),
+    (dict(population=2), "population must be a whole number in 5..10000"),
     (dict(scenarios=({"payload": "heavy"},)), "tune scenario 1"),
     (dict(aggregate="median"), "aggregate must be mean or max, got 'median'"),
     (dict(aggregate=["max"]), "aggregate must be mean or max"),

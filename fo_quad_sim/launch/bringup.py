@@ -24,7 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Union
 
@@ -154,6 +154,19 @@ def _inf(v: Optional[float], sign: float) -> float:
     return sign * math.inf if v is None else float(v)
 
 
+def _as_declared(default: object, value: object) -> object:
+    """``value`` in the ROS type of the parameter declared with ``default``: a whole number given
+    for a float gain (``r: 1`` in YAML) must reach the node as 1.0, or rcl refuses its type.
+    """
+    def one(d, v):
+        return float(v) if isinstance(d, float) and isinstance(v, int) and not isinstance(v, bool) else v
+
+    if isinstance(value, (list, tuple)):
+        ref = default[0] if isinstance(default, (list, tuple)) and default else None
+        return [one(ref, v) for v in value]
+    return one(default, value)
+
+
 def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
                     timeout: float = 5.0, foxglove: Optional[int] = None) -> Dict[str, Dict[str, object]]:
     """The ROS parameters of each node for scenario ``sc``.
@@ -167,7 +180,9 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
     own = dict(sc.gains)
     # The law's beta (a gain override wins over the scenario's, as in-process) is the nodes' "beta".
     beta = own.pop("beta", sc.beta) if spec.takes_beta() else sc.beta
-    gains = {f"{sc.controller}.{k}": (list(v) if isinstance(v, tuple) else v) for k, v in own.items()}
+    defaults_ = {f.name: (f.default if f.default is not MISSING else f.default_factory())   # type: ignore[misc]
+                 for f in fields(spec.config_type)}
+    gains = {f"{sc.controller}.{k}": _as_declared(defaults_.get(k), v) for k, v in own.items()}
     plant = {
         "mode": mode, "timeout": float(timeout), "graph_nodes": graph,
         "payload": float(sc.payload), "tau": float(sc.tau), "delay_channels": list(sc.delay_channels),

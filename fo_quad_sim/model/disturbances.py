@@ -14,6 +14,8 @@ from typing import List, Sequence
 
 import numpy as np
 
+from fo_quad_msgs.params import MAX_SEED
+
 __all__ = ["Constant", "Step", "Sinusoid", "Gust", "DisturbanceSet", "DisturbanceTable", "make_disturbance",
            "KINDS"]
 
@@ -96,6 +98,10 @@ class Gust:
 
     def __post_init__(self) -> None:
         _check_channel(self.channel)
+        if isinstance(self.rms, bool) or not isinstance(self.rms, (int, float)) or not 0 <= self.rms < math.inf:
+            raise ValueError(f"gust rms must be a finite number >= 0, got {self.rms!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"gust seed must be a whole number in 0..{MAX_SEED}, got {self.seed!r}")
         if isinstance(self.n, bool) or not isinstance(self.n, int) or not 1 <= self.n <= MAX_GUST_SINES:
             raise ValueError(f"gust n (sinusoids) must be a whole number in 1..{MAX_GUST_SINES}, got {self.n!r}")
         if not (0 < self.f_lo <= self.f_hi):

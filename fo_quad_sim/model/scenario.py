@@ -18,7 +18,7 @@ from fo_quad_control.contract import available, get_spec
 from fo_quad_control.laws.rbf_adfobc import RBFADFOBCConfig
 from fo_quad_control.ops.inversion import InversionConfig
 from fo_quad_control.params import QuadParams
-from fo_quad_msgs.params import check_number, param, param_like, spec_of
+from fo_quad_msgs.params import MAX_SEED, check_number, check_seed, param, param_like, spec_of
 from fo_quad_msgs.yamlio import load_yaml
 from fo_quad_sim.model.delay import delay_steps, transport_lags
 from fo_quad_sim.model.disturbances import make_disturbance
@@ -123,7 +123,8 @@ class Scenario:
     window: Tuple[float, float] = param((0.0, 30.0), lo=0.0, unit="s", doc="metrics window [t0, t1]")
     divergence_bound: float = param(100.0, lo=0.0, lo_open=True, unit="m",
                                     doc="a position beyond this on any axis ends the run as unstable")
-    seed: int = param(0, lo=0, integer=True, doc="seed of the gusts without their own (the i-th gets seed + i)")
+    seed: int = param(0, lo=0, hi=MAX_SEED, integer=True,
+                      doc="seed of the gusts without their own (the i-th gets seed + i)")
 
     def __post_init__(self) -> None:
         at = [""]
@@ -182,11 +183,11 @@ class Scenario:
         object.__setattr__(self, "delay_channels", chans)
         self._multiple_of_dt(at, "jitter", dt)
         at[0] = "tau_schedule"
-        if isinstance(self.tau_schedule, (str, bytes, Mapping)):
+        if not isinstance(self.tau_schedule, (list, tuple)):
             raise ConfigError(f"scenario.tau_schedule must be a list of [t, tau] pairs, got {self.tau_schedule!r}")
         pairs = []
         for i, entry in enumerate(self.tau_schedule):
-            if isinstance(entry, (str, bytes, Mapping)) or len(entry) != 2:
+            if not isinstance(entry, (list, tuple)) or len(entry) != 2:
                 raise ConfigError(f"scenario.tau_schedule[{i}] must be a pair [t, tau], got {entry!r}")
             pairs.append((check_number(f"scenario.tau_schedule[{i}]", entry[0]),
                           check_number(f"scenario.tau_schedule[{i}]", entry[1])))
@@ -285,7 +286,8 @@ class Scenario:
             if check_number(f"scenario.plant.{key}", value) <= 0:
                 raise ConfigError(f"scenario.plant.{key} must be > 0, got {value!r}")
         self._spec(at, "divergence_bound")
-        self._spec(at, "seed")
+        at[0] = "seed"
+        check_seed("scenario.seed", self.seed)
 
     def _check_metrics(self, at: list) -> None:
         at[0] = "window"

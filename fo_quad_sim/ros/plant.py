@@ -34,7 +34,6 @@ import signal
 import time
 from typing import Dict, List, Optional
 
-import yaml
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
@@ -51,6 +50,7 @@ from fo_quad_msgs.ros.health import DIAGNOSTICS_PERIOD_S
 from fo_quad_msgs.ros.node import (FLUSH_AT_END, FLUSH_AT_STOP, STARTUP_TIMEOUT, FoQuadNode, declare, exit_process,
                                    run_node)
 from fo_quad_msgs.ros.qos import profile
+from fo_quad_msgs.yamlio import load_yaml
 from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, thrust_codec, torque_codec
 from fo_quad_sim.model.noise import MeasurementNoise
 from fo_quad_sim.model.plant import Plant
@@ -105,9 +105,10 @@ class PlantNode(FoQuadNode, Node):
         self.publish_clock = declare(self, "publish_clock", self.get_namespace() == "/",
                                      "publish the global /clock (default: only a plant in the root namespace)")
         try:
-            vals["disturbances"] = tuple(yaml.safe_load(dist) or [])
-            vals["tau_schedule"] = tuple(tuple(e) if isinstance(e, list) else e for e in yaml.safe_load(sched) or [])
-            vals["noise"] = yaml.safe_load(noise) or {}
+            # JSON as the bringup writes it, or YAML by hand; YAML 1.2 numbers either way (1e-05)
+            vals["disturbances"] = tuple(load_yaml(dist, "plant.disturbances") or [])
+            vals["tau_schedule"] = load_yaml(sched, "plant.tau_schedule") or ()
+            vals["noise"] = load_yaml(noise, "plant.noise") or {}
             vals["plant"] = {k: v for k, v in mism.items() if v != getattr(NOMINAL, k)}
             if self.mode not in ("lockstep", "realtime"):
                 raise ConfigError(f"plant.mode must be 'lockstep' or 'realtime', got {self.mode!r}")

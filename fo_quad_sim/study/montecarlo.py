@@ -40,6 +40,7 @@ import numpy as np
 
 from fo_quad_control.params import NOMINAL
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import MAX_SEED, check_seed
 from fo_quad_sim.model.scenario import Scenario, load_scenario
 from fo_quad_sim.study.sweep import LAWS, START_YAW
 
@@ -101,8 +102,7 @@ class MonteCarloConfig:
         object.__setattr__(self, "laws", tuple(self.laws) + tuple(v for v in self.variants if v not in self.laws))
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 1 <= self.samples <= 1_000_000:
             raise ConfigError(f"montecarlo samples must be a whole number in 1..1000000, got {self.samples!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"montecarlo seed must be a whole number >= 0, got {self.seed!r}")
+        check_seed("montecarlo seed", self.seed)
         laws = tuple(self.laws)
         bad = [law for law in laws if law not in mc_laws() and law not in self.variants]
         if not laws or bad or len(set(laws)) != len(laws):
@@ -248,12 +248,19 @@ def sample_factors(cfg: MonteCarloConfig) -> List[Dict[str, float]]:
     return out
 
 
+def run_seed(seed: int, k: int) -> int:
+    """The ``k``-th seed drawn from a study's ``seed``: ``seed * 1000003 + k``, wrapped into
+    ``0..MAX_SEED`` so that every run, a worst case's file included, can be flown by the graph.
+    """
+    return (seed * 1_000_003 + k) % (MAX_SEED + 1)
+
+
 def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float]) -> Scenario:
     """The scenario of law ``law`` on sample ``i`` with factors ``f``."""
     controller, gains, yaw = law_setup(cfg, law)
     plant = {"m": NOMINAL.m * f["m_scale"], "Ix": NOMINAL.Ix * f["Ix_scale"], "Iy": NOMINAL.Iy * f["Iy_scale"],
              "Iz": NOMINAL.Iz * f["Iz_scale"]}
-    gusts = tuple({"kind": "gust", "channel": ch, "rms": f[key], "seed": cfg.seed * 1_000_003 + 3 * i + ch}
+    gusts = tuple({"kind": "gust", "channel": ch, "rms": f[key], "seed": run_seed(cfg.seed, 3 * i + ch)}
                   for ch, key in ((1, "gust_x"), (2, "gust_y"), (3, "gust_z")) if f[key] > 0.0)
     extra = dict(cfg.extra)
     noise = {ch: f["noise_scale"] * sigma for ch, sigma in cfg.noise.items()} if f["noise_scale"] > 0 else {}
@@ -262,7 +269,7 @@ def scenario_of(cfg: MonteCarloConfig, law: str, i: int, f: Mapping[str, float])
                     duration=cfg.duration, dt=cfg.dt,
                     control_dt=cfg.dt, window=extra.pop("window", (0.0, min(30.0, cfg.duration))),
                     initial_yaw=extra.pop("initial_yaw", yaw),
-                    seed=extra.pop("seed", cfg.seed * 1_000_003 + i), **extra)
+                    seed=extra.pop("seed", run_seed(cfg.seed, i)), **extra)
 
 
 def scenarios(cfg: MonteCarloConfig) -> List[Tuple[str, int, Scenario]]:

@@ -33,6 +33,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from fo_quad_msgs.errors import ConfigError
+from fo_quad_msgs.params import check_seed
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
 __all__ = ["Param", "TuneConfig", "pso", "de", "tune", "gains_file", "Evaluation", "AGGREGATES"]
@@ -75,6 +76,11 @@ class Param:
         return (v - self.low) / (self.high - self.low)
 
 
+#: Bounds of a tune's size: a generation flies ``population`` candidates on every scenario.
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 100_000
+
+
 @dataclass(frozen=True)
 class TuneConfig:
     """What to tune, on what, and how (see the module docstring and config/tune_*.yaml)."""
@@ -106,10 +112,12 @@ class TuneConfig:
             raise ConfigError(f"tune optimizer must be de or pso, got {self.optimizer!r}")
         if not isinstance(self.aggregate, str) or self.aggregate not in AGGREGATES:
             raise ConfigError(f"tune aggregate must be mean or max, got {self.aggregate!r}")
-        for name, lo in (("generations", 1), ("population", 5)):
+        for name, lo, hi in (("generations", 1, MAX_GENERATIONS), ("population", 5, MAX_POPULATION)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ConfigError(f"tune {name} must be a whole number >= {lo}, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                cost = "; a generation flies population x scenarios runs" if name == "population" else ""
+                raise ConfigError(f"tune {name} must be a whole number in {lo}..{hi}, got {v!r}{cost}")
+        check_seed("tune seed", self.seed)
         if not (isinstance(self.u_weight, (int, float)) and self.u_weight >= 0):
             raise ConfigError(f"tune u_weight must be >= 0, got {self.u_weight!r}")
         if not (isinstance(self.unstable_penalty, (int, float)) and self.unstable_penalty > 0):
