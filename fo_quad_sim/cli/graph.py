@@ -246,6 +246,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:
         print(f"  node logs kept in {res.log_dir}", file=sys.stderr)
+    if res.refused:
+        # nothing ran: the node's own words, not an analysis of an empty bag
+        if args.json:
+            print(strict_json({"bag": bag, "codes": res.codes, "error": res.error, "refused": res.refused}))
+        print(f"fo-quad run: the graph did not start, {' and '.join(res.refused)} refused "
+              f"{'its' if len(res.refused) == 1 else 'their'} parameters: {res.error}", file=sys.stderr)
+        return 2
     summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
                                "codes": res.codes, "error": res.error or None, "cpus": res.cpus}
     try:

@@ -241,6 +241,8 @@ class GraphResult:
     hung: List[str] = field(default_factory=list)
     #: A composed run's messages delivered intra-process (None: the streams went over DDS).
     intra_process: Optional[int] = None
+    #: Nodes that refused their parameters at start-up (exit 2): the graph was stopped at once.
+    refused: List[str] = field(default_factory=list)
     #: The CPUs each node process was placed on (``pin``); a node not listed ran where the
     #: scheduler put it (all of them in a composed run).
     cpus: Dict[str, List[int]] = field(default_factory=dict)
@@ -249,6 +251,10 @@ class GraphResult:
     def ok(self) -> bool:
         """True when the plant finished and no node failed."""
         return not self.error
+
+
+#: The exit code of a node that refuses its parameters (every entry point's ConfigError).
+BAD_PARAMETERS = 2
 
 
 def _describe(code: Optional[int]) -> str:
@@ -371,6 +377,9 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         last = 0.0
         others_done_at = None
         while plant.poll() is None:
+            refused = [n for n, p in procs.items() if p.poll() == BAD_PARAMETERS]
+            if refused:
+                break   # a node refused its parameters: the graph cannot run, stop it now (below)
             if all(p.poll() is not None for n, p in procs.items() if n != "plant"):
                 # Everyone else left (the run is over); a plant that lingers is stopped below.
                 others_done_at = others_done_at or time.monotonic()
@@ -393,7 +402,14 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                 where = _progress_line(logs / "plant.log") or "starting"
                 print(f"  {where} of {duration:g} s simulated, {time.monotonic() - t0:.0f} s wall",
                       file=sys.stderr, flush=True)
-        if "recorder" in procs:
+        refused = [n for n, p in procs.items() if p.poll() == BAD_PARAMETERS]
+        if refused:
+            result.refused = refused
+            for name, p in procs.items():
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+                    stopped.add(name)
+        elif "recorder" in procs:
             if plant.returncode is not None and plant.returncode < 0 and procs["recorder"].poll() is None:
                 # The plant died without a last word: the recorder closes the bag now, not after 120 s.
                 procs["recorder"].send_signal(signal.SIGINT)
@@ -432,7 +448,8 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         if any(c is not None and c < 0 for c in result.codes.values()):
             clean_stale_shm()  # a killed node leaves its Fast DDS segments behind
     if not interrupted:
-        bad = {n: c for n, c in result.codes.items() if c != 0 and not (n in stopped and n != "plant")}
+        bad = {n: c for n, c in result.codes.items()
+               if c != 0 and not (n in stopped and (n != "plant" or result.refused))}
         if bad:
             lines = []
             for n, c in bad.items():

@@ -1,0 +1,45 @@
+"""The graph under hostile input: a node that refuses its parameters stops `fo-quad run` at once,
+with that node's own words (not a wait for the others' start-up timeout and an empty bag)."""
+
+import json
+import sys
+
+import pytest
+
+from fo_quad_sim.cli import main
+from fo_quad_sim.launch import bringup
+from fo_quad_sim.model.scenario import Scenario
+
+pytestmark = pytest.mark.ros
+
+REFUSER = ("import sys; print('[ERROR] [my_attitude]: bad parameters: gain k must be > 0, got -1', flush=True); "
+           "sys.exit(2)")
+
+
+def test_a_node_of_yours_that_refuses_its_parameters_stops_the_run_with_its_error(tmp_path, ros_domain, capsys):
+    code = main(["run", "--duration", "1", "--bag", str(tmp_path / "bag"), "--pin", "off",
+                 "--attitude-node", f"{sys.executable} -c \"{REFUSER}\"", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    report = json.loads(out)
+    assert report["refused"] == ["attitude_controller"]
+    assert "gain k must be > 0, got -1" in err and "attitude_controller refused its parameters" in err
+    # every other node was stopped by the bringup, none left for its start-up timeout
+    assert report["codes"]["attitude_controller"] == 2
+    assert "no odometry" not in err + out
+
+
+def test_a_plant_that_refuses_its_parameters_stops_the_others_at_once(tmp_path, ros_domain, monkeypatch):
+    real = bringup.node_parameters
+
+    def bad_plant(*a, **kw):
+        params = real(*a, **kw)
+        params["plant"]["timeout"] = -1.0
+        return params
+
+    monkeypatch.setattr(bringup, "node_parameters", bad_plant)
+    res = bringup.run_graph(Scenario(duration=1.0), bag=str(tmp_path / "bag"), domain=ros_domain, pin="off")
+    assert res.refused == ["plant"]
+    assert res.codes["plant"] == 2
+    assert set(res.stopped) == {"recorder", "reference", "position_controller", "attitude_controller"}
+    assert res.error.startswith("plant: exit code 2") and "timeout" in res.error
