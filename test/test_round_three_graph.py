@@ -43,3 +43,23 @@ def test_a_plant_that_refuses_its_parameters_stops_the_others_at_once(tmp_path, 
     assert res.codes["plant"] == 2
     assert set(res.stopped) == {"recorder", "reference", "position_controller", "attitude_controller"}
     assert res.error.startswith("plant: exit code 2") and "timeout" in res.error
+
+
+def test_one_metric_on_one_grid_when_the_control_period_is_longer_than_the_plant_step(tmp_path, ros_domain):
+    from fo_quad_sim.offline.analysis import analyze
+    from fo_quad_sim.run.runner import simulate
+
+    sc = Scenario(controller="lqr", duration=0.6, control_dt=0.004, window=(0.0, 0.6))
+    log = simulate(sc)
+    res = bringup.run_graph(sc, bag=str(tmp_path / "bag"), compose=True, domain=ros_domain)
+    assert res.ok, res.error
+    out = analyze(str(tmp_path / "bag"))
+    m = log.metrics()
+    assert out["rmse"] == pytest.approx(m["rmse"], rel=1e-9, abs=0)
+    assert out["u_rms"] == pytest.approx(m["u_rms"], rel=1e-9, abs=0)
+    # the figure is over the 150 control steps, not the 600 plant steps
+    k = slice(None, None, 4)
+    import numpy as np
+
+    err = log.x[k][:, [0, 2, 4]] - log.ref[k][:, :3]
+    assert m["rmse"] == pytest.approx(float(np.sqrt(np.mean(np.sum(err * err, axis=1)))), rel=1e-12)

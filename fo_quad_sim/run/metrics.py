@@ -1,7 +1,10 @@
 """Figures of merit of the paper's tables (Section 5, SCENARIOS.md).
 
 * RMSE: ``sqrt(mean(|p - p_d|^2))`` over the uniform samples with ``t0 <= t < t1``
-  (the 3-D distance to the reference, default window 0-30 s).
+  (the 3-D distance to the reference, default window 0-30 s).  The samples are the control
+  steps, ``t = k control_dt``: what the graph's odometry (and so a bag) holds, and what an
+  in-process run is sampled at (:func:`fo_quad_sim.run.runner.control_rows`), so that a run
+  gives one figure wherever it is computed.
 * Control RMS: ``sqrt(mean(u_i^2))`` of each commanded input over the same window.
 
 An unstable run has no meaningful figure: both are reported as ``inf``.

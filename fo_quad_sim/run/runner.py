@@ -39,7 +39,13 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory
 from fo_quad_sim.run.metrics import control_rms, rmse
 
-__all__ = ["SimLog", "simulate", "build_controllers"]
+__all__ = ["SimLog", "simulate", "build_controllers", "control_rows"]
+
+
+def control_rows(sc: Scenario) -> slice:
+    """The rows of a run's plant-step arrays that fall on its control steps (every
+    ``control_dt / dt``-th, from t = 0): the one grid every figure of merit is computed on."""
+    return slice(None, None, max(1, int(round(sc.control_dt / sc.dt))))
 
 
 @dataclass
@@ -63,8 +69,10 @@ class SimLog:
         w = tuple(window or self.scenario.window)
         if not self.stable:
             return {"rmse": math.inf, "u_rms": [math.inf] * 4}
-        return {"rmse": rmse(self.t, self.x[:, [0, 2, 4]], self.ref[:, :3], w),
-                "u_rms": control_rms(self.t, self.u, w)}
+        # on the control grid (t = k control_dt), the samples the graph's odometry and bag hold
+        k = control_rows(self.scenario)
+        return {"rmse": rmse(self.t[k], self.x[k][:, [0, 2, 4]], self.ref[k][:, :3], w),
+                "u_rms": control_rms(self.t[k], self.u[k], w)}
 
     def summary(self) -> Dict[str, Any]:
         """The JSON-ready result: metrics plus the scenario's key values."""
