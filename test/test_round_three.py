@@ -78,3 +78,125 @@ def test_a_malformed_delay_schedule_is_refused_by_name(tmp_path, capsys, value):
     code, _, err = _run(capsys, "sim", "--config", _yaml(tmp_path, f"duration: 0.01\ntau_schedule: {value}\n"))
     assert code == 2, err
     assert "scenario.tau_schedule" in err and "Traceback" not in err
+
+
+# ---- studies that keep their work -------------------------------------------------------------
+
+def _mc_argv(out, samples=40, duration="1"):
+    return ["montecarlo", "--samples", str(samples), "--laws", "lqr,fopid", "--duration", duration,
+            "--jobs", "1", "--out", str(out)]
+
+
+def test_an_interrupted_study_keeps_its_runs_and_the_same_command_resumes_it(tmp_path, capsys, monkeypatch):
+    from fo_quad_sim.study import outdir
+
+    assert main(_mc_argv(tmp_path / "whole")) == 0
+    capsys.readouterr()
+    real, calls = outdir.RunJournal.append, []
+
+    def append_then_stop(self, rows):
+        real(self, rows)
+        calls.append(len(rows))
+        if len(calls) == 2:
+            raise KeyboardInterrupt   # Ctrl-C once two batches are on disk
+
+    monkeypatch.setattr(outdir.RunJournal, "append", append_then_stop)
+    assert main(_mc_argv(tmp_path / "cut")) == 130
+    _, err = capsys.readouterr()
+    kept = sum(calls)
+    assert 0 < kept < 80
+    assert f"interrupted; {kept} of 80 runs are kept in {tmp_path / 'cut' / 'runs.csv'}" in err
+    assert len((tmp_path / "cut" / "runs.csv").read_text().splitlines()) == 1 + kept
+    monkeypatch.setattr(outdir.RunJournal, "append", real)
+    assert main(_mc_argv(tmp_path / "cut")) == 0
+    _, err = capsys.readouterr()
+    assert f"resuming: {kept} of 80 runs are kept" in err
+    # the resumed study is the uninterrupted one, to the last digit
+    assert (tmp_path / "cut" / "runs.csv").read_bytes() == (tmp_path / "whole" / "runs.csv").read_bytes()
+
+
+def test_a_torn_last_row_is_flown_again(tmp_path, capsys):
+    assert main(_mc_argv(tmp_path / "a", samples=4)) == 0
+    whole = (tmp_path / "a" / "runs.csv").read_bytes()
+    lines = whole.decode().splitlines(keepends=True)
+    (tmp_path / "a" / "runs.csv").write_text("".join(lines[:4]) + lines[4][:30])   # killed mid-write
+    assert main(_mc_argv(tmp_path / "a", samples=4)) == 0
+    _, err = capsys.readouterr()
+    assert "resuming: 3 of 8 runs are kept" in err
+    assert (tmp_path / "a" / "runs.csv").read_bytes() == whole
+
+
+def test_a_folder_of_another_study_is_refused_by_name(tmp_path, capsys):
+    assert main(_mc_argv(tmp_path / "a", samples=2)) == 0
+    capsys.readouterr()
+    code, _, err = _run(capsys, *_mc_argv(tmp_path / "a", samples=3))
+    assert code == 2
+    assert f"--out {tmp_path / 'a'} holds another Monte Carlo study (it differs in montecarlo)" in err
+
+
+def test_a_second_study_on_the_same_folder_is_refused_naming_the_first(tmp_path, capsys):
+    from fo_quad_sim.study.outdir import OutputLock
+
+    with OutputLock(str(tmp_path / "a")):
+        code, _, err = _run(capsys, *_mc_argv(tmp_path / "a", samples=2))
+    assert code == 2
+    assert f"--out {tmp_path / 'a'} is in use by another study (pid {__import__('os').getpid()}, started" in err
+    assert not (tmp_path / "a" / "runs.csv").exists()
+    assert main(_mc_argv(tmp_path / "a", samples=2)) == 0   # free again once the first has left
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda d: (d / "worst").write_text("x"), "worst is a file, where the worst cases' folder goes"),
+    (lambda d: (d / "report.md").mkdir(), "report.md is a folder, where the study writes its report.md"),
+])
+def test_report_paths_of_the_wrong_kind_are_refused_before_the_runs(tmp_path, capsys, make, needle):
+    d = tmp_path / "out"
+    d.mkdir()
+    make(d)
+    code, _, err = _run(capsys, *_mc_argv(d, samples=2))
+    assert code == 2 and needle in err
+    assert not (d / "runs.csv").exists()
+
+
+def _session(sid):
+    import os
+
+    out = []
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            try:
+                if os.getsid(int(name)) == sid:
+                    out.append(int(name))
+            except OSError:
+                pass
+    return out
+
+
+@pytest.mark.slow
+def test_a_killed_study_leaves_no_worker_behind(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "mc"
+    from pathlib import Path
+
+    p = subprocess.Popen([str(Path(sys.executable).parent / "fo-quad"), *_mc_argv(out, samples=200, duration="5"),
+                          "--jobs", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(_session(p.pid)) < 4 and time.monotonic() < deadline:   # the study, its server and workers
+            time.sleep(0.2)
+        assert len(_session(p.pid)) >= 4
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        deadline = time.monotonic() + 30
+        while _session(p.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert _session(p.pid) == []
+    finally:
+        for pid in _session(p.pid):
+            os.kill(pid, signal.SIGKILL)

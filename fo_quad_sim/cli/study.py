@@ -165,7 +165,8 @@ def cmd_margin(args: argparse.Namespace) -> int:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """``fo-quad montecarlo``: the study, its report and worst cases."""
-    from fo_quad_sim.study.montecarlo import MonteCarloConfig, run_montecarlo, write_report
+    from fo_quad_sim.study.montecarlo import MonteCarloConfig, check_report_paths, journal, run_montecarlo, write_report
+    from fo_quad_sim.study.outdir import OutputLock
 
     data = _config_mapping(args.config, "montecarlo") if args.config else {}
     tuned = {}
@@ -182,17 +183,28 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
                                         duration=args.duration)
     _check_executor(args)
     check_output(args.out, "--out", folder=True)
+    check_report_paths(args.out)
     runs = cfg.samples * len(cfg.laws)
-    if not args.json:
-        print(f"fo-quad montecarlo: {cfg.samples} samples x {len(cfg.laws)} laws ({', '.join(cfg.laws)}) = {runs} "
-              f"runs of {cfg.duration:g} s, seed {cfg.seed}", file=sys.stderr, flush=True)
-    t0 = time.perf_counter()
-    with Bar(1, "montecarlo", unit="steps simulated", enabled=wanted(args)) as bar:
-        summary, rows, by_name = run_montecarlo(cfg, jobs=args.jobs, executor=args.executor,
-                                                scheduler=args.scheduler,
-                                                progress=bar.sweep_callback())
-    wall = time.perf_counter() - t0
-    obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall)
+    with OutputLock(args.out):
+        held = journal(cfg, args.out)
+        if not args.json:
+            print(f"fo-quad montecarlo: {cfg.samples} samples x {len(cfg.laws)} laws ({', '.join(cfg.laws)}) = "
+                  f"{runs} runs of {cfg.duration:g} s, seed {cfg.seed}", file=sys.stderr, flush=True)
+            if held.resumed:
+                print(f"resuming: {held.resumed} of {runs} runs are kept in {held.csv}; flying the other "
+                      f"{runs - held.resumed}", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        try:
+            with Bar(1, "montecarlo", unit="steps simulated", enabled=wanted(args)) as bar:
+                summary, rows, by_name = run_montecarlo(cfg, jobs=args.jobs, executor=args.executor,
+                                                        scheduler=args.scheduler,
+                                                        progress=bar.sweep_callback(), journal=held)
+        except KeyboardInterrupt:
+            print(f"\nfo-quad montecarlo: interrupted; {len(held.rows)} of {runs} runs are kept in {held.csv}: "
+                  f"the same command resumes the study from there", file=sys.stderr, flush=True)
+            return 130
+        wall = time.perf_counter() - t0
+        obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall)
     if args.json:
         print(strict_json(obj))
         return 0

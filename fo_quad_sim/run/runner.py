@@ -44,7 +44,8 @@ __all__ = ["SimLog", "simulate", "build_controllers", "control_rows"]
 
 def control_rows(sc: Scenario) -> slice:
     """The rows of a run's plant-step arrays that fall on its control steps (every
-    ``control_dt / dt``-th, from t = 0): the one grid every figure of merit is computed on."""
+    ``control_dt / dt``-th, from t = 0): the one grid every figure of merit is computed on.
+    """
     return slice(None, None, max(1, int(round(sc.control_dt / sc.dt))))
 
 

@@ -312,24 +312,93 @@ def worst_cases(cfg: MonteCarloConfig, results: Sequence[Dict[str, Any]]) -> Dic
     return out
 
 
+#: The columns of ``runs.csv``: one row a run, in the order the runs finish while the study
+#: runs (so an interrupted study keeps them), law-major once it is done.
+CSV_COLUMNS = ("run", "law", "sample", *FACTORS, "stable", "rmse", "u1_rms", "u2_rms", "u3_rms", "u4_rms",
+               "fail_step", "cause")
+
+
+def _opt(kind):
+    return lambda text: None if text == "" else kind(text)
+
+
+def _stable(text: str) -> bool:
+    if text not in ("True", "False"):
+        raise ValueError(text)
+    return text == "True"
+
+
+_PARSE = {"sample": int, **{f: float for f in FACTORS}, "stable": _stable, "rmse": _opt(float),
+          **{f"u{j}_rms": _opt(float) for j in range(1, 5)}, "fail_step": _opt(int), "cause": _opt(str)}
+
+
+def _flat(row: Mapping[str, Any]) -> Dict[str, Any]:
+    out = {k: v for k, v in row.items() if k != "u_rms"}
+    out.update({f"u{j + 1}_rms": v for j, v in enumerate(row["u_rms"])})
+    return out
+
+
+def _nested(flat: Mapping[str, Any]) -> Dict[str, Any]:
+    out = {k: v for k, v in flat.items() if not (k.startswith("u") and k.endswith("_rms"))}
+    out["u_rms"] = [flat[f"u{j}_rms"] for j in range(1, 5)]
+    return out
+
+
+def journal(cfg: MonteCarloConfig, out_dir: str):
+    """The study's run journal in ``out_dir`` (see :mod:`fo_quad_sim.study.outdir`), opened: the
+    runs a folder holds of this very study are kept, a folder of another study is refused.
+    """
+    from fo_quad_sim.study.outdir import RunJournal
+
+    return RunJournal(out_dir, {"montecarlo": cfg.to_dict()}, CSV_COLUMNS, _PARSE,
+                      what="Monte Carlo study").open()
+
+
+def study_batch(n: int, jobs: int) -> int:
+    """The runs in a batch of a study of ``n`` runs on ``jobs`` workers: four batches a worker, so an
+    interrupted study has kept most of what it flew, and no fewer than 16 runs, the size from
+    which a batch steps its runs at close to its full speed.
+    """
+    from fo_quad_sim.study.sweep import MAX_BATCH_RUNS
+
+    return int(min(MAX_BATCH_RUNS, max(16, -(-n // (4 * max(1, jobs))))))
+
+
 def run_montecarlo(cfg: MonteCarloConfig, *, jobs: int = 2, executor: str = "local", scheduler=None,
-                   progress=None) -> Tuple[Dict[str, Any], List[Dict[str, Any]], Dict[str, Scenario]]:
+                   progress=None, journal=None) -> Tuple[Dict[str, Any], List[Dict[str, Any]], Dict[str, Scenario]]:
     """Fly the study: ``(summary, rows, scenarios by run name)``; one row per run with its law,
     sample, factors and metrics (``stable``, ``rmse``, ``u_rms``, ``fail_step``, ``cause``).
+
+    ``journal`` (:func:`journal`): each run is written to it as its batch ends, and the runs it
+    already holds are not flown again.
     """
     from fo_quad_sim.study.sweep import run_scenarios
 
     runs = scenarios(cfg)
     fs = sample_factors(cfg)
-    res = run_scenarios([sc for _, _, sc in runs], jobs=jobs, executor=executor, scheduler=scheduler,
-                        progress=progress)
-    rows, by_name = [], {}
-    for (law, i, sc), s in zip(runs, res):
-        name = f"{law}/{i}"
-        by_name[name] = sc
-        rows.append({"run": name, "law": law, "sample": i, **fs[i], "stable": s["stable"], "rmse": s["rmse"],
-                     "u_rms": s["u_rms"], "fail_step": s["fail_step"], "cause": s["cause"]})
-    return summarize(cfg, rows), rows, by_name
+    names = [f"{law}/{i}" for law, i, _ in runs]
+
+    def row(k: int, s: Mapping[str, Any]) -> Dict[str, Any]:
+        law, i, _ = runs[k]
+        return {"run": names[k], "law": law, "sample": i, **fs[i], "stable": s["stable"], "rmse": s["rmse"],
+                "u_rms": s["u_rms"], "fail_step": s["fail_step"], "cause": s["cause"]}
+
+    kept = {} if journal is None else {n: _nested(r) for n, r in journal.rows.items()}
+    fresh: Dict[int, Dict[str, Any]] = {}
+
+    def on_done(idx, res):
+        got = [row(k, s) for k, s in zip(idx, res)]
+        fresh.update(zip(idx, got))
+        if journal is not None:
+            journal.append([_flat(r) for r in got])
+
+    if len(kept) < len(names):
+        run_scenarios([sc for _, _, sc in runs], jobs=jobs, executor=executor, scheduler=scheduler,
+                      progress=progress, on_done=on_done, batch=study_batch(len(runs), jobs),
+                      skip=[k for k, n in enumerate(names) if n in kept])
+    rows = [fresh[k] if k in fresh else dict(kept[n], **{f: fs[runs[k][1]][f] for f in FACTORS})
+            for k, n in enumerate(names)]
+    return summarize(cfg, rows), rows, {n: sc for n, (_, _, sc) in zip(names, runs)}
 
 
 def _figures(cfg: MonteCarloConfig, rows: Sequence[Dict[str, Any]], out) -> List[str]:
@@ -400,6 +469,20 @@ def _fmt(v: Optional[float]) -> str:
     return "—" if v is None else f"{v:.4g}"
 
 
+def check_report_paths(out_dir) -> None:
+    """Refuse, before any run, an ``out_dir`` whose report paths are taken by the wrong kind of
+    entry (``worst`` a file, ``report.md`` or ``runs.csv`` a folder, ...).
+    """
+    from pathlib import Path
+
+    out = Path(out_dir)
+    if (out / "worst").exists() and not (out / "worst").is_dir():
+        raise ConfigError(f"--out {out_dir}: {out / 'worst'} is a file, where the worst cases' folder goes")
+    for name in ("report.md", "results.json", "runs.csv", "study.json", "cdf_rmse.png", "scatter.png"):
+        if (out / name).is_dir():
+            raise ConfigError(f"--out {out_dir}: {out / name} is a folder, where the study writes its {name}")
+
+
 def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[Dict[str, Any]],
                  by_name: Mapping[str, Scenario], out_dir, *, wall_time: Optional[float] = None) -> Dict[str, Any]:
     """Write ``report.md``, ``results.json``, ``runs.csv``, the figures and ``worst/<law>_<k>.yaml``
@@ -407,11 +490,13 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
     summary with the files written.
     """
     import csv
+    import io
     from pathlib import Path
 
     import yaml
 
     from fo_quad_msgs.jsonio import strict_json
+    from fo_quad_sim.study.outdir import fsync_write
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -431,13 +516,13 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
             path.write_text(head + yaml.safe_dump({"scenario": sc}, sort_keys=False))
             files[law].append({"file": str(path), "run": r["run"], "stable": r["stable"], "rmse": r["rmse"]})
     figs = _figures(cfg, rows, out)
-    with open(out / "runs.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["run", "law", "sample", *FACTORS, "stable", "rmse", "u1_rms", "u2_rms", "u3_rms", "u4_rms",
-                    "fail_step"])
-        for r in rows:
-            w.writerow([r["run"], r["law"], r["sample"], *(r[f] for f in FACTORS), r["stable"], r["rmse"],
-                        *r["u_rms"], r["fail_step"]])
+    text = io.StringIO()
+    w = csv.writer(text)
+    w.writerow(CSV_COLUMNS)
+    for r in rows:
+        flat = _flat(r)
+        w.writerow(["" if flat.get(c) is None else flat[c] for c in CSV_COLUMNS])
+    fsync_write(out / "runs.csv", text.getvalue())
     obj = dict(summary, worst=files, figures=figs, wall_time=None if wall_time is None else round(wall_time, 2))
     (out / "results.json").write_text(strict_json(dict(obj, runs=list(rows)), indent=1))
     lines = [f"# Monte Carlo: {cfg.samples} samples, seed {cfg.seed}", "",

@@ -9,6 +9,7 @@ re-run nothing (the logs of the runs they need are returned with them).
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
@@ -125,14 +126,22 @@ MAX_BATCH_RUNS = 100
 
 
 def run_scenarios(scs: Sequence[Scenario], *, jobs: int = 2, executor: str = "local", scheduler=None,
-                  batch: int = MAX_BATCH_RUNS, progress: Optional[Callable[[int, int, str], None]] = None
-                  ) -> List[Dict[str, Any]]:
+                  batch: int = MAX_BATCH_RUNS, progress: Optional[Callable[[int, int, str], None]] = None,
+                  on_done: Optional[Callable[[List[int], List[Dict[str, Any]]], None]] = None,
+                  skip: Iterable[int] = ()) -> List[Optional[Dict[str, Any]]]:
     """The summaries of ``scs`` (in order), stepped as batches of up to ``batch`` runs on the local
     process pool (``jobs`` workers) or on Dask (``scheduler``); each task is one batch.
-    ``progress(done, total, label)`` sees simulated steps summed over the batches.
+    ``progress(done, total, label)`` sees simulated steps summed over the batches;
+    ``on_done(indices, summaries)`` gets each batch's runs as soon as the batch ends.
+
+    ``skip``: runs already known (a resumed study).  The batches are those of the whole list,
+    and only those holding a run not in ``skip`` are flown (whole, so that each run is stepped
+    beside the same runs as in an uninterrupted study); the others' entries are None.
     """
     idx = list(range(len(scs)))
     parts = _chunks(idx, max(jobs if executor == "local" else 2, math.ceil(len(idx) / max(1, batch))))
+    known = set(skip)
+    parts = [p for p in parts if not known.issuperset(p)]
     tasks = [(_scenario_batch, ([scs[i].to_dict() for i in part],)) for part in parts]
     out: List[Optional[Dict[str, Any]]] = [None] * len(scs)
     steps: Dict[int, Tuple[int, int]] = {}
@@ -150,6 +159,8 @@ def run_scenarios(scs: Sequence[Scenario], *, jobs: int = 2, executor: str = "lo
                              progress_steps=on_steps if progress else None):
         for j, s in zip(parts[i], res):
             out[j] = s
+        if on_done:
+            on_done(list(parts[i]), list(res))
         finished[0] += len(parts[i])
         steps[i] = (per_run, per_run)
         if progress:
@@ -161,6 +172,39 @@ def _chunks(items: Sequence[Any], n: int) -> List[List[Any]]:
     """``items`` in ``n`` nearly equal interleaved parts (each mixes every kind of run)."""
     n = max(1, min(n, len(items)))
     return [list(items[i::n]) for i in range(n)]
+
+
+def _leave_with(pid: int) -> None:
+    """In a worker (or the progress queue's server): leave as soon as process ``pid``, the study
+    that started it, is gone, however it ended (a SIGKILL runs no clean-up of its own).
+    """
+    import threading
+
+    def watch():
+        try:
+            fd = os.pidfd_open(pid)
+        except (AttributeError, OSError):
+            fd = None
+        if fd is not None:
+            import select
+
+            select.select([fd], [], [])   # readable once the process has ended
+        else:
+            while True:
+                try:
+                    os.kill(pid, 0)
+                except ProcessLookupError:
+                    break
+                except PermissionError:
+                    pass
+                time.sleep(0.5)
+        os._exit(1)
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        os._exit(1)
+    threading.Thread(target=watch, name="fo_quad-leave-with-parent", daemon=True).start()
 
 
 def _end_pool(ex) -> None:
@@ -198,13 +242,18 @@ def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=Non
         # Workers come from a fork server (a clean process with the runner imported), never from
         # this process: a fork of a process with threads running (an rclpy context, a pool's own
         # manager thread mid-import) can hand a worker a lock no thread will release.
+        from multiprocessing.managers import SyncManager
+
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["fo_quad_sim.run.batch", "fo_quad_sim.study.sweep"])
-        with ctx.Manager() as mgr:
+        watch = (os.getpid(),)
+        mgr = SyncManager(ctx=ctx)
+        mgr.start(_leave_with, watch)
+        with mgr:
             q = mgr.Queue() if progress_steps else None
             stop = threading.Event()
             th = None
-            ex = ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=ctx)
+            ex = ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=ctx, initializer=_leave_with, initargs=watch)
             try:
                 futs = {ex.submit(fn, *full(i, fn, args, q)): i for i, (fn, args) in enumerate(tasks)}
                 if q is not None:   # after the workers are forked
