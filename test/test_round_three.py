@@ -200,3 +200,100 @@ def test_a_killed_study_leaves_no_worker_behind(tmp_path):
     finally:
         for pid in _session(p.pid):
             os.kill(pid, signal.SIGKILL)
+
+
+# ---- tune: checkpoints that resume exactly ------------------------------------------------------
+
+def _bumpy_run(scs):
+    """A stand-in for the batched runner with a cost of many minima in the gains r and q[1]."""
+    import math
+
+    out = []
+    for sc in scs:
+        r, q1 = sc.gains["r"], sc.gains["q"][1]
+        ok = r < 15.0
+        rmse = 1.0 + 0.3 * math.sin(3.0 * r) * math.cos(0.2 * q1) + 0.01 * (r - 4.0) ** 2
+        out.append({"stable": ok, "rmse": rmse if ok else None, "u_rms": [1.0] * 4 if ok else [None] * 4,
+                    "steps": 1000 if ok else 10, "duration": 1.0})
+    return out
+
+
+def _tune_cfg(optimizer, generations=8):
+    from fo_quad_sim.study.tune import Param, TuneConfig
+
+    return TuneConfig(law="lqr", params=(Param("r", 0.5, 20.0, "log"), Param("q[1]", 1.0, 100.0, "log")),
+                      scenarios=({"duration": 1.0},), population=10, generations=generations, seed=5,
+                      optimizer=optimizer)
+
+
+@pytest.mark.parametrize("optimizer", ["de", "pso"])
+def test_a_tune_interrupted_and_resumed_ends_where_the_uninterrupted_one_does(tmp_path, optimizer):
+    from fo_quad_sim.study.tune import tune
+
+    whole = tune(_tune_cfg(optimizer), run=_bumpy_run)
+    ck = tmp_path / "ck.json"
+
+    def stop_after_2(g, total, best):
+        if g == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tune(_tune_cfg(optimizer), run=_bumpy_run, checkpoint=str(ck), progress=stop_after_2)
+    at = []
+    again = tune(_tune_cfg(optimizer), run=_bumpy_run, checkpoint=str(ck), resumed=at.append)
+    assert at == [2] and again["resumed_at"] == 2
+    assert again["gains"] == whole["gains"] and again["cost"] == whole["cost"]
+    assert again["history"] == whole["history"]
+
+
+def test_a_checkpoint_is_strict_json_even_before_any_stable_candidate(tmp_path):
+    import json
+
+    from fo_quad_sim.study.tune import read_checkpoint, tune
+
+    def unstable(scs):
+        return [{"stable": False, "rmse": None, "u_rms": [None] * 4, "steps": 10, "duration": 1.0} for _ in scs]
+
+    ck = tmp_path / "ck.json"
+    with pytest.raises(ConfigError, match="no candidate flew every scenario stably"):
+        tune(_tune_cfg("de", generations=1), run=unstable, checkpoint=str(ck))
+
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    doc = json.loads(ck.read_text(), parse_constant=refuse)
+    assert doc["best_cost"] == "inf"
+    assert read_checkpoint(str(ck), _tune_cfg("de", generations=1))["best_cost"] == float("inf")
+    assert not list(tmp_path.glob(".*tmp"))   # written through a temporary file, renamed
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("{not json", "is damaged: not JSON"),
+    ('{"some": "other file"}', "is not a checkpoint of fo-quad tune"),
+    ('{"format": "fo_quad tune checkpoint 2", "config": "x"}', "was written for another tune configuration"),
+])
+def test_a_damaged_or_foreign_checkpoint_is_exit_2_naming_it(tmp_path, capsys, content, needle):
+    ck = tmp_path / "ck.json"
+    ck.write_text(content)
+    code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, TUNE), "--checkpoint", str(ck),
+                        "--out", str(tmp_path / "g.yaml"))
+    assert code == 2, err
+    assert f"--checkpoint {ck}" in err and needle in err and "Traceback" not in err
+
+
+def test_the_checkpoint_and_the_gains_file_must_be_two_paths(tmp_path, capsys):
+    p = str(tmp_path / "x.yaml")
+    code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, TUNE), "--checkpoint", p, "--out", p)
+    assert code == 2 and "are the same file" in err
+
+
+def test_a_tune_resumed_with_more_generations_says_which_applies_and_its_file_tells_the_truth(tmp_path, capsys):
+    ck, out = tmp_path / "ck.json", tmp_path / "g.yaml"
+    conf = _yaml(tmp_path, TUNE.replace("generations: 1", "generations: 2"))
+    assert main(["tune", "--config", conf, "--checkpoint", str(ck), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["tune", "--config", conf, "--checkpoint", str(ck), "--out", str(out), "--generations", "3"]) == 0
+    _, err = capsys.readouterr()
+    assert f"resuming {ck} at generation 2: flying generations 3..3 (--generations says 3)" in err
+    head = out.read_text().splitlines()[0]
+    assert "de 3 x 5" in head and "resumed at generation 2 from ck.json" in head

@@ -16,7 +16,7 @@ import yaml
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.model.scenario import load_scenario
 from fo_quad_sim.run.runner import simulate
-from fo_quad_sim.study.tune import Param, TuneConfig, _jsonable, de, evaluate, pso, tune
+from fo_quad_sim.study.tune import Param, TuneConfig, _strict, de, evaluate, pso, tune
 
 FO_QUAD = Path(sys.prefix) / "bin" / "fo-quad"
 LIB = Path(sys.prefix) / "lib" / "fo_quad"
@@ -46,7 +46,7 @@ def test_pso_resumes_exactly_from_a_checkpoint():
 
     def keep(st):
         if st["generation"] == 3:
-            saved.update(json.loads(json.dumps(_jsonable(st))))   # as a checkpoint file holds it
+            saved.update(json.loads(json.dumps(_strict(st))))   # as a checkpoint file holds it
 
     full = pso(_bowl, 3, population=8, generations=6, seed=4, on_generation=keep)
     resumed = pso(_bowl, 3, population=8, generations=6, seed=4, state=saved)

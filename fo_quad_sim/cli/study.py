@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -224,6 +225,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     import functools
 
     from fo_quad_sim.study.sweep import run_scenarios
+    from fo_quad_sim.study.outdir import OutputLock, fsync_write
     from fo_quad_sim.study.tune import TuneConfig, gains_file, tune
 
     data = _config_mapping(args.config, "tune")
@@ -234,6 +236,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     check_output(out, "--out", folder=False)
     if args.checkpoint:
         check_output(args.checkpoint, "--checkpoint", folder=False)
+        if os.path.abspath(args.checkpoint) == os.path.abspath(out) or (
+                os.path.exists(out) and os.path.exists(args.checkpoint) and os.path.samefile(out, args.checkpoint)):
+            raise ConfigError(f"--checkpoint {args.checkpoint} and --out {out} are the same file: the gains would "
+                              "overwrite the checkpoint; give two paths")
     n = len(cfg.scenario_list())
     mc = cfg.sample_study()
     of = f", {mc.samples} of them Monte Carlo samples of seed {mc.seed}" if mc is not None else ""
@@ -243,16 +249,44 @@ def cmd_tune(args: argparse.Namespace) -> int:
               f"scenario(s){of}" + ("; cost: the worst scenario's" if cfg.aggregate == "max" else ""),
               file=sys.stderr, flush=True)
     run = functools.partial(run_scenarios, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler)
+
+    def resumed(g: int) -> None:
+        if args.json:
+            return
+        if g >= cfg.generations:
+            print(f"resuming {args.checkpoint}: it is at generation {g}, at or past the {cfg.generations} asked "
+                  f"(--generations): no generation is flown, its best candidate is the result",
+                  file=sys.stderr, flush=True)
+        else:
+            print(f"resuming {args.checkpoint} at generation {g}: flying generations {g + 1}..{cfg.generations} "
+                  f"({'--generations' if args.generations is not None else 'the config file'} says "
+                  f"{cfg.generations})", file=sys.stderr, flush=True)
+
     t0 = time.perf_counter()
-    with Bar(cfg.generations, f"tune {cfg.law}", unit="generations", enabled=wanted(args)) as bar:
-        res = tune(cfg, checkpoint=args.checkpoint, run=run,
-                   progress=lambda g, total, best: bar.to(g, f"best cost {best:.4g}"))
-    wall = time.perf_counter() - t0
-    note = (f"fo-quad tune --config {args.config}: {cfg.optimizer} {cfg.generations} x {cfg.population}, "
-            f"seed {cfg.seed}; cost {res['cost']:.6g} ({cfg.aggregate} over {n} scenario(s){of}); RMSE per scenario "
-            f"{[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller --ros-args --params-file "
-            f"{Path(out).name}   |   fo-quad sim --config {Path(out).name}")
-    Path(out).write_text(gains_file(cfg.law, res["gains"], comment=note))
+    with OutputLock(out, folder=False):
+        reached = [0]
+
+        def progress(g, total, best):
+            reached[0] = g
+            bar.to(g, f"best cost {best:.4g}")
+
+        try:
+            with Bar(cfg.generations, f"tune {cfg.law}", unit="generations", enabled=wanted(args)) as bar:
+                res = tune(cfg, checkpoint=args.checkpoint, run=run, resumed=resumed, progress=progress)
+        except KeyboardInterrupt:
+            kept = (f"{args.checkpoint} holds generation {reached[0]}: the same command resumes from there"
+                    if args.checkpoint and reached[0] else
+                    "nothing is kept (--checkpoint FILE keeps a tune's state after every generation)")
+            print(f"\nfo-quad tune: interrupted; {kept}", file=sys.stderr, flush=True)
+            return 130
+        wall = time.perf_counter() - t0
+        again = (f", resumed at generation {res['resumed_at']} from {Path(args.checkpoint).name}"
+                 if res.get("resumed_at") else "")
+        note = (f"fo-quad tune --config {args.config}: {cfg.optimizer} {res['generations']} x {cfg.population}, "
+                f"seed {cfg.seed}{again}; cost {res['cost']:.6g} ({cfg.aggregate} over {n} scenario(s){of}); "
+                f"RMSE per scenario {[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller "
+                f"--ros-args --params-file {Path(out).name}   |   fo-quad sim --config {Path(out).name}")
+        fsync_write(Path(out), gains_file(cfg.law, res["gains"], comment=note))
     res.update(file=str(out), wall_time=round(wall, 2))
     if args.json:
         print(strict_json(res))

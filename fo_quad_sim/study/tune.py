@@ -16,8 +16,9 @@ Two optimizers work on the unit cube (each parameter mapped to [0, 1] on its sca
 (``scipy.optimize.differential_evolution``, vectorized: a generation is one call of the
 objective).  Every generation is one batch of candidates x scenarios for the batched runner
 (:func:`fo_quad_sim.study.sweep.run_scenarios`, local pool or Dask).  Both are seeded and
-write a checkpoint after each generation; a run given the checkpoint goes on from it (PSO
-exactly; DE from the checkpointed population, re-evaluated once).  The best candidate is
+write a checkpoint after each generation (the optimizer's whole state, its random generator
+included); a run given the checkpoint goes on from it exactly, so an interrupted and resumed
+tune ends where the uninterrupted one does.  The best candidate is
 returned only if it flew every scenario stably.
 """
 
@@ -66,8 +67,10 @@ class Param:
         """The parameter at unit coordinate ``u`` in [0, 1]."""
         u = min(1.0, max(0.0, float(u)))
         if self.scale == "log":
-            return float(math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low))))
-        return float(self.low + u * (self.high - self.low))
+            v = math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+        else:
+            v = self.low + u * (self.high - self.low)
+        return float(min(self.high, max(self.low, v)))   # exp and log may round past a bound
 
     def unit(self, v: float) -> float:
         """The unit coordinate of value ``v``."""
@@ -310,59 +313,134 @@ def pso(objective: Callable[[np.ndarray], np.ndarray], dim: int, *, population: 
 
 def de(objective: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int = 32, generations: int = 20,
        seed: int = 0, state: Optional[dict] = None, on_generation: Optional[Callable[[dict], None]] = None) -> dict:
-    """Differential evolution (scipy, vectorized, no polishing) from a seeded Latin hypercube, or
-    from a checkpoint's population; returns ``{"generation", "population", "costs", "g_x", "g_cost"}``.
+    """Differential evolution (scipy, vectorized, no polishing) from a seeded Latin hypercube;
+    returns ``{"generation", "population", "costs", "g_x", "g_cost", "rng", "nfev", "order"}``.
+
+    The state after each generation is the solver's whole state (its population as it holds it,
+    their costs, its random generator, its count of evaluations and the order of the population
+    it draws samples from, which it shuffles in place): ``state`` (a checkpoint)
+    resumes exactly where it was taken, so a resumed tune equals the uninterrupted one.
     """
-    from scipy.optimize import differential_evolution
+    from scipy.optimize._differentialevolution import DifferentialEvolutionSolver
     from scipy.stats import qmc
 
-    if state is None:
-        init = qmc.LatinHypercube(d=dim, seed=seed).random(population)
-        done = 0
-    else:
-        init, done = np.array(state["population"]), int(state["generation"])
-    st: Dict[str, Any] = {"generation": done}
-    left = generations - done
-    if left <= 0:
-        return dict(state)
+    done = 0 if state is None else int(state["generation"])
+    st: Dict[str, Any] = dict(state or {}, generation=done)
+    if generations - done <= 0:
+        return st
 
     def vec(xT):   # scipy hands a generation as (dim, S)
         return np.asarray(objective(np.ascontiguousarray(xT.T)), dtype=float)
 
     def cb(intermediate_result):
         st["generation"] += 1
-        st["population"] = np.array(intermediate_result.population)
-        st["costs"] = np.array(intermediate_result.population_energies)
+        st["population"] = np.array(solver.population)
+        st["costs"] = np.array(solver.population_energies)
         st["g_x"], st["g_cost"] = np.array(intermediate_result.x), float(intermediate_result.fun)
+        st["rng"] = solver.random_number_generator.bit_generator.state
+        st["nfev"] = int(solver._nfev)
+        st["order"] = [int(i) for i in solver._random_population_index]   # shuffled in place each draw
         if on_generation:
             on_generation(st)
 
-    differential_evolution(vec, [(0.0, 1.0)] * dim, maxiter=left, init=init, rng=np.random.default_rng(seed + done),
-                           polish=False, vectorized=True, updating="deferred", tol=0.0, atol=0.0, callback=cb)
+    # (a resumed solver starts from the saved population and then takes the rest of its state)
+    init = qmc.LatinHypercube(d=dim, seed=seed).random(population) if state is None else \
+        np.clip(np.array(state["population"], dtype=float), 0.0, 1.0)
+    solver = DifferentialEvolutionSolver(vec, [(0.0, 1.0)] * dim, maxiter=generations - done, init=init,
+                                         rng=np.random.default_rng(seed), polish=False, vectorized=True,
+                                         updating="deferred", tol=0.0, atol=0.0, callback=cb)
+    with solver:
+        if state is not None:
+            pop, costs = np.array(state["population"], dtype=float), np.array(state["costs"], dtype=float)
+            if pop.shape != solver.population.shape or costs.shape != solver.population_energies.shape:
+                raise ConfigError(f"the checkpoint's population is {pop.shape}, this tune's "
+                                  f"{solver.population.shape}")
+            solver.population[...] = pop
+            solver.population_energies[...] = costs
+            solver.feasible[...] = True
+            solver.constraint_violation[...] = 0.0
+            solver.random_number_generator.bit_generator.state = state["rng"]
+            solver._nfev = int(state["nfev"])
+            solver._random_population_index[...] = np.array(state["order"], dtype=int)
+        solver.solve()
     return st
 
 
-def _jsonable(st: Mapping[str, Any]) -> dict:
-    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+def _strict(v: Any) -> Any:
+    """``v`` as strict JSON data: arrays as lists, a non-finite number as the string "inf",
+    "-inf" or "nan" (read back by :func:`_number`).
+    """
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, dict):
+        return {k: _strict(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_strict(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
+def _number(v: Any) -> Any:
+    if isinstance(v, list):
+        return [_number(x) for x in v]
+    return float(v) if isinstance(v, str) and v in ("inf", "-inf", "nan") else v
+
+
+#: What each optimizer's checkpoint state holds.
+_STATE_KEYS = {"pso": {"generation", "x", "v", "best_x", "best_cost", "g_x", "g_cost", "rng"},
+               "de": {"generation", "population", "costs", "g_x", "g_cost", "rng", "nfev", "order"}}
+CHECKPOINT_FORMAT = "fo_quad tune checkpoint 2"
+
+
+def read_checkpoint(path: str, cfg: "TuneConfig") -> Dict[str, Any]:
+    """A checkpoint of this tune, or :class:`ConfigError` naming the file and what is wrong with it."""
+    what = f"--checkpoint {path}"
+    try:
+        saved = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what}: cannot be read ({exc})") from None
+    except ValueError as exc:
+        raise ConfigError(f"{what} is damaged: not JSON ({exc}); remove it to start the tune afresh") from None
+    if not isinstance(saved, dict) or saved.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{what} is not a checkpoint of fo-quad tune (no \"format\": \"{CHECKPOINT_FORMAT}\"); "
+                          "give another path, or remove it to start afresh")
+    if saved.get("config") != _config_key(cfg):
+        raise ConfigError(f"{what} was written for another tune configuration")
+    state = saved.get("state")
+    need = _STATE_KEYS[cfg.optimizer]
+    if not isinstance(state, dict) or not need <= set(state) or not isinstance(saved.get("history"), list):
+        raise ConfigError(f"{what} is damaged: its {cfg.optimizer} state lacks "
+                          f"{sorted(need - set(state or {})) if isinstance(state, dict) else 'everything'}")
+    saved["state"] = {k: (_number(v) if k != "rng" else v) for k, v in state.items()}
+    saved["history"] = [_number(v) for v in saved["history"]]
+    saved["best_cost"] = _number(saved.get("best_cost"))
+    return saved
 
 
 def tune(cfg: TuneConfig, *, checkpoint: Optional[str] = None, run=None,
-         progress: Optional[Callable[[int, int, float], None]] = None) -> Dict[str, Any]:
+         progress: Optional[Callable[[int, int, float], None]] = None,
+         resumed: Optional[Callable[[int], None]] = None) -> Dict[str, Any]:
     """Tune (see the module docstring): ``{"gains", "cost", "rmse", "stable", "generations",
-    "history"}``.  ``checkpoint``: a JSON file written after every generation and, if present,
-    resumed from.  Raises :class:`ConfigError` when no candidate flew every scenario stably.
+    "history", "resumed_at"}``.  ``checkpoint``: a JSON file written (atomically) after every
+    generation and, if present, resumed from exactly (``resumed(generation)`` is told where).
+    Raises :class:`ConfigError` when no candidate flew every scenario stably, or when the
+    checkpoint is damaged or another tune's.
     """
+    from fo_quad_sim.study.outdir import fsync_write
+
     dim = len(cfg.params)
     best: Dict[str, Any] = {"cost": math.inf, "u": None, "rmse": None}
     history: List[float] = []
     state = None
     if checkpoint and os.path.exists(checkpoint):
-        saved = json.loads(Path(checkpoint).read_text())
-        if saved.get("config") != _config_key(cfg):
-            raise ConfigError(f"checkpoint {checkpoint!r} was written for another tune configuration")
+        saved = read_checkpoint(checkpoint, cfg)
         state, history = saved["state"], saved["history"]
         if saved.get("best_u") is not None:
             best.update(cost=saved["best_cost"], u=saved["best_u"], rmse=saved["best_rmse"])
+        if resumed:
+            resumed(int(state["generation"]))
+    start = 0 if state is None else int(state["generation"])
 
     def objective(U):
         ev = evaluate(cfg, U, run=run)
@@ -374,9 +452,9 @@ def tune(cfg: TuneConfig, *, checkpoint: Optional[str] = None, run=None,
     def on_generation(st):
         history.append(best["cost"])
         if checkpoint:
-            Path(checkpoint).write_text(json.dumps({"config": _config_key(cfg), "state": _jsonable(st),
-                                                    "history": history, "best_u": best["u"],
-                                                    "best_cost": best["cost"], "best_rmse": best["rmse"]}))
+            doc = {"format": CHECKPOINT_FORMAT, "config": _config_key(cfg), "state": st, "history": history,
+                   "best_u": best["u"], "best_cost": best["cost"], "best_rmse": best["rmse"]}
+            fsync_write(Path(checkpoint), json.dumps(_strict(doc), allow_nan=False))
         if progress:
             progress(int(st["generation"]), cfg.generations, best["cost"])
 
@@ -387,8 +465,8 @@ def tune(cfg: TuneConfig, *, checkpoint: Optional[str] = None, run=None,
         raise ConfigError("tune: no candidate flew every scenario stably; widen or move the bounds")
     gains = cfg.gains_of(best["u"])
     return {"law": cfg.law, "gains": {k: (list(v) if isinstance(v, tuple) else v) for k, v in gains.items()},
-            "cost": best["cost"], "rmse": best["rmse"], "stable": True, "generations": cfg.generations,
-            "history": history}
+            "cost": best["cost"], "rmse": best["rmse"], "stable": True,
+            "generations": max(cfg.generations, start), "history": history, "resumed_at": start or None}
 
 
 def _config_key(cfg: TuneConfig) -> str:
