@@ -297,3 +297,47 @@ def test_a_tune_resumed_with_more_generations_says_which_applies_and_its_file_te
     assert f"resuming {ck} at generation 2: flying generations 3..3 (--generations says 3)" in err
     head = out.read_text().splitlines()[0]
     assert "de 3 x 5" in head and "resumed at generation 2 from ck.json" in head
+
+
+# ---- tune and montecarlo settings: exit 2 with the field named, before any run ---------------
+
+@pytest.mark.parametrize("params, needle", [
+    ("{'q[5]': [1, 10]}", "tune parameter 'q[5]': lqr.q has 3 entries, q[0]..q[2]"),
+    ("{q: [1, 10]}", "tune parameter 'q': lqr.q is a vector of 3; tune its entries by index"),
+    ("{'r[0]': [1, 10]}", "tune parameter 'r[0]': lqr.r is a single number, not a vector"),
+    ("{r: [-10, -1]}", "tune parameter 'r': bounds [-10, -1] leave lqr.r's own range (> 0)"),
+    ("{setpoint_rate: [1, 2]}", "lqr.setpoint_rate is not a number"),
+])
+def test_tune_parameters_name_one_number_of_the_law_within_its_range(tmp_path, capsys, params, needle):
+    text = TUNE.replace("params: {r: [1, 10]}", f"params: {params}")
+    code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, text), "--out", str(tmp_path / "g.yaml"))
+    assert code == 2, err
+    assert needle in err and "Traceback" not in err
+
+
+def test_fopid_bounds_past_its_own_range_are_refused_before_any_run(tmp_path, capsys):
+    text = TUNE.replace("law: lqr", "law: fopid").replace("params: {r: [1, 10]}", "params: {lam: [1.5, 5]}")
+    code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, text), "--out", str(tmp_path / "g.yaml"))
+    assert code == 2 and "bounds [1.5, 5] leave fopid.lam's own range (in (0, 2))" in err
+
+
+@pytest.mark.parametrize("cmd, text, needle", [
+    ("tune", "tune:\n", "the tune: section is empty"),
+    ("montecarlo", "montecarlo:\n", "the montecarlo: section is empty"),
+    ("montecarlo", "montecarlo:\n  extra: {foo: 1}\n", "montecarlo extra has unknown key(s) ['foo']"),
+    ("montecarlo", "montecarlo:\n  extra: {payload: 3}\n", "montecarlo extra sets ['payload'], which the study draws"),
+    ("montecarlo", "montecarlo:\n  extra: {tau: 0.1}\n", "montecarlo extra sets ['tau'], which the study draws"),
+])
+def test_empty_sections_and_bad_extras_are_refused_by_name(tmp_path, capsys, cmd, text, needle):
+    code, _, err = _run(capsys, cmd, "--config", _yaml(tmp_path, text), "--out", str(tmp_path / "o"))
+    assert code == 2, err
+    assert needle in err and "Traceback" not in err
+
+
+def test_tuned_gains_never_leave_their_bounds():
+    from fo_quad_sim.study.tune import Param
+
+    for lo, hi in ((1.0, 10000.0), (0.5, 20.0), (1e-3, 7.3)):
+        p = Param("r", lo, hi, "log")
+        assert p.value(1.0) == hi and p.value(0.0) == lo
+        assert all(lo <= p.value(u) <= hi for u in (0.0, 1e-17, 0.5, 1 - 1e-16, 1.0))

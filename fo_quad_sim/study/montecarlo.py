@@ -64,6 +64,9 @@ FACTORS = ("m_scale", "Ix_scale", "Iy_scale", "Iz_scale", "payload", "tau", "gus
 #: The factors drawn by the first generator (the others by the second, see the module docstring).
 _FIRST = FACTORS[:9]
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+#: Scenario fields each run gets from the study (drawn, or its own keys), never from ``extra``.
+DRAWN = ("controller", "payload", "tau", "jitter", "noise", "plant", "disturbances", "duration", "dt",
+         "control_dt")
 
 
 def _range(name: str, v: Any) -> Tuple[float, float]:
@@ -126,6 +129,16 @@ class MonteCarloConfig:
             raise ConfigError(f"montecarlo worst must be a whole number >= 0, got {self.worst!r}")
         if not isinstance(self.extra, Mapping):
             raise ConfigError(f"montecarlo extra must map scenario fields to values, got {self.extra!r}")
+        names = {f.name for f in fields(Scenario)}
+        unknown = sorted(str(k) for k in self.extra if k not in names)
+        if unknown:
+            raise ConfigError(f"montecarlo extra has unknown key(s) {unknown}: it takes scenario fields, "
+                              f"except those the study sets ({', '.join(DRAWN)})")
+        drawn = sorted(k for k in self.extra if k in DRAWN)
+        if drawn:
+            raise ConfigError(f"montecarlo extra sets {drawn}, which the study draws or sets for every run; "
+                              "use the study's own keys (payload, tau, jitter, noise, mass, inertia, gust, "
+                              "duration, dt, laws)")
         for law in laws:   # the fixed fields must make a valid scenario with every law flown
             controller, gains, _yaw = law_setup(self, law)
             extra = dict(self.extra)
@@ -144,6 +157,9 @@ class MonteCarloConfig:
         """
         if "montecarlo" in data and len(data) == 1:
             data = data["montecarlo"]
+        if not isinstance(data, Mapping) or ("montecarlo" in data and not data.get("montecarlo")):
+            raise ConfigError(f"the montecarlo: section is empty or not a mapping (got {data!r}); leave it out "
+                              "for the defaults, or give it keys")
         if more_variants:
             mine = dict(data.get("variants") or {})
             twice = sorted(set(mine) & set(more_variants))

@@ -34,7 +34,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from fo_quad_msgs.errors import ConfigError
-from fo_quad_msgs.params import check_seed
+from fo_quad_msgs.params import check_seed, spec_of
 from fo_quad_sim.model.scenario import Scenario, scenario_from_mapping
 
 __all__ = ["Param", "TuneConfig", "pso", "de", "tune", "gains_file", "Evaluation", "AGGREGATES"]
@@ -66,6 +66,8 @@ class Param:
     def value(self, u: float) -> float:
         """The parameter at unit coordinate ``u`` in [0, 1]."""
         u = min(1.0, max(0.0, float(u)))
+        if u in (0.0, 1.0):   # the bounds themselves, exactly (exp(log(b)) may round off b)
+            return float(self.high if u == 1.0 else self.low)
         if self.scale == "log":
             v = math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
         else:
@@ -77,6 +79,32 @@ class Param:
         if self.scale == "log":
             return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
         return (v - self.low) / (self.high - self.low)
+
+
+def _check_param(law: str, p: "Param", base: str, default: Any, spec: Any) -> None:
+    """A tuned parameter names one number of the law: an entry of a vector gain by its index, a
+    scalar gain without one, with bounds inside the gain's own range.
+    """
+    indexed = "[" in p.name
+    if isinstance(default, (list, tuple)):
+        if not indexed:
+            raise ConfigError(f"tune parameter {p.name!r}: {law}.{base} is a vector of {len(default)}; tune its "
+                              f"entries by index, {base}[0]..{base}[{len(default) - 1}]")
+        idx = p.name[len(base):]
+        if not (idx.startswith("[") and idx.endswith("]") and idx[1:-1].isdigit()):
+            raise ConfigError(f"tune parameter {p.name!r}: write an entry as {base}[i], i a whole number")
+        if not int(idx[1:-1]) < len(default):
+            raise ConfigError(f"tune parameter {p.name!r}: {law}.{base} has {len(default)} entries, "
+                              f"{base}[0]..{base}[{len(default) - 1}]")
+    elif indexed:
+        raise ConfigError(f"tune parameter {p.name!r}: {law}.{base} is a single number, not a vector; "
+                          f"name it {base}")
+    elif isinstance(default, bool) or not isinstance(default, (int, float)):
+        raise ConfigError(f"tune parameter {p.name!r}: {law}.{base} is not a number ({default!r}); "
+                          "only numeric gains can be tuned")
+    if spec is not None and not (spec.contains(p.low) and spec.contains(p.high)):
+        raise ConfigError(f"tune parameter {p.name!r}: bounds [{p.low:g}, {p.high:g}] leave {law}.{base}'s own "
+                          f"range ({spec.range_text()})")
 
 
 #: Bounds of a tune's size: a generation flies ``population`` candidates on every scenario.
@@ -131,19 +159,31 @@ class TuneConfig:
             raise ConfigError("tune needs at least one scenario (scenarios or samples)")
         # every parameter names a field of the law, and the scenarios and gains build
         fields_ = set(spec.config_type.__dataclass_fields__)
+        defaults_ = spec.config_type()
         for p in self.params:
             base = p.name.split("[", 1)[0]
             if base not in fields_:
                 raise ConfigError(f"tune parameter {p.name!r}: {self.law} has no gain {base!r} "
                                   f"(its gains: {sorted(f for f in fields_ if not f.startswith('_'))})")
+            _check_param(self.law, p, base, getattr(defaults_, base), spec_of(spec.config_type, base))
         self.scenario_list()
-        self.gains_of([0.5] * len(self.params))
+        # the corners of the box and its middle make valid gains of the law (checked before any run)
+        for corner in (0.0, 0.5, 1.0):
+            gains = self.gains_of([corner] * len(self.params))
+            try:
+                spec.config_type.from_dict(dict(gains))
+            except (ConfigError, TypeError, ValueError) as exc:
+                raise ConfigError(f"tune params: at the {'low' if corner == 0 else 'middle' if corner else 'high'} "
+                                  f"end of every range the gains are refused by {self.law}: {exc}") from None
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], **overrides: Any) -> "TuneConfig":
         """From a YAML mapping (``tune:`` or top level); ``overrides`` (CLI flags) win when not None."""
         if "tune" in data and len(data) == 1:
             data = data["tune"]
+        if not isinstance(data, Mapping) or not data:
+            raise ConfigError(f"the tune: section is empty or not a mapping (got {data!r}); it needs at least "
+                              "law and params")
         data = dict(data, **{k: v for k, v in overrides.items() if v is not None})
         known = {"law", "params", "scenarios", "u_weight", "unstable_penalty", "optimizer", "generations",
                  "population", "seed", "duration", "base_gains", "samples", "aggregate"}
