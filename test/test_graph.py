@@ -375,6 +375,10 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     assert again.returncode == 0, again.stderr
     assert again.stdout.splitlines() == [f"{n}: already lqr with these gains" for n in
                                          ("position_controller", "attitude_controller")]
+    # a swap after the run's end is refused, naming the run's length (it would never apply)
+    late = subprocess.run([str(exe), "swap", "fopid", "--at", "1000"], capture_output=True, text=True, timeout=120)
+    assert late.returncode == 2, late.stderr
+    assert "--at 1000 s is past the run's end: it simulates 25 s" in late.stderr
     _graph_result(th, box, logs)
 
     # Every diagnostics message of a loop has the loop's one fixed layout.

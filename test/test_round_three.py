@@ -341,3 +341,58 @@ def test_tuned_gains_never_leave_their_bounds():
         p = Param("r", lo, hi, "log")
         assert p.value(1.0) == hi and p.value(0.0) == lo
         assert all(lo <= p.value(u) <= hi for u in (0.0, 1e-17, 0.5, 1 - 1e-16, 1.0))
+
+
+# ---- the graph's commands ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, needle", [
+    (["bench-graph", "--foxglove", "-1"], "--foxglove takes PAIRS of runs: a whole number in 1..1000, got -1"),
+    (["bench-graph", "--foxglove", "0"], "--foxglove takes PAIRS of runs: a whole number in 1..1000, got 0"),
+    (["bench-graph", "--realtime", "-1"], "--realtime takes RUNS: a whole number in 1..1000, got -1"),
+    (["swap", "lqr", "--namespace", "bad ns"], "--namespace 'bad ns' is not a ROS namespace"),
+    (["swap", "lqr", "--namespace", "/uav1/9x"], "--namespace '/uav1/9x' is not a ROS namespace"),
+    (["swap", "lqr", "--timeout", "nan"], "--timeout must be in (0, 3600] s, got nan"),
+    (["swap", "lqr", "--timeout", "0"], "--timeout must be in (0, 3600] s, got 0.0"),
+    (["swap", "lqr", "--at", "nan"], "--at must be a simulated time >= 0 s, got nan"),
+    (["swap", "lqr", "--at", "-2"], "--at must be a simulated time >= 0 s, got -2.0"),
+    (["run", "--bag", ""], "--bag '' is empty"),
+    (["run", "--bag", "  "], "--bag '  ' is empty"),
+])
+def test_graph_command_flags_are_refused_by_name(capsys, argv, needle):
+    code, _, err = _run(capsys, *argv)
+    assert code == 2, err
+    assert needle in err and "Traceback" not in err
+
+
+def test_a_worst_case_hint_for_a_path_with_spaces_is_quoted(tmp_path, capsys):
+    out = tmp_path / "my study"
+    assert main(["montecarlo", "--samples", "1", "--laws", "lqr", "--duration", "0.2", "--jobs", "1",
+                 "--out", str(out)]) == 0
+    text, _ = capsys.readouterr()
+    import shlex
+
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("worst lqr:"))
+    assert shlex.split(line.split(":", 1)[1]) == ["fo-quad", "sim", "--config", str(out / "worst" / "lqr_1.yaml")]
+
+
+def test_an_exported_domain_is_kept_or_the_move_is_said(monkeypatch):
+    from fo_quad_sim.launch.bringup import DomainLease
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "0")
+    with DomainLease() as a:
+        assert a.domain == 0 and a.moved == ""
+        with DomainLease() as b:   # the same domain, held: another is taken, and the reason kept
+            assert b.domain != 0 and b.moved == "ROS_DOMAIN_ID 0 is in use by another fo_quad graph"
+    monkeypatch.setenv("ROS_DOMAIN_ID", "150")
+    with DomainLease() as c:
+        assert 1 <= c.domain <= 101 and c.moved == "ROS_DOMAIN_ID 150 is outside the 0..101 the graphs use"
+
+
+def test_swap_finds_the_graph_fo_quad_run_started_in_this_shell():
+    from fo_quad_sim.launch.bringup import graph_of_this_shell, shell_record
+
+    assert graph_of_this_shell() is None
+    with shell_record(42, "/tmp/bag"):
+        rec = graph_of_this_shell()
+        assert rec["domain"] == 42 and rec["bag"] == "/tmp/bag"
+    assert graph_of_this_shell() is None

@@ -63,3 +63,13 @@ def test_one_metric_on_one_grid_when_the_control_period_is_longer_than_the_plant
 
     err = log.x[k][:, [0, 2, 4]] - log.ref[k][:, :3]
     assert m["rmse"] == pytest.approx(float(np.sqrt(np.mean(np.sum(err * err, axis=1)))), rel=1e-12)
+
+
+def test_fo_quad_run_says_its_domain_and_why_it_is_not_the_exported_one(tmp_path, ros_domain, capfd):
+    # the test holds the exported domain (ros_domain): the run must take another, and say so
+    code = main(["run", "--duration", "0.3", "--compose", "--bag", str(tmp_path / "bag")])
+    _, err = capfd.readouterr()
+    assert code == 0, err
+    line = next(ln for ln in err.splitlines() if ln.startswith("graph on ROS_DOMAIN_ID"))
+    assert f"(ROS_DOMAIN_ID {ros_domain} is in use by another fo_quad graph)" in line
+    assert "fo-quad swap from this shell finds it" in line

@@ -104,10 +104,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeat", type=int, default=1, metavar="N",
                        help="N rounds (each: the three graph runs, then the floors); prints every round "
                             "and the medians (each ratio within its round)")
-    bench.add_argument("--foxglove", type=int, default=0, metavar="PAIRS",
+    bench.add_argument("--foxglove", type=int, default=None, metavar="PAIRS",
                        help="instead: PAIRS runs over processes without and with the live view (run --foxglove) "
                             "and a client subscribed to every topic, alternating; prints the slowdown")
-    bench.add_argument("--realtime", type=int, default=0, metavar="RUNS",
+    bench.add_argument("--realtime", type=int, default=None, metavar="RUNS",
                        help="instead: RUNS realtime runs, each against lockstep at its effective delay "
                             "(RMSE ratio; target within 5 %%)")
     bench.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE", dest="sets",

@@ -212,7 +212,7 @@ def external_nodes(args: argparse.Namespace) -> Dict[str, List[str]]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Run ``fo-quad run``: graph, bag, analysis.  Exit 0 done, 1 graph error, 3 unstable."""
-    from fo_quad_sim.launch.bringup import run_graph
+    from fo_quad_sim.launch.bringup import DomainLease, run_graph, shell_record
     from fo_quad_sim.offline.analysis import BagError, analyze
 
     sc = scenario_from_args(args)
@@ -223,6 +223,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                           f"got {args.timeout!r}")
     external = external_nodes(args)
     plan = cpu_plan(args.pin, NODES) if not args.compose else {}
+    if args.bag is not None and not args.bag.strip():
+        raise ConfigError(f"--bag {args.bag!r} is empty: give the bag's folder, or leave --bag out for "
+                          "bags/<date>-<time>-<controller>")
     bag = args.bag or _default_bag(sc)
     if os.path.exists(bag):
         raise ConfigError(f"--bag {bag!r} already exists; choose a new directory")
@@ -238,12 +241,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.foxglove is not None:
             print(f"live view: ws://127.0.0.1:{args.foxglove} (Foxglove or Lichtblick: Open connection -> "
                   "Foxglove WebSocket; layout config/foxglove/fo_quad.json)", file=sys.stderr, flush=True)
-    with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
-        res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
-                        log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove,
-                        pin=args.pin, external=external)
-        if not res.error:
-            bar.to(sc.duration)
+    with DomainLease() as lease, shell_record(lease.domain, bag):
+        if not args.json:
+            print(f"graph on ROS_DOMAIN_ID {lease.domain}" + (f" ({lease.moved})" if lease.moved else "")
+                  + f": fo-quad swap from this shell finds it; elsewhere export ROS_DOMAIN_ID={lease.domain}",
+                  file=sys.stderr, flush=True)
+        with Bar(sc.duration, f"run {sc.controller}", enabled=wanted(args) and not args.compose) as bar:
+            res = run_graph(sc, bag=bag, compose=args.compose, mode=args.mode, timeout=args.timeout,
+                            log_dir=args.logs, progress=bar.to if bar.enabled else False, foxglove=args.foxglove,
+                            pin=args.pin, external=external, domain=lease)
+            if not res.error:
+                bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:
         print(f"  node logs kept in {res.log_dir}", file=sys.stderr)
     if res.refused:
@@ -635,9 +643,15 @@ def cmd_bench_graph(args: argparse.Namespace) -> int:
     out: Dict[str, Any] = {"duration": args.duration, "control_rate_hz": round(1.0 / sc.control_dt)}
     # where the node processes run (a bad --pin fails here, before any run)
     out["cpus"] = {n: sorted(c) for n, c in cpu_plan(_pin(args), NODES).items()}
-    if args.foxglove:
+    for flag, what in (("foxglove", "PAIRS of runs"), ("realtime", "RUNS")):
+        n = getattr(args, flag, None)
+        if n is not None and not 1 <= n <= 1000:
+            raise ConfigError(f"--{flag} takes {what}: a whole number in 1..1000, got {n}")
+    if args.foxglove is not None and args.realtime is not None:
+        raise ConfigError("--foxglove and --realtime are two different benchmarks: give one")
+    if args.foxglove is not None:
         return _bench_live(args, sc, out)
-    if args.realtime:
+    if args.realtime is not None:
         return _bench_realtime(args, out)
     repeat = getattr(args, "repeat", 1)
     if repeat < 1:

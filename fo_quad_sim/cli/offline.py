@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from pathlib import Path
 
@@ -97,6 +99,21 @@ def _as_declared(key: str, value):
     return value
 
 
+def check_namespace(ns: str) -> str:
+    """A ROS namespace (``""``: the root), or :class:`ConfigError` saying what is wrong with it."""
+    from fo_quad_msgs.errors import ConfigError
+
+    if not ns:
+        return ns
+    full = ns if ns.startswith("/") else "/" + ns
+    import re
+
+    if full != "/" and (not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", full)):
+        raise ConfigError(f"--namespace {ns!r} is not a ROS namespace: tokens of letters, digits and _ "
+                          "(not starting with a digit), separated by /")
+    return ns
+
+
 def cmd_swap(args: argparse.Namespace) -> int:
     """``fo-quad swap``: both loops of a running graph to another law at one step."""
     from fo_quad_control.contract import available
@@ -111,6 +128,18 @@ def cmd_swap(args: argparse.Namespace) -> int:
         if not sep or "." not in key or key.split(".", 1)[0] not in available():
             raise ConfigError(f"--set takes LAW.FIELD=VALUE with LAW one of {available()}, got {item!r}")
         gains[key] = _as_declared(key, load_yaml(text, f"--set {item!r}"))
+    if not (isinstance(args.timeout, float) and math.isfinite(args.timeout) and 0 < args.timeout <= 3600):
+        raise ConfigError(f"--timeout must be in (0, 3600] s, got {args.timeout!r}")
+    if args.at is not None and not (math.isfinite(args.at) and args.at >= 0):
+        raise ConfigError(f"--at must be a simulated time >= 0 s, got {args.at!r}")
+    check_namespace(args.namespace)
+    from fo_quad_sim.launch.bringup import graph_of_this_shell
+
+    mine = graph_of_this_shell()
+    if mine is not None and str(mine["domain"]) != os.environ.get("ROS_DOMAIN_ID"):
+        os.environ["ROS_DOMAIN_ID"] = str(mine["domain"])
+        print(f"the graph of fo-quad run (pid {mine['pid']}) in this shell: ROS_DOMAIN_ID {mine['domain']}",
+              file=sys.stderr)
     from fo_quad_sim.ros.swap import swap_both
 
     res = swap_both(args.law, gains, at=args.at, lead=args.lead, namespace=args.namespace,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -216,7 +217,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         print(f"  {law:18s} stable {s['stable']}/{s['runs']} ({100 * (s['success_rate'] or 0):.1f} %), {med}")
     for law, picked in obj["worst"].items():
         if picked:
-            print(f"  worst {law}: fo-quad sim --config {picked[0]['file']}")
+            print(f"  worst {law}: fo-quad sim --config {shlex.quote(picked[0]['file'])}")
     return 0
 
 
@@ -282,10 +283,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
         wall = time.perf_counter() - t0
         again = (f", resumed at generation {res['resumed_at']} from {Path(args.checkpoint).name}"
                  if res.get("resumed_at") else "")
-        note = (f"fo-quad tune --config {args.config}: {cfg.optimizer} {res['generations']} x {cfg.population}, "
+        note = (f"fo-quad tune --config {shlex.quote(str(args.config))}: {cfg.optimizer} {res['generations']} x "
+                f"{cfg.population}, "
                 f"seed {cfg.seed}{again}; cost {res['cost']:.6g} ({cfg.aggregate} over {n} scenario(s){of}); "
                 f"RMSE per scenario {[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller "
-                f"--ros-args --params-file {Path(out).name}   |   fo-quad sim --config {Path(out).name}")
+                f"--ros-args --params-file {shlex.quote(Path(out).name)}   |   fo-quad sim --config "
+                f"{shlex.quote(Path(out).name)}")
         fsync_write(Path(out), gains_file(cfg.law, res["gains"], comment=note))
     res.update(file=str(out), wall_time=round(wall, 2))
     if args.json:

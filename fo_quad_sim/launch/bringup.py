@@ -26,7 +26,7 @@ import tempfile
 import time
 from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Union
+from typing import Any, Callable, Dict, List, Optional, Union
 
 import yaml
 
@@ -104,21 +104,38 @@ class DomainLease:
     """A ROS_DOMAIN_ID (1..101) held for this process by an exclusive lock file."""
 
     def __init__(self, preferred: Optional[int] = None):  # noqa: D107
-        env = os.environ.get("ROS_DOMAIN_ID")
-        start = preferred if preferred is not None else (int(env) if env and env.isdigit() else os.getpid() % 101 + 1)
+        env = os.environ.get("ROS_DOMAIN_ID", "").strip()
+        asked = preferred if preferred is not None else (int(env) if env.isdigit() else None)
+        #: Why the domain is not the one asked for (the exported ROS_DOMAIN_ID), or "".
+        self.moved = ""
         lock_dir = Path(tempfile.gettempdir()) / "fo_quad_domains"
         lock_dir.mkdir(exist_ok=True)
+        if asked is not None and 0 <= asked <= 101:
+            fh = self._take(lock_dir, asked)
+            if fh is not None:
+                self.domain, self._fh = asked, fh
+                return
+            self.moved = f"ROS_DOMAIN_ID {asked} is in use by another fo_quad graph"
+        elif asked is not None:
+            self.moved = f"ROS_DOMAIN_ID {asked} is outside the 0..101 the graphs use"
+        start = asked if asked is not None and 1 <= asked <= 101 else os.getpid() % 101 + 1
         for i in range(101):
             dom = (start - 1 + i) % 101 + 1
-            fh = open(lock_dir / f"{dom}.lock", "w")
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            self.domain, self._fh = dom, fh
-            return
+            fh = self._take(lock_dir, dom)
+            if fh is not None:
+                self.domain, self._fh = dom, fh
+                return
         raise GraphError("no free ROS_DOMAIN_ID in 1..101")
+
+    @staticmethod
+    def _take(lock_dir: Path, dom: int):
+        fh = open(lock_dir / f"{dom}.lock", "w")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            return None
+        return fh
 
     def fileno(self) -> int:
         """The lock file's descriptor (a child that inherits it holds the lock as well)."""
@@ -136,6 +153,39 @@ class DomainLease:
 
     def __exit__(self, *exc):
         self.release()
+
+
+def _shell_record() -> Path:
+    # keyed by the shell that started us: fo-quad run and fo-quad swap typed into one shell share it
+    return Path(tempfile.gettempdir()) / "fo_quad_domains" / f"shell-{os.getuid()}-{os.getppid()}.json"
+
+
+@contextlib.contextmanager
+def shell_record(domain: int, bag: Optional[str]):
+    """While a graph runs: where a ``fo-quad swap`` started from the same shell finds it."""
+    path = _shell_record()
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(json.dumps({"domain": domain, "pid": os.getpid(), "bag": bag}))
+    try:
+        yield path
+    finally:
+        try:
+            if json.loads(path.read_text()).get("pid") == os.getpid():
+                path.unlink()
+        except (OSError, ValueError):
+            pass
+
+
+def graph_of_this_shell() -> Optional[Dict[str, Any]]:
+    """The graph a ``fo-quad run`` started from this shell is running (``{"domain", "pid",
+    "bag"}``), or None.
+    """
+    try:
+        rec = json.loads(_shell_record().read_text())
+        os.kill(int(rec["pid"]), 0)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return rec
 
 
 def graph_env(domain: int, base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
@@ -277,8 +327,9 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
     second; ``True`` prints it every 2 s.  After a failed run without ``log_dir`` the node logs
     are kept, in ``GraphResult.log_dir``.
 
-    ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it); by default one is
-    leased for the run.  ``on_start`` is called with the child processes once started.
+    ``domain``: a ROS_DOMAIN_ID to use as is (the caller holds it), or a :class:`DomainLease`
+    the caller holds (the nodes then hold it too); by default one is leased for the run.
+    ``on_start`` is called with the child processes once started.
     ``foxglove``: serve the run live on this port (the recorder does, see :mod:`fo_quad_sim.ros.live`).
     ``intra_process`` (composed runs): deliver the streams intra-process (default: yes in
     lockstep, see :func:`intra_process_wanted`); False: over DDS in the one process.
@@ -290,6 +341,9 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
     graph's environment (domain, loopback DDS) and no parameter file.
     """
     plan = cpu_plan(pin, START_ORDER)   # (a bad value fails before anything starts)
+    held = domain if isinstance(domain, DomainLease) else None   # a lease the caller holds
+    if held is not None:
+        domain = held.domain
     lease = DomainLease() if domain is None else None
     try:
         env = graph_env(lease.domain if lease else domain)
@@ -308,7 +362,7 @@ def run_graph(sc: Scenario, *, bag: Optional[str], compose: bool = False, mode: 
             return _run_composed(params, env, bag)
         # The children hold the domain's lock too (the same open lock file): if this process is
         # killed, the domain stays taken until the last of them has left.
-        fds = (lease.fileno(),) if lease else ()
+        fds = (lease.fileno(),) if lease else (held.fileno(),) if held else ()
         return _run_processes(params, env, bag, log_dir, progress, timeout, on_start, sc.duration, fds, plan,
                               external)
     finally:

@@ -57,6 +57,14 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _scenario_of(text: str) -> Dict[str, Any]:
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
 def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[float] = None,
               lead: float = 0.5, namespace: str = "", timeout: float = 20.0, log=print) -> Dict[str, Any]:
     """Swap both loops to ``law`` (with ``gains``, ``{"lqr.r": 5.0, ...}``) at one step.
@@ -80,6 +88,9 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         # machine, put the clock read here seconds behind the graph's
         node.create_subscription(Odometry, _join(namespace, "odom"),
                                  lambda m: clock.update(t=stamp_to_ns(m.header.stamp) / 1e9), profile("latest"))
+        run: Dict[str, Any] = {}
+        node.create_subscription(String, _join(namespace, "scenario"),
+                                 lambda m: run.update(_scenario_of(m.data)), profile("latched"))
         for n in LOOP_NODES:
             node.create_subscription(String, _join(namespace, f"status/{n}"),
                                      lambda m, n=n: status.__setitem__(n, json.loads(m.data)), profile("latched"))
@@ -108,6 +119,10 @@ def swap_both(law: str, gains: Optional[Dict[str, Any]] = None, *, at: Optional[
         when = now + lead if at is None else float(at)
         if when < now:
             raise GraphError(f"--at {when:g} s is already past: the graph is at t = {now:.3f} s")
+        end_t = run.get("duration")
+        if isinstance(end_t, (int, float)) and when >= end_t:
+            raise GraphError(f"{'--at' if at is not None else 'the swap time'} {when:g} s is past the run's end: "
+                             f"it simulates {end_t:g} s" + (f" and is at t = {now:.3f} s" if now else ""))
         same = {n: _unchanged(status[n], law, gains) for n in LOOP_NODES}
         if all(same.values()):
             log(f"both loops already run {law}{' with these gains' if gains else ''}: nothing to swap")

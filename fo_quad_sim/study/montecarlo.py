@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import os
+import shlex
 import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
@@ -528,7 +529,7 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
             sc = by_name[r["run"]].to_dict()
             head = (f"# fo-quad montecarlo seed {cfg.seed}: {r['run']} "
                     + (f"unstable ({r['cause']})" if not r["stable"] else f"RMSE {r['rmse']:.6g} m")
-                    + f"\n# replay: fo-quad sim --config {path.name}\n")
+                    + f"\n# replay: fo-quad sim --config {shlex.quote(path.name)}\n")
             path.write_text(head + yaml.safe_dump({"scenario": sc}, sort_keys=False))
             files[law].append({"file": str(path), "run": r["run"], "stable": r["stable"], "rmse": r["rmse"]})
     figs = _figures(cfg, rows, out)
