@@ -396,3 +396,16 @@ def test_swap_finds_the_graph_fo_quad_run_started_in_this_shell():
         rec = graph_of_this_shell()
         assert rec["domain"] == 42 and rec["bag"] == "/tmp/bag"
     assert graph_of_this_shell() is None
+
+
+def test_a_second_paper_or_tune_on_the_same_output_is_refused_naming_the_first(tmp_path, capsys):
+    from fo_quad_sim.study.outdir import OutputLock
+
+    with OutputLock(str(tmp_path / "rep")):
+        code, _, err = _run(capsys, "paper", "--grids", "A", "--out", str(tmp_path / "rep"))
+    assert code == 2 and "is in use by another study (pid" in err
+    gains = tmp_path / "g.yaml"
+    with OutputLock(str(gains), folder=False):
+        code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, TUNE), "--out", str(gains))
+    assert code == 2 and f"--out {gains} is in use by another study" in err
+    assert not gains.exists()

@@ -72,14 +72,22 @@ def _check_scheduler(address) -> None:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """``fo-quad paper``: the grids, the margins and the report."""
-    from fo_quad_sim.study.report import write_report
-    from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary, grid_runs, run_specs
-
     grids = [g.strip().upper() for g in args.grids.split(",") if g.strip()]
     bad = [g for g in grids if g not in "ABCD" or len(g) != 1]
     if bad or not grids:
         raise ConfigError(f"--grids must list some of A, B, C, D (comma-separated); got {args.grids!r}")
     _check_executor(args)
+    from fo_quad_sim.study.outdir import OutputLock
+
+    check_output(args.out, "--out", folder=True)
+    with OutputLock(args.out):   # one study a folder: a second is refused, naming the first
+        return _paper(args, grids)
+
+
+def _paper(args: argparse.Namespace, grids) -> int:
+    from fo_quad_sim.study.report import write_report
+    from fo_quad_sim.study.sweep import ensemble_specs, ensemble_summary, grid_runs, run_specs
+
     report_dir(args.out)   # before the sweep: a bad --out must not cost the runs
     specs = grid_runs(grids)
     overrides = {} if args.duration is None else {"duration": args.duration,
