@@ -409,3 +409,94 @@ def test_a_second_paper_or_tune_on_the_same_output_is_refused_naming_the_first(t
         code, _, err = _run(capsys, "tune", "--config", _yaml(tmp_path, TUNE), "--out", str(gains))
     assert code == 2 and f"--out {gains} is in use by another study" in err
     assert not gains.exists()
+
+
+# ---- dask: a scheduler without workers, a worker lost, an address that is no scheduler --------
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_scheduler_address_that_is_no_dask_scheduler_is_named_as_such(tmp_path, capsys):
+    import socket
+    import threading
+
+    pytest.importorskip("distributed")
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen()
+    port = srv.getsockname()[1]
+
+    def talk():   # answers in another protocol
+        while True:
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                return
+            c.sendall(b"HTTP/1.0 400 Bad Request\r\n\r\n" + b"\xff" * 64)
+
+    threading.Thread(target=talk, daemon=True).start()
+    try:
+        code, _, err = _run(capsys, *_mc_argv(tmp_path / "o", samples=1), "--executor", "dask",
+                            "--scheduler", f"tcp://127.0.0.1:{port}")
+    finally:
+        srv.close()
+    assert code == 2
+    assert "something answers there, but not as a dask scheduler" in err and "MemoryError" not in err
+    code, _, err = _run(capsys, *_mc_argv(tmp_path / "o", samples=1), "--executor", "dask",
+                        "--scheduler", f"tcp://127.0.0.1:{_free_port()}")
+    assert code == 2 and "no dask scheduler reached within 5 s" in err
+
+
+@pytest.mark.slow
+def test_a_study_on_a_scheduler_without_workers_says_so_and_goes_on_when_one_comes(tmp_path):
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    pytest.importorskip("distributed")
+    bin_ = Path(sys.executable).parent
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([str(bin_ / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        import socket
+
+        while time.monotonic() < deadline:   # the scheduler listens
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        study = subprocess.Popen([str(bin_ / "fo-quad"), *_mc_argv(tmp_path / "o", samples=3), "--executor", "dask",
+                                  "--scheduler", addr], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        procs.append(study)
+        lines = []
+        t0 = time.monotonic()
+        while not any(ln.startswith("dask: no worker at") for ln in lines):
+            ln = study.stderr.readline()
+            assert ln, "".join(lines)
+            lines.append(ln)
+        assert time.monotonic() - t0 < 60
+        assert any("has no worker yet; the runs wait for one" in ln for ln in lines)
+        assert f"dask: no worker at {addr}; 2 of 2 batches wait for one" in lines[-1]
+        procs.append(subprocess.Popen([str(bin_ / "dask"), "worker", addr, "--nthreads", "1", "--no-dashboard"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        out, err = study.communicate(timeout=300)
+        assert study.returncode == 0, err
+        assert "report:" in out and len((tmp_path / "o" / "runs.csv").read_text().splitlines()) == 1 + 6
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
+                try:
+                    p.wait(20)
+                except subprocess.TimeoutExpired:
+                    p.kill()

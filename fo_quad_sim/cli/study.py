@@ -62,12 +62,37 @@ def _check_scheduler(address) -> None:
         from distributed import Client
     except ImportError:
         raise ConfigError("--executor dask needs the dask.distributed package (pip install distributed)") from None
+    import threading
+
+    got: dict = {}
+
+    def probe():
+        try:
+            with Client(address, timeout=5) as client:
+                got["workers"] = len(client.scheduler_info().get("workers", {}))
+        except BaseException as exc:   # handed to the caller below
+            got["error"] = exc
+
+    # (a server of another protocol can hold the handshake past the client's own timeout)
+    th = threading.Thread(target=probe, name="fo_quad-dask-probe", daemon=True)
+    th.start()
+    th.join(10.0)
     try:
-        with Client(address, timeout=5):
-            pass
-    except Exception as exc:  # bad address, refused, unreachable, timed out
+        if th.is_alive():
+            raise RuntimeError("no dask handshake within 10 s")
+        if "error" in got:
+            raise got["error"]
+        workers = got["workers"]
+    except (OSError, TimeoutError) as exc:  # refused, unreachable, timed out, a bad name
         raise ConfigError(f"--scheduler {address!r}: no dask scheduler reached within 5 s "
                           f"({type(exc).__name__}: {str(exc)[:200]})") from None
+    except Exception as exc:   # something answered, in another protocol (dask reads garbage as a size)
+        why = str(exc)[:200] if isinstance(exc, RuntimeError) else "its reply is not in dask's protocol"
+        raise ConfigError(f"--scheduler {address!r}: something answers there, but not as a dask scheduler "
+                          f"({why})") from None
+    if not workers:
+        print(f"dask: the scheduler at {address} has no worker yet; the runs wait for one "
+              f"(start one: dask worker {address})", file=sys.stderr, flush=True)
 
 
 def cmd_paper(args: argparse.Namespace) -> int:

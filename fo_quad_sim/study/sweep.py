@@ -289,13 +289,59 @@ def _run_tasks(tasks, *, jobs: int, executor: str, scheduler, progress_steps=Non
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
             futs = {client.submit(fn, *full(i, fn, args, None), pure=False): i for i, (fn, args) in enumerate(tasks)}
-            for f in das_completed(list(futs)):
-                yield futs[f], f.result()
+            for f in _dask_completed(client, futs, das_completed):
+                try:
+                    res = f.result()
+                except Exception as exc:
+                    from fo_quad_msgs.errors import GraphError
+
+                    if type(exc).__name__ == "KilledWorker":   # dask gave up: each worker that ran it died
+                        raise GraphError(f"dask: batch {futs[f] + 1} of {len(futs)} was lost: every worker that "
+                                         f"ran it died ({str(exc)[:200]})") from None
+                    raise
+                yield futs[f], res
         finally:
             if client is not scheduler:
                 client.close()
     else:
         raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+
+
+#: Wall time without a finished batch after which a dask run says how many workers it has.
+DASK_QUIET_S = 3.0
+
+
+def _dask_completed(client, futs, das_completed):
+    """The futures as they finish; while none finishes, every :data:`DASK_QUIET_S` with no
+    worker on the scheduler, a line saying so (the batches of a lost worker go to another
+    worker by themselves; with none left they wait, and this says what they wait for).
+    """
+    import sys
+
+    ac = das_completed(list(futs))
+    pending = len(futs)
+    quiet_since, said = time.monotonic(), 0.0
+    while pending:
+        batch = ac.next_batch(block=False)
+        if batch:
+            for f in batch:
+                pending -= 1
+                yield f
+            quiet_since = time.monotonic()
+            continue
+        time.sleep(0.05)
+        now = time.monotonic()
+        if now - quiet_since > DASK_QUIET_S and now - said > DASK_QUIET_S:
+            said = now
+            try:
+                workers = len(client.scheduler_info().get("workers", {}))
+            except Exception:   # the scheduler itself went away
+                workers = None
+            if not workers:
+                where = getattr(client.scheduler, "address", "the scheduler")
+                print(f"dask: {'no worker' if workers == 0 else 'no answer from the scheduler'} at {where}; "
+                      f"{pending} of {len(futs)} batches wait for one "
+                      f"(start one: dask worker {where}; Ctrl-C stops)", file=sys.stderr, flush=True)
 
 
 class _Relay:
