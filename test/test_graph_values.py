@@ -123,6 +123,7 @@ def _same(a, b):
                                  HealthCheck.filter_too_much])
 @given(draw=scenarios)
 @example(draw={"law": ("lqr", {"r": 1}), "noise": {"x": 1e-5}, "seed": MAX_SEED})
+@example(draw={"law": ("rbf_adfobc", {"variant": "stable", "per_channel": {"x": {"c1": 3}, "yaw": {"h": 1e-5}}})})
 @example(draw={"law": ("fopid", {"kp": 2}), "tau_schedule": [(1.0, 0.1)], "payload": 3,
                "disturbances": [{"kind": "sine", "channel": 3, "amplitude": 1e-5, "freq": 2}]})
 def test_what_sim_takes_reaches_every_node_unchanged(draw, ros_context, tmp_path_factory):

@@ -287,9 +287,13 @@ def declare_dataclass(node, prefix: str, cls: type, *, skip: Sequence[str] = ())
         if f.name.startswith("_") or f.name in skip:
             continue
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
-        if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):
-            continue  # no ROS parameter type (per-channel maps live in the scenario YAML)
         spec = spec_of(f)
+        if f.name in getattr(cls, "TEXT_FIELDS", ()):   # a mapping carried as JSON/YAML text
+            out[f.name] = declare(node, f"{prefix}.{f.name}", "", (spec.doc if spec else f.name)
+                                  + "; JSON/YAML text, '' for none")
+            continue
+        if default is None or isinstance(default, dict) or (isinstance(default, float) and default != default):
+            continue  # no ROS parameter type
         out[f.name] = declare(node, f"{prefix}.{f.name}", default, "" if spec else f"{cls.__name__}.{f.name}",
                               spec=spec)
     return out

@@ -211,6 +211,8 @@ def _as_declared(default: object, value: object) -> object:
     def one(d, v):
         return float(v) if isinstance(d, float) and isinstance(v, int) and not isinstance(v, bool) else v
 
+    if isinstance(value, dict):   # a mapping gain (per_channel) travels as JSON text
+        return json.dumps(value)
     if isinstance(value, (list, tuple)):
         ref = default[0] if isinstance(default, (list, tuple)) and default else None
         return [one(ref, v) for v in value]

@@ -122,7 +122,8 @@ class RBFADFOBCConfig:
     setpoint_rate: str = param("filtered", choices=SetpointRate.MODES, doc="attitude-setpoint rate estimate")
     setpoint_bandwidth: float = param(50.0, lo=0.0, lo_open=True, unit="rad/s",
                                       doc="bandwidth of the filtered setpoint rate")
-    per_channel: object = param(None, doc="overrides per channel (x, y, z, roll, pitch, yaw), YAML only")
+    per_channel: object = param(None, doc="overrides per channel (x, y, z, roll, pitch, yaw): a mapping, or "
+                                          "as a ROS parameter its JSON/YAML text ('' for none)")
     # --- the predictor variant only (docs/rbf_adfobc_reproduction.md, "Our variant")
     k_pos: float = param(4.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: backstepping gain, position")
     k_att: float = param(20.0, lo=0.0, lo_open=True, unit="1/s", doc="predictor: backstepping gain, attitude")
@@ -210,6 +211,11 @@ class RBFADFOBCConfig:
             object.__setattr__(self, "estimate_bounds", (float(eb[0]), float(eb[1])))
 
         pc = self.per_channel
+        if isinstance(pc, str):   # as a ROS parameter carries it: JSON or YAML text, "" for none
+            from fo_quad_msgs.yamlio import load_yaml
+
+            pc = load_yaml(pc, f"{o}.per_channel") if pc.strip() else None
+            object.__setattr__(self, "per_channel", pc)
         if pc is not None:
             if not isinstance(pc, dict) or any(k not in self.CHANNELS for k in pc):
                 raise ConfigError(f"{o}.per_channel must map channel names {self.CHANNELS} to overrides, "
@@ -218,6 +224,9 @@ class RBFADFOBCConfig:
                 if not isinstance(v, dict) or "per_channel" in v or "variant" in v:
                     raise ConfigError(f"{o}.per_channel.{k} must be a mapping of fields (not variant), got {v!r}")
                 self.for_channel(k)  # validates
+
+    #: Fields without a ROS type of their own, carried by the nodes as JSON/YAML text.
+    TEXT_FIELDS = ("per_channel",)
 
     @classmethod
     def from_dict(cls, data) -> "RBFADFOBCConfig":
