@@ -83,7 +83,7 @@ def _check_scheduler(address) -> None:
         if "error" in got:
             raise got["error"]
         workers = got["workers"]
-    except (OSError, TimeoutError) as exc:  # refused, unreachable, timed out, a bad name
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # refused, unreachable, timed out, a bad address
         raise ConfigError(f"--scheduler {address!r}: no dask scheduler reached within 5 s "
                           f"({type(exc).__name__}: {str(exc)[:200]})") from None
     except Exception as exc:   # something answered, in another protocol (dask reads garbage as a size)
