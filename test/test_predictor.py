@@ -134,10 +134,11 @@ def test_command_filter_rejects_bad_settings():
 _BIG = st.floats(-50.0, 50.0, allow_nan=False)
 
 
+# (gains without subnormals: a subnormal gain is refused by name)
 @settings(max_examples=25, deadline=None)
 @given(seq=st.lists(st.tuples(st.lists(_BIG, min_size=12, max_size=12), st.lists(_BIG, min_size=3, max_size=3),
                               st.floats(0.5, 40.0)), min_size=5, max_size=30),
-       radius=st.floats(0.1, 3.0), gain=st.floats(0.0, 1e4))
+       radius=st.floats(0.1, 3.0), gain=st.floats(0.0, 1e4, allow_subnormal=False))
 def test_projection_keeps_every_estimate_inside_its_bounds(seq, radius, gain):
     cfg = RBFADFOBCConfig(weight_radius=radius, learn_pos=gain, learn_att=gain, gamma_mass=gain,
                           gamma_inertia=gain, tau_estimation=True, tau_rate=1e3, tau_max=0.4,
