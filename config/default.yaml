@@ -6,7 +6,7 @@ scenario:
   beta: 0.5                # fractional order of RBF-ADFOBC, in (-1, 1)
   payload: 2.0             # the paper's payload = constant d3 [m/s^2]
   tau: 0.05                # transport delay [s], multiple of dt
-  delay_channels: [1]      # inputs delayed: 1 = thrust path only (SCENARIOS.md)
+  delay_channels: [1]      # inputs delayed: 1 = thrust path only (the paper's setting, docs/findings.md)
   tau_schedule: []         # a delay that changes in the run: [[t, tau], ...] (from t on, tau)
   jitter: 0.0              # random extra delay per command, up to this [s] (whole dt steps, seeded)
   noise: {}                # measurement noise sigma per state channel, e.g. {x: 0.02, dpsi: 0.05}

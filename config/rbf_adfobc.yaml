@@ -1,5 +1,5 @@
 # RBF-ADFOBC with every selectable parameter of Table 2 (the paper's values, the same in
-# every channel) and the open choices of CONTROL_LAW.md as documented parameters.
+# every channel) and the choices the paper leaves open as documented parameters (docs/rbf_adfobc_reproduction.md).
 # `fo-quad sim --config config/rbf_adfobc.yaml` runs it; per-channel overrides go under
 # gains.per_channel (channels x, y, z, roll, pitch, yaw), e.g.
 #   per_channel: {z: {c1: 3.0}, roll: {beta: 0.1}}
@@ -26,7 +26,7 @@ scenario:
     r: 0.1
     lam: 2.0                # lambda of the compensation system
     eps: 0.01               # rho(z, eps) threshold (Section 5)
-    # Open choices (CONTROL_LAW.md), our defaults
+    # Choices the paper leaves open, our defaults
     variant: stable         # stable | paper (the literal law)
     tau_hat: 0.05           # the controller's own delay estimate [s]; never the plant's
     fo_n: 5                 # Oustaloup order N (2N+1 pole/zero pairs)

@@ -1,4 +1,4 @@
-"""Baselines in closed loop against Table 19 (SCENARIOS.md conventions)."""
+"""Baselines in closed loop against Table 19 (the conventions of docs/findings.md)."""
 
 import math
 
@@ -9,7 +9,7 @@ from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.run.runner import simulate
 from fo_quad_sim.study.paper import TABLE19_RMSE
 
-# LQR starts from yaw 0, FOPID from yaw pi (SCENARIOS.md); both invert with the desired yaw.
+# LQR starts from yaw 0, FOPID from yaw pi (docs/findings.md); both invert with the desired yaw.
 START_YAW = {"lqr": 0.0, "fopid": math.pi}
 
 

@@ -19,7 +19,7 @@ def _sts(x, centers=(-2.0, -1.0, 0.0, 1.0, 2.0), eta=2.0):
 
 
 class IntegerOrderABC:
-    """Integer-order adaptive backstepping for one position channel, from CONTROL_LAW.md
+    """Integer-order adaptive backstepping for one position channel, as docs/rbf_adfobc_reproduction.md writes it
     section 3 with the fractional term removed (written here, not imported)."""
 
     def __init__(self, dt, tau_hat=0.05, lam=2.0, leak=20.0, lo=0.5, hi=2.0, n_sub=10):
@@ -80,7 +80,7 @@ def test_beta_zero_fractional_term_zero_in_closed_loop():
 def test_compensator_cancels_the_pade_delay():
     # Plant: m xdd = u(t - tau) + m d1 with u(t - tau) replaced by its Pade approximant
     # xi - u, xi' = -(2/tau) xi + (4/tau) u.  With tau_hat = tau the compensator's y2 is xi
-    # and z2' = u/m + d1 - alpha1' - xdd_d (CONTROL_LAW.md section 3).
+    # and z2' = u/m + d1 - alpha1' - xdd_d (the paper's Section 3).
     dt, tau, d1 = 1e-4, 0.05, 0.7
     cfg = RBFADFOBCConfig(beta=0.5, tau_hat=tau, substeps=1, y1_leak=0.0, estimate_bounds="none", variant="stable")
     ch = Channel(cfg, M, "pos", dt)

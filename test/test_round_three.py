@@ -500,3 +500,30 @@ def test_a_study_on_a_scheduler_without_workers_says_so_and_goes_on_when_one_com
                     p.wait(20)
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def test_the_attitude_error_has_one_sign_in_every_law():
+    from fo_quad_control.contract import make_controllers
+    from fo_quad_control.ops.inversion import InversionConfig
+    from fo_quad_control.params import NOMINAL
+
+    x = [0.0] * 12
+    x[6], x[8], x[10] = 0.1, -0.2, 0.3          # phi, theta, psi
+    sp = (0.0, 0.0, 0.0)                         # setpoint: level, yaw 0
+    for law in ("lqr", "fopid"):
+        _, att = make_controllers(law, params=NOMINAL, dt=1e-3, inversion=InversionConfig(), overrides={})
+        att.reset()
+        att.step(0.0, x, sp)
+        d = att.internals()
+        assert (d["e_phi"], d["e_theta"], d["e_psi"]) == pytest.approx((-0.1, 0.2, -0.3)), law   # setpoint - state
+
+
+def test_sim_names_the_variant_it_flew(capsys):
+    import json
+
+    assert main(["sim", "--variant", "stable", "--duration", "0.05"]) == 0
+    out, _ = capsys.readouterr()
+    assert out.splitlines()[0].startswith("controller rbf_adfobc (variant stable)")
+    assert main(["sim", "--variant", "stable", "--duration", "0.05", "--json"]) == 0
+    out, _ = capsys.readouterr()
+    assert json.loads(out)["variant"] == "stable"

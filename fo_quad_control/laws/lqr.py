@@ -185,7 +185,8 @@ class LQRAttitude:
         e = (x[6] - sp[0], x[8] - sp[1], x[10] - sp[2])
         ed = (x[7] - rd[0], x[9] - rd[1], x[11] - rd[2])
         u = self._ch(e, ed)
-        self._last = {"e_phi": e[0], "e_theta": e[1], "e_psi": e[2]}
+        # exported as setpoint - state, as every law does: one diagnostics column, one sign
+        self._last = {"e_phi": -e[0], "e_theta": -e[1], "e_psi": -e[2]}
         return u[0], u[1], u[2]
 
     def internals(self) -> Dict[str, float]:

@@ -34,7 +34,7 @@ _PROFILES = {
 
 
 def profile(kind: str) -> QoSProfile:
-    """The QoS profile of a contract QoS class (``control``, ``clock``, ``trajectory``, ``latched``), or
-    ``latest`` (the controllers' inputs in realtime mode).
+    """The QoS profile of a QoS class of :mod:`fo_quad_msgs.contract` (``control``, ``clock``,
+    ``trajectory``, ``latched``, ``diagnostics``, ``latest``).
     """
     return _PROFILES[kind]

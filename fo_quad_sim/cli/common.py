@@ -42,7 +42,8 @@ def _fmt(v: Optional[float]) -> str:
 def format_summary(s: Dict[str, Any], show_clips: bool = True) -> str:
     """Human-readable form of a run summary."""
     lines = [
-        f"controller {s['controller']}  beta {s['beta']:.10g}  payload {s['payload']:.10g} m/s^2  "
+        f"controller {s['controller']}{' (variant ' + str(s['variant']) + ')' if s.get('variant') else ''}  "
+        f"beta {s['beta']:.10g}  payload {s['payload']:.10g} m/s^2  "
         f"tau {s['tau']:.10g} s  duration {s['duration']:.10g} s",
         f"stable      {'yes' if s['stable'] else 'NO: ' + str(s.get('cause') or s.get('analysis_error'))}",
         f"RMSE        {_fmt(s['rmse'])} m  (3-D, window {_window_text(s)})",

@@ -21,7 +21,7 @@ import numpy as np
 
 from fo_quad_msgs.codec import decode_state, quat_to_euler
 from fo_quad_msgs.convert import DiagnosticsReader
-from fo_quad_msgs.errors import BagError, ConfigError
+from fo_quad_msgs.errors import BagError, ConfigError, FoQuadError
 from fo_quad_sim.offline.bagio import CUSTOM_SCENARIO_KEY, typestore
 from fo_quad_sim.offline.columns import read_columns
 from fo_quad_sim.run.metrics import DEFAULT_WINDOW, control_rms, rmse, window_mask
@@ -248,9 +248,10 @@ def _messages(path: Path):
         if path.is_dir() and not any(path.glob("*.mcap")):
             meta = path / "metadata.yaml"
             try:
-                import yaml
-                ok = isinstance(yaml.safe_load(meta.read_text()), dict)
-            except Exception:
+                from fo_quad_msgs.yamlio import load_yaml
+
+                ok = isinstance(load_yaml(meta.read_text(), str(meta)), dict)
+            except (OSError, UnicodeDecodeError, FoQuadError):
                 ok = False
             raise BagError(f"{path}: has metadata.yaml but no .mcap file (the messages were not copied?)" if ok
                            else f"{path}: metadata.yaml is not rosbag2 metadata (not YAML, or damaged) and "

@@ -1,4 +1,4 @@
-"""Figures of merit of the paper's tables (Section 5, SCENARIOS.md).
+"""Figures of merit of the paper's tables (the paper's Section 5).
 
 * RMSE: ``sqrt(mean(|p - p_d|^2))`` over the uniform samples with ``t0 <= t < t1``
   (the 3-D distance to the reference, default window 0-30 s).  The samples are the control

@@ -42,6 +42,19 @@ from fo_quad_sim.run.metrics import control_rms, rmse
 __all__ = ["SimLog", "simulate", "build_controllers", "control_rows"]
 
 
+def _variant_of(sc: Scenario) -> Dict[str, Any]:
+    """``{"variant": ...}`` for a law that has variants (RBF-ADFOBC's predictor, stable, paper)."""
+    from dataclasses import fields as _fields
+
+    from fo_quad_control.contract import get_spec
+
+    cls = get_spec(sc.controller).config_type
+    for f in _fields(cls):
+        if f.name == "variant":
+            return {"variant": sc.gains.get("variant", f.default)}
+    return {}
+
+
 def control_rows(sc: Scenario) -> slice:
     """The rows of a run's plant-step arrays that fall on its control steps (every
     ``control_dt / dt``-th, from t = 0): the one grid every figure of merit is computed on.
@@ -87,6 +100,7 @@ class SimLog:
             "rmse": None if not math.isfinite(m["rmse"]) else m["rmse"],
             "u_rms": [None if not math.isfinite(v) else v for v in m["u_rms"]],
             "clip_steps": self.clip_steps, "steps": int(len(self.t)),
+            **_variant_of(sc),
         }
 
 

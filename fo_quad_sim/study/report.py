@@ -72,7 +72,7 @@ def _write_csv(path: Path, head, rows) -> None:
 
 
 def claims(res: Dict[str, Any], margins: Dict[str, Any]) -> List[str]:
-    """The paper's qualitative claims (SCENARIOS.md), each judged on our numbers, in words,
+    """The paper's qualitative claims (Section 5), each judged on our numbers, in words,
     for every RBF-ADFOBC variant that ran (ours and ``stable``).
     """
     out = []
@@ -261,7 +261,7 @@ def write_report(res: Dict[str, Any], traces: Dict[str, Any], margins: Dict[str,
           "publishes the value; Tables 8–17 are withheld from our copy and show ours only. "
           f"Helix, {duration:g} s, 1 ms plant and control steps, RMSE over 0–{min(30.0, duration):g} s; "
           "LQR starts at yaw 0, "
-          "FOPID at yaw π (SCENARIOS.md).", ""]
+          "FOPID at yaw π (the conventions that reproduce Table 19, docs/findings.md).", ""]
     specs = [
         ("A", [(f"{pl:g}, 0", pl, 0.0) for pl in (0.0, 2.0, 4.0, 6.0)], 3),
         ("B", [(f"0, {tau:g}", 0.0, tau) for tau in (0.05, 0.10)], 8),

@@ -1,4 +1,4 @@
-"""The paper's grids A-D (SCENARIOS.md), run as batches in parallel, and the delay margin.
+"""The paper's grids A-D (Section 5), run as batches in parallel, and the delay margin.
 
 The runs are stepped together by the batched runner (:mod:`fo_quad_sim.run.batch`): the grid is
 split into a few batches that go to a process pool (``executor="local"``) or to a
@@ -21,7 +21,7 @@ __all__ = ["RunSpec", "grid_runs", "run_specs", "run_scenarios", "delay_margin",
 
 BETAS = (-0.9, -0.5, -0.1, 0.0, 0.1, 0.5, 0.9)
 CELLS_CD = ((2.0, 0.05), (2.0, 0.10), (4.0, 0.05), (4.0, 0.10))
-#: Initial yaw per controller: the conventions that reproduce Table 19 (SCENARIOS.md).
+#: Initial yaw per controller: the conventions that reproduce Table 19 (docs/findings.md).
 START_YAW = {"lqr": 0.0, "fopid": math.pi, "rbf_adfobc": 0.0, "rbf_adfobc_stable": 0.0}
 #: The laws a study runs, by label: (registered controller, gains).  ``rbf_adfobc`` is the
 #: default variant (ours, ``predictor``); ``rbf_adfobc_stable`` the paper's structure with our
