@@ -543,60 +543,14 @@ def intra_process_wanted(params, env=None) -> bool:
 
 
 def _run_composed(params, env, bag) -> GraphResult:
-    """All nodes in this process under one executor (as ROS composition does), the streams
-    delivered intra-process (:mod:`fo_quad_msgs.ros.intra`; lockstep only) as rclcpp's
-    intra-process communication does.
-    """
+    """All nodes in this process under one executor (:func:`fo_quad_sim.ros.composed.run_composed`)."""
+    from fo_quad_sim.ros.composed import run_composed
+
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
                                             "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")})
-    import rclpy
-    from rclpy.parameter import Parameter
-
-    from fo_quad_control.ros.attitude import AttitudeControllerNode
-    from fo_quad_control.ros.position import PositionControllerNode
-    from fo_quad_msgs.ros.intra import IntraProcessBus
-    from fo_quad_msgs.ros.node import make_executor, release_context, spin, stop_signals_in_process
-    from fo_quad_sim.ros.plant import PlantNode
-    from fo_quad_sim.ros.recorder import RecorderNode
-    from fo_quad_sim.ros.reference import ReferenceNode
-
-    factories = {"recorder": RecorderNode, "reference": ReferenceNode, "position_controller": PositionControllerNode,
-                 "attitude_controller": AttitudeControllerNode, "plant": PlantNode}
-    t0 = time.monotonic()
-    result = GraphResult(bag=bag)
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    nodes = {}
-    ex = None
-    bus = IntraProcessBus(ctx) if intra_process_wanted(params, env) else contextlib.nullcontext()
-    try:
-        bus.__enter__()
-        ex = make_executor(context=ctx)
-        for name in START_ORDER:
-            if name not in params:
-                continue
-            overrides = [Parameter(k, value=v) for k, v in params[name].items()]
-            nodes[name] = factories[name](parameter_overrides=overrides, context=ctx)
-            ex.add_node(nodes[name])
-        # the run ends with the plant, the bag with the recorder: events run in C++ until then
-        # (Ctrl-C: the plant stops between two callbacks and ends the run; the others follow it)
-        with stop_signals_in_process(only="plant") as stop:
-            spin(ex, *[nodes[n] for n in ("plant", "recorder") if n in nodes])
-        result.codes = {n: (node.exit_code if node.finished else None) for n, node in nodes.items()}
-        if stop["sig"] is not None:
-            result.error = "interrupted"
-            result.stopped = sorted(nodes)
-    except KeyboardInterrupt:
-        result.error = "interrupted"
-    finally:
-        for node in nodes.values():
-            if hasattr(node, "close"):
-                node.close()
-        if isinstance(bus, IntraProcessBus):
-            result.intra_process = bus.delivered
-        bus.__exit__(None, None, None)
-        release_context(ctx, ex, nodes.values())
-        result.wall_time = time.monotonic() - t0
+    out = run_composed(params, START_ORDER, intra_process=intra_process_wanted(params, env))
+    result = GraphResult(bag=bag, codes=out["codes"], error=out["error"], wall_time=out["wall_time"],
+                         stopped=out["stopped"], intra_process=out["intra_process"])
     bad = {n: c for n, c in result.codes.items() if c not in (0, None) or (n == "plant" and c != 0)}
     if bad and not result.error:
         result.error = "; ".join(f"{n}: {_describe(c)}" for n, c in bad.items())
