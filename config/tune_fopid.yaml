@@ -1,7 +1,8 @@
 # fo-quad tune --config config/tune_fopid.yaml
 # FOPID's five gains on the four Table 19 cells (start yaw pi, the convention of its column),
 # tuned by differential evolution as one batch a generation.  The result is a ROS parameter
-# file: ros2 run fo_quad position_controller --ros-args --params-file fopid_tuned.yaml
+# file for both controller nodes (ros2 run fo_quad position_controller --ros-args --params-file
+# fopid_tuned.yaml, and the same for attitude_controller); its header says how to fly it again.
 tune:
   law: fopid
   params:                  # name: [low, high] or [low, high, log]

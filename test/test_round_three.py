@@ -527,3 +527,20 @@ def test_sim_names_the_variant_it_flew(capsys):
     assert main(["sim", "--variant", "stable", "--duration", "0.05", "--json"]) == 0
     out, _ = capsys.readouterr()
     assert json.loads(out)["variant"] == "stable"
+
+
+def test_a_gains_file_says_how_to_fly_it_again_and_that_line_gives_the_tuned_rmse(tmp_path, capsys):
+    import json
+    import shlex
+
+    text = TUNE.replace("params: {r: [1, 10]}", "params: {r: [1, 10]}\n  scenarios:\n"
+                        "    - {payload: 4.0, tau: 0.1, initial_yaw: 3.141592653589793}")
+    out = tmp_path / "g.yaml"
+    assert main(["tune", "--config", _yaml(tmp_path, text), "--out", str(out), "--json"]) == 0
+    res = json.loads(capsys.readouterr()[0])
+    head = [ln[2:] for ln in out.read_text().splitlines() if ln.startswith("# ")]
+    assert "and the same for attitude_controller (both loops take the gains)" in head[1]
+    argv = shlex.split(head[2].split(": ", 1)[1])
+    assert argv[:4] == ["fo-quad", "sim", "--config", "g.yaml"]
+    assert main(["sim", "--config", str(out), *argv[4:], "--json"]) == 0
+    assert json.loads(capsys.readouterr()[0])["rmse"] == res["rmse"][0]

@@ -254,6 +254,28 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Scenario fields that ``fo-quad sim`` takes as flags, for the replay line of a gains file.
+_SIM_FLAGS = {"payload": "--payload", "tau": "--tau", "initial_yaw": "--initial-yaw", "beta": "--beta",
+              "duration": "--duration", "yaw_source": "--yaw-source", "dt": "--dt", "control_dt": "--control-dt"}
+
+
+def _replay_lines(cfg, name: str) -> str:
+    """How to fly a gains file: on both controller nodes (one node alone keeps the other loop at
+    its defaults), and in-process on the tune's first scenario, with the fields it was tuned on.
+    """
+    f = shlex.quote(name)
+    lines = [f"on the graph: ros2 run fo_quad position_controller --ros-args --params-file {f}, and the same "
+             f"for attitude_controller (both loops take the gains)"]
+    first = dict(cfg.scenarios[0]) if cfg.scenarios else {}
+    if cfg.duration is not None:
+        first["duration"] = cfg.duration
+    flags = " ".join(f"{_SIM_FLAGS[k]} {shlex.quote(str(v))}" for k, v in first.items() if k in _SIM_FLAGS)
+    other = sorted(k for k in first if k not in _SIM_FLAGS)
+    lines.append(f"its first scenario in-process: fo-quad sim --config {f}" + (f" {flags}" if flags else "")
+                 + (f" (and that scenario's {', '.join(other)}, which only a scenario file sets)" if other else ""))
+    return "\n".join(lines)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """``fo-quad tune``: tune a law's gains on scenarios; write a gains file (ROS parameter file)."""
     import functools
@@ -319,9 +341,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         note = (f"fo-quad tune --config {shlex.quote(str(args.config))}: {cfg.optimizer} {res['generations']} x "
                 f"{cfg.population}, "
                 f"seed {cfg.seed}{again}; cost {res['cost']:.6g} ({cfg.aggregate} over {n} scenario(s){of}); "
-                f"RMSE per scenario {[round(v, 6) for v in res['rmse']]}\nros2 run fo_quad position_controller "
-                f"--ros-args --params-file {shlex.quote(Path(out).name)}   |   fo-quad sim --config "
-                f"{shlex.quote(Path(out).name)}")
+                f"RMSE per scenario {[round(v, 6) for v in res['rmse']]}\n" + _replay_lines(cfg, Path(out).name))
         fsync_write(Path(out), gains_file(cfg.law, res["gains"], comment=note))
     res.update(file=str(out), wall_time=round(wall, 2))
     if args.json:
