@@ -165,7 +165,7 @@ class DiagnosticsReader:
     of ``analyze``'s time.
     """
 
-    def __init__(self, deserialize: Callable[[bytes, str], Any]):  # noqa: D107
+    def __init__(self, deserialize: Callable[[bytes, str], Any]):
         self._deserialize = deserialize
         self._prefix: Optional[bytes] = None
         self._size = 0

@@ -19,7 +19,7 @@ __all__ = ["load_yaml"]
 class _Loader(yaml.SafeLoader):
     """SafeLoader that refuses duplicate keys and reads exponent floats without a dot."""
 
-    def construct_mapping(self, node, deep=False):  # noqa: D102
+    def construct_mapping(self, node, deep=False):
         seen = {}
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
@@ -67,7 +67,7 @@ def load_yaml(text: Any, what: str = "YAML") -> Any:
     and so does one that expands (through aliases) to more than :data:`MAX_EXPANDED` values.
     """
     try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_Loader)
     except ConfigError as exc:
         raise ConfigError(f"{what}: {exc}") from None
     except yaml.YAMLError as exc:

@@ -22,7 +22,7 @@ class CascadePosition:
     Subclasses define ``virtual(t, x, ref) -> (ux, uy, uz)`` and ``_reset()``.
     """
 
-    def __init__(self, params, dt: float, inversion: InversionConfig):  # noqa: D107
+    def __init__(self, params, dt: float, inversion: InversionConfig):
         self.params = params
         self.dt = float(dt)
         self.inversion = inversion
@@ -86,7 +86,7 @@ class SetpointRate:
 
     MODES = ("zero", "difference", "filtered")
 
-    def __init__(self, dt: float, mode: str = "difference", bandwidth: float = 50.0):  # noqa: D107
+    def __init__(self, dt: float, mode: str = "difference", bandwidth: float = 50.0):
         if mode not in self.MODES:
             raise ValueError(f"setpoint_rate must be one of {self.MODES}, got {mode!r}")
         self.dt = float(dt)

@@ -143,7 +143,7 @@ def _rows(u: np.ndarray):
 class FOPIDPosition(CascadePosition):
     """FOPID position loop on x, y, z with ``m g`` feed-forward on z."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None, cfgs=None):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, inversion, batch=None, cfgs=None):
         super().__init__(params, dt, inversion)
         self.cfg = cfg
         self._ch = _FOPIDChannels(cfg, self.dt, batch, cfgs)
@@ -163,7 +163,7 @@ class FOPIDPosition(CascadePosition):
 class FOPIDAttitude:
     """FOPID attitude loop on roll, pitch and yaw."""
 
-    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None, cfgs=None):  # noqa: D107
+    def __init__(self, cfg: FOPIDConfig, params, dt: float, batch=None, cfgs=None):
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self._ch = _FOPIDChannels(cfg, self.dt, batch, cfgs)
         self._rate = SetpointRate(self.dt, cfg.setpoint_rate, cfg.setpoint_bandwidth)

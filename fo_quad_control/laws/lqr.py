@@ -119,7 +119,7 @@ class _Channels:
 class LQRPosition(CascadePosition):
     """LQR position loop: ``u_i = -K [e, edot, xi]`` per axis, plus ``m g`` on z."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float, inversion, batch=None, cfgs=None):  # noqa: D107
+    def __init__(self, cfg: LQRConfig, params, dt: float, inversion, batch=None, cfgs=None):
         # ``batch``: the law is plain arithmetic, so it runs on arrays of runs unchanged;
         # ``cfgs``: one config per run, each with its own weights (:data:`PER_RUN`).
         super().__init__(params, dt, inversion)
@@ -158,7 +158,7 @@ class LQRPosition(CascadePosition):
 class LQRAttitude:
     """LQR attitude loop on roll, pitch and yaw (setpoint rate per ``cfg.setpoint_rate``)."""
 
-    def __init__(self, cfg: LQRConfig, params, dt: float, batch=None, cfgs=None):  # noqa: D107
+    def __init__(self, cfg: LQRConfig, params, dt: float, batch=None, cfgs=None):
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self.gains = tuple(lqr_gain(j, cfg.q, cfg.r) for j in (params.Ix, params.Iy, params.Iz))
         if cfgs is None:

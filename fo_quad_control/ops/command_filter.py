@@ -35,7 +35,7 @@ def filter_coefficients(wn: float, zeta: float, dt: float) -> Tuple[float, float
 class CommandFilter:
     """The filter of one signal: ``step(u)`` returns ``(x1, x2)`` at this sample, then advances."""
 
-    def __init__(self, wn: float, zeta: float, dt: float, x1: float = 0.0, x2: float = 0.0):  # noqa: D107
+    def __init__(self, wn: float, zeta: float, dt: float, x1: float = 0.0, x2: float = 0.0):
         self.f = filter_coefficients(wn, zeta, dt)
         self.x1, self.x2 = float(x1), float(x2)
 

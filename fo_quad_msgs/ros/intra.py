@@ -81,7 +81,7 @@ def bus_of(node) -> Optional["IntraProcessBus"]:
 class BusSubscription:
     """A stream subscription served by the bus (see the module docstring)."""
 
-    def __init__(self, bus: "IntraProcessBus", key: str, callback: Callable[[bytes], Any]):  # noqa: D107
+    def __init__(self, bus: "IntraProcessBus", key: str, callback: Callable[[bytes], Any]):
         self.bus, self.topic_name, self.callback = bus, key, callback
 
     def get_publisher_count(self) -> int:
@@ -94,7 +94,7 @@ class BusPublisher:
     outside the process is matched.  Everything else is the DDS publisher's.
     """
 
-    def __init__(self, bus: "IntraProcessBus", key: str, publisher):  # noqa: D107
+    def __init__(self, bus: "IntraProcessBus", key: str, publisher):
         self._bus, self._key, self._pub = bus, key, publisher
         self._external = 0
         self._checked_at = -1.0
@@ -126,7 +126,7 @@ class IntraProcessBus:
     and run (nodes built inside take their streams from it).
     """
 
-    def __init__(self, context):  # noqa: D107
+    def __init__(self, context):
         self.context = context
         self._subs: Dict[str, List[BusSubscription]] = defaultdict(list)
         self._pubs: Dict[str, int] = defaultdict(int)

@@ -39,7 +39,7 @@ class FixedLayoutPublisher:
     ``publisher`` is the node's ``Float64MultiArray`` publisher (readiness checks keep using it).
     """
 
-    def __init__(self, publisher, labels: Sequence[str]):  # noqa: D107
+    def __init__(self, publisher, labels: Sequence[str]):
         self.publisher = publisher
         self.labels = tuple(labels)
         n = len(self.labels)

@@ -109,7 +109,7 @@ class _ExitLater:
     that holds the lock (``faulthandler``'s own exit cannot keep the code: it exits 1).
     """
 
-    def __init__(self, seconds: float, code: int):  # noqa: D107
+    def __init__(self, seconds: float, code: int):
         import ctypes
 
         class timespec(ctypes.Structure):

@@ -68,7 +68,7 @@ class RawTemplate:
     order, and returns the message's bytes.
     """
 
-    def __init__(self, msg: Any, paths: Sequence[str]):  # noqa: D107
+    def __init__(self, msg: Any, paths: Sequence[str]):
         self.msg_type = type(msg)
         msg = deserialize_message(serialize_message(msg), self.msg_type)   # a copy: the caller's stays as is
         self.paths = tuple(paths)
@@ -182,7 +182,7 @@ class RawReader:
     result either way.
     """
 
-    def __init__(self, msg: Any, paths: Sequence[str]):  # noqa: D107
+    def __init__(self, msg: Any, paths: Sequence[str]):
         tpl = RawTemplate(msg, paths)
         self.msg_type, self.paths = tpl.msg_type, tpl.paths
         order = sorted(range(len(tpl._slots)), key=lambda i: tpl._slots[i][0])
@@ -308,7 +308,7 @@ def stamped_reader(msg: Any, fields_: Sequence[str]):
 class _Codec:
     """A per-step command message: its template message and fields, as packer and reader."""
 
-    def __init__(self, make, fields_: Sequence[str]):  # noqa: D107
+    def __init__(self, make, fields_: Sequence[str]):
         self._make, self.fields = make, tuple(fields_)
 
     def packer(self):

@@ -341,7 +341,7 @@ class SteppingCpu:
     :meth:`result` is None when the run never got from one line to the other.
     """
 
-    def __init__(self, log_dir: str):  # noqa: D107
+    def __init__(self, log_dir: str):
         self.log = os.path.join(log_dir, "plant.log")
         self.stop = threading.Event()
         self.marks: List[tuple] = []

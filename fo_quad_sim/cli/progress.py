@@ -27,7 +27,7 @@ class Bar:
     ``unit`` names what ``total`` counts (``s simulated``, ``delays``, ``steps``).
     """
 
-    def __init__(self, total: float, desc: str, *, unit: str = "s simulated", enabled: bool = True):  # noqa: D107
+    def __init__(self, total: float, desc: str, *, unit: str = "s simulated", enabled: bool = True):
         self._bar = None
         if not enabled:
             return
@@ -89,8 +89,8 @@ class Bar:
             self._bar.close()
             self._bar = None
 
-    def __enter__(self):  # noqa: D105
+    def __enter__(self):
         return self
 
-    def __exit__(self, *exc):  # noqa: D105
+    def __exit__(self, *exc):
         self.close()

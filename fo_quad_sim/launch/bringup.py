@@ -103,7 +103,7 @@ def profile_path() -> str:
 class DomainLease:
     """A ROS_DOMAIN_ID (1..101) held for this process by an exclusive lock file."""
 
-    def __init__(self, preferred: Optional[int] = None):  # noqa: D107
+    def __init__(self, preferred: Optional[int] = None):
         env = os.environ.get("ROS_DOMAIN_ID", "").strip()
         asked = preferred if preferred is not None else (int(env) if env.isdigit() else None)
         #: Why the domain is not the one asked for (the exported ROS_DOMAIN_ID), or "".

@@ -134,7 +134,7 @@ def make_disturbance(spec: dict):
 class DisturbanceSet:
     """The sum of several disturbances, evaluated as the 6-vector d(t)."""
 
-    def __init__(self, items: Sequence = ()):  # noqa: D107
+    def __init__(self, items: Sequence = ()):
         self.items: List = list(items)
         self._const = [0.0] * 6
         self._varying = []
@@ -204,7 +204,7 @@ class DisturbanceTable:
     bit for bit.
     """
 
-    def __init__(self, sets: Sequence[DisturbanceSet]):  # noqa: D107
+    def __init__(self, sets: Sequence[DisturbanceSet]):
         self.const = np.array([s.constant for s in sets], dtype=float).T.copy()
         rows, freqs, phases = [], [], []
         for r, s in enumerate(sets):

@@ -28,7 +28,7 @@ def _generator(sc: Scenario) -> np.random.Generator:
 class MeasurementNoise:
     """One run's noise: :meth:`observe` returns the state plus this control step's noise."""
 
-    def __init__(self, sc: Scenario):  # noqa: D107
+    def __init__(self, sc: Scenario):
         sigma = sc.noise_sigma()
         if sigma is None:
             raise ValueError("the scenario has no measurement noise")
@@ -49,7 +49,7 @@ class NoiseBlocks:
     of a ``(12, runs)`` state array (the others are left untouched, bit for bit).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], block: int = 256):  # noqa: D107
+    def __init__(self, scenarios: Sequence[Scenario], block: int = 256):
         sig = [sc.noise_sigma() for sc in scenarios]
         self.cols = np.array([r for r, s in enumerate(sig) if s is not None], dtype=np.int64)
         self.sigma = np.array([sig[r] for r in self.cols], dtype=float).T.reshape(12, len(self.cols))

@@ -70,7 +70,7 @@ class Plant:
         beyond :data:`RATE_BOUND`), else None.
     """
 
-    def __init__(self, sc: Scenario):  # noqa: D107
+    def __init__(self, sc: Scenario):
         self.sc = sc
         self.params: QuadParams = plant_params(sc)
         self.dist = disturbance_set(sc)

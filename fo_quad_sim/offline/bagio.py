@@ -408,7 +408,7 @@ class CrcTracker:
     the data-end record is the running CRC when its one-byte opcode comes.
     """
 
-    def __init__(self, file, crc: int):  # noqa: D107
+    def __init__(self, file, crc: int):
         self._file = file
         self.crc = crc
         self.size = file.tell()

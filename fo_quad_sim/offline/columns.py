@@ -130,7 +130,7 @@ class _Layout:
     there has the sample's layout.
     """
 
-    def __init__(self, sample: bytes, keep: np.ndarray, offsets: Sequence[int], dtypes: Sequence[np.dtype]):  # noqa: D107
+    def __init__(self, sample: bytes, keep: np.ndarray, offsets: Sequence[int], dtypes: Sequence[np.dtype]):
         self.size = len(sample)
         self.offsets, self.dtypes = list(offsets), list(dtypes)
         self.keep = np.flatnonzero(keep)

@@ -47,7 +47,7 @@ REF_STEP_S = 0.05
 class Deriver:
     """Builds the derived messages; each method returns ``[(topic, log_time_ns, cdr bytes)]``."""
 
-    def __init__(self, typestore):  # noqa: D107
+    def __init__(self, typestore):
         self.ts = typestore
         t = typestore.types
         self._Time, self._Header = t["builtin_interfaces/msg/Time"], t["std_msgs/msg/Header"]

@@ -57,7 +57,7 @@ class LiveView:
     """
 
     def __init__(self, typestore, *, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
-                 name: str = "fo_quad"):  # noqa: D107
+                 name: str = "fo_quad"):
         check_port(port)
         try:
             import foxglove

@@ -51,7 +51,7 @@ class SimClock:
     stamp, a diagnostics message's ``t``), else the latest stamp seen on any topic.
     """
 
-    def __init__(self):  # noqa: D107
+    def __init__(self):
         self.last_ns = 0
 
     def tap(self, typ: str, sink: Callable[[int, bytes], None]) -> Callable[[Any], None]:

@@ -232,7 +232,7 @@ class RBFBatchLoop:
 class RBFPositionBatch:
     """RBF-ADFOBC position loop of many runs: ``virtual`` returns (ux, uy, uz) arrays."""
 
-    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):  # noqa: D107
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):
         tl = {c.tilt_limit for c in cfgs}
         if len(tl) != 1:
             raise BatchError("rbf_adfobc tilt_limit differs between runs")
@@ -264,7 +264,7 @@ class RBFPositionBatch:
 class RBFAttitudeBatch:
     """RBF-ADFOBC attitude loop of many runs: ``step`` returns (u2, u3, u4) arrays."""
 
-    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):  # noqa: D107
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, keep: bool = False):
         p = params
         sr = {(c.setpoint_rate, c.setpoint_bandwidth) for c in cfgs}
         fa = {bool(c.fractional_attitude) for c in cfgs}

@@ -32,7 +32,7 @@ C_ROWS = ("J", "nc1", "nc2", "hb1", "hb2", "g1", "g3", "nu1", "nu2", "nu3", "gam
 OUT_ROWS = ("u", "z1", "z2", "alpha", "Q")
 
 
-def step_python(c, centers, w2, st, held, out):  # noqa: C901 - one flat loop is what compiles well
+def step_python(c, centers, w2, st, held, out):
     """One control step of every element (see the module docstring)."""
     m = st.shape[1]
     for j in range(m):

@@ -60,7 +60,7 @@ __all__ = ["RBFPosition", "RBFAttitude", "position_loop", "attitude_loop"]
 class RBFPosition(CascadePosition):
     """RBF-ADFOBC position loop (x, y, z) followed by the Eq. 15 inversion (one run)."""
 
-    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float, inversion):  # noqa: D107
+    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float, inversion):
         super().__init__(params, dt, inversion)
         self.cfg = cfg
         self._b = RBFPositionBatch([cfg], params, self.dt, keep=True)
@@ -84,7 +84,7 @@ class RBFPosition(CascadePosition):
 class RBFAttitude:
     """RBF-ADFOBC attitude loop (roll, pitch, yaw) with the gyroscopic estimates (one run)."""
 
-    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float):  # noqa: D107
+    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float):
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self._b = RBFAttitudeBatch([cfg], params, self.dt, keep=True)
         self.loop = self._b.loop

@@ -91,7 +91,7 @@ def _rows(names, values: Dict[str, Sequence[float]]) -> np.ndarray:
 class PredictorPositionBatch:
     """Position loop of many runs: ``virtual`` returns (ux, uy, uz) arrays, ``commit`` takes u1."""
 
-    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, inversion=None):  # noqa: D107
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float, inversion=None):
         cfgs = list(cfgs)
         _same(cfgs, ("rbf_nodes",), "network sizes")
         _same(cfgs, ("fo_n", "fo_wb", "fo_wh"), "Oustaloup settings")
@@ -204,7 +204,7 @@ class PredictorPositionBatch:
 class PredictorAttitudeBatch:
     """Attitude loop of many runs: ``step`` returns (u2, u3, u4) arrays."""
 
-    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float):  # noqa: D107
+    def __init__(self, cfgs: Sequence[RBFADFOBCConfig], params, dt: float):
         cfgs = list(cfgs)
         _same(cfgs, ("rbf_nodes",), "network sizes")
         self.runs = R = len(cfgs)
@@ -269,7 +269,7 @@ class PredictorAttitudeBatch:
 class PredictorPosition(CascadePosition):
     """Our variant's position loop (x, y, z) followed by the Eq. 15 inversion (one run)."""
 
-    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float, inversion):  # noqa: D107
+    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float, inversion):
         super().__init__(params, dt, inversion)
         self.cfg = cfg
         self._b = PredictorPositionBatch([cfg], params, self.dt, inversion)
@@ -303,7 +303,7 @@ class PredictorPosition(CascadePosition):
 class PredictorAttitude:
     """Our variant's attitude loop (roll, pitch, yaw), one run."""
 
-    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float):  # noqa: D107
+    def __init__(self, cfg: RBFADFOBCConfig, params, dt: float):
         self.cfg, self.params, self.dt = cfg, params, float(dt)
         self._b = PredictorAttitudeBatch([cfg], params, self.dt)
 

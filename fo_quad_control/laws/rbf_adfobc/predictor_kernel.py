@@ -150,7 +150,7 @@ def _smooth_max(a, lo, delta):
 _smooth_max_c = jit(_smooth_max)
 
 
-def position_python(c, st, W, centers, w2, fo, cand, U, P1, P2, inp, out, S):  # noqa: C901 - one flat loop
+def position_python(c, st, W, centers, w2, fo, cand, U, P1, P2, inp, out, S):
     """One position step of every run (see the module docstrings)."""
     R = st.shape[1]
     for j in range(R):
@@ -337,7 +337,7 @@ def position_python(c, st, W, centers, w2, fo, cand, U, P1, P2, inp, out, S):  #
 position_step = jit(position_python)
 
 
-def attitude_python(c, st, W, centers, w2, U, P1, P2, inp, out, S):  # noqa: C901 - one flat loop
+def attitude_python(c, st, W, centers, w2, U, P1, P2, inp, out, S):
     """One attitude step of every run (see the module docstrings)."""
     R = st.shape[1]
     for j in range(R):
