@@ -224,7 +224,13 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
         while not heard and time.monotonic() < t_end:   # its status is out: it is spinning
             ex.spin_once(timeout_sec=0.1)
         assert heard
-        p.send_signal(signal.SIGUSR1)
+        # its status goes out from its constructor, a little before it spins: a dump taken in
+        # between shows the constructor, so it is asked again until a dump shows it spinning
+        for _ in range(20):
+            p.send_signal(signal.SIGUSR1)
+            time.sleep(0.15)
+            if " in spin\n" in log.read_text():
+                break
         assert p.wait(timeout=60) == 1          # it went on, to its own startup timeout
     finally:
         release_context(ctx, ex, [node])
