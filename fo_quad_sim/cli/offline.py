@@ -81,24 +81,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def _as_declared(key: str, value):
-    """A gain's value in the type the nodes declare it with (``5`` for a double is 5.0)."""
-    from dataclasses import MISSING, fields
-
-    from fo_quad_control.contract import get_spec
-
-    law, name = key.split(".", 1)
-    f = next((f for f in fields(get_spec(law).config_type) if f.name == name), None)
-    if f is None:
-        return value   # the node rejects it, naming it
-    default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(default, (list, tuple)) and default and isinstance(default[0], float) and isinstance(value, list):
-        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
-    return value
-
-
 def check_namespace(ns: str) -> str:
     """A ROS namespace (``""``: the root), or :class:`ConfigError` saying what is wrong with it."""
     from fo_quad_msgs.errors import ConfigError
@@ -119,6 +101,7 @@ def cmd_swap(args: argparse.Namespace) -> int:
     from fo_quad_control.contract import available
     from fo_quad_msgs.errors import ConfigError
     from fo_quad_msgs.yamlio import load_yaml
+    from fo_quad_sim.launch.bringup import gain_as_declared
 
     if args.law not in available():
         raise ConfigError(f"LAW must be one of {available()}, got {args.law!r}")
@@ -127,7 +110,7 @@ def cmd_swap(args: argparse.Namespace) -> int:
         key, sep, text = item.partition("=")
         if not sep or "." not in key or key.split(".", 1)[0] not in available():
             raise ConfigError(f"--set takes LAW.FIELD=VALUE with LAW one of {available()}, got {item!r}")
-        gains[key] = _as_declared(key, load_yaml(text, f"--set {item!r}"))
+        gains[key] = gain_as_declared(*key.split(".", 1), load_yaml(text, f"--set {item!r}"))
     if not (isinstance(args.timeout, float) and math.isfinite(args.timeout) and 0 < args.timeout <= 3600):
         raise ConfigError(f"--timeout must be in (0, 3600] s, got {args.timeout!r}")
     if args.at is not None and not (math.isfinite(args.at) and args.at >= 0):

@@ -204,14 +204,21 @@ def _inf(v: Optional[float], sign: float) -> float:
     return sign * math.inf if v is None else float(v)
 
 
-def _as_declared(default: object, value: object) -> object:
-    """``value`` in the ROS type of the parameter declared with ``default``: a whole number given
-    for a float gain (``r: 1`` in YAML) must reach the node as 1.0, or rcl refuses its type.
+def gain_as_declared(law: str, name: str, value: object) -> object:
+    """Gain ``law.name``'s ``value`` in the ROS type the controller nodes declare it with: a
+    whole number for a float gain (``r: 1`` in YAML) as 1.0, else rcl refuses its type; a
+    mapping gain (``per_channel``) as JSON text.  A name the law lacks is left to the node,
+    which refuses it by name.
     """
+    from fo_quad_control.contract import get_spec
+
+    f = next((f for f in fields(get_spec(law).config_type) if f.name == name), None)
+    default = None if f is None else f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+
     def one(d, v):
         return float(v) if isinstance(d, float) and isinstance(v, int) and not isinstance(v, bool) else v
 
-    if isinstance(value, dict):   # a mapping gain (per_channel) travels as JSON text
+    if isinstance(value, dict):
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
         ref = default[0] if isinstance(default, (list, tuple)) and default else None
@@ -232,9 +239,7 @@ def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
     own = dict(sc.gains)
     # The law's beta (a gain override wins over the scenario's, as in-process) is the nodes' "beta".
     beta = own.pop("beta", sc.beta) if spec.takes_beta() else sc.beta
-    defaults_ = {f.name: (f.default if f.default is not MISSING else f.default_factory())   # type: ignore[misc]
-                 for f in fields(spec.config_type)}
-    gains = {f"{sc.controller}.{k}": _as_declared(defaults_.get(k), v) for k, v in own.items()}
+    gains = {f"{sc.controller}.{k}": gain_as_declared(sc.controller, k, v) for k, v in own.items()}
     plant = {
         "mode": mode, "timeout": float(timeout), "graph_nodes": graph,
         "payload": float(sc.payload), "tau": float(sc.tau), "delay_channels": list(sc.delay_channels),

@@ -506,14 +506,12 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
     (scenario files ``fo-quad sim --config`` replays exactly) into ``out_dir``; return the
     summary with the files written.
     """
-    import csv
-    import io
     from pathlib import Path
 
     import yaml
 
     from fo_quad_msgs.jsonio import strict_json
-    from fo_quad_sim.study.outdir import fsync_write
+    from fo_quad_sim.study.outdir import csv_rows, fsync_write
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -533,13 +531,7 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
             path.write_text(head + yaml.safe_dump({"scenario": sc}, sort_keys=False))
             files[law].append({"file": str(path), "run": r["run"], "stable": r["stable"], "rmse": r["rmse"]})
     figs = _figures(cfg, rows, out)
-    text = io.StringIO()
-    w = csv.writer(text)
-    w.writerow(CSV_COLUMNS)
-    for r in rows:
-        flat = _flat(r)
-        w.writerow(["" if flat.get(c) is None else flat[c] for c in CSV_COLUMNS])
-    fsync_write(out / "runs.csv", text.getvalue())
+    fsync_write(out / "runs.csv", csv_rows(CSV_COLUMNS, [_flat(r) for r in rows], header=True))
     obj = dict(summary, worst=files, figures=figs, wall_time=None if wall_time is None else round(wall_time, 2))
     (out / "results.json").write_text(strict_json(dict(obj, runs=list(rows)), indent=1))
     lines = [f"# Monte Carlo: {cfg.samples} samples, seed {cfg.seed}", "",

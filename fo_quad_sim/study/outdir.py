@@ -24,7 +24,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 from fo_quad_msgs.errors import ConfigError
 
-__all__ = ["OutputLock", "RunJournal", "fsync_write"]
+__all__ = ["OutputLock", "RunJournal", "csv_rows", "fsync_write"]
 
 
 def fsync_write(path: Path, text: str) -> None:
@@ -79,6 +79,17 @@ def _cell(v: Any) -> str:
     return "" if v is None else repr(v) if isinstance(v, float) else str(v)
 
 
+def csv_rows(columns: Sequence[str], rows: Sequence[Mapping[str, Any]], *, header: bool = False) -> str:
+    """``rows`` (dicts) as CSV text in ``columns``: None as empty, floats to the last digit."""
+    text = io.StringIO()
+    w = csv.writer(text)
+    if header:
+        w.writerow(columns)
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in columns])
+    return text.getvalue()
+
+
 class RunJournal:
     """``study.json`` and an append-only ``runs.csv`` in ``out``; rows are dicts with ``columns``.
 
@@ -113,12 +124,7 @@ class RunJournal:
         else:
             fsync_write(meta, json.dumps(self.study, indent=1) + "\n")
         # runs.csv: the rows kept, then each new one as it comes (a torn last line is dropped)
-        text = io.StringIO()
-        w = csv.writer(text)
-        w.writerow(self.columns)
-        for r in self.rows.values():
-            w.writerow([_cell(r.get(c)) for c in self.columns])
-        fsync_write(self.csv, text.getvalue())
+        fsync_write(self.csv, csv_rows(self.columns, list(self.rows.values()), header=True))
         return self
 
     def _read(self) -> Dict[str, Dict[str, Any]]:
@@ -143,13 +149,10 @@ class RunJournal:
 
     def append(self, rows: Sequence[Mapping[str, Any]]) -> None:
         """Add finished runs: appended to ``runs.csv`` and on disk (fsync) before this returns."""
-        text = io.StringIO()
-        w = csv.writer(text)
         for r in rows:
             self.rows[r["run"]] = dict(r)
-            w.writerow([_cell(r.get(c)) for c in self.columns])
         with open(self.csv, "a") as fh:
-            fh.write(text.getvalue())
+            fh.write(csv_rows(self.columns, rows))
             fh.flush()
             os.fsync(fh.fileno())
 
