@@ -28,6 +28,7 @@
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
   <!-- PyPI only: rosdep pip keys (setup.py installs the same with pip) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>

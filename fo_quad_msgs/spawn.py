@@ -153,15 +153,16 @@ def running_on(cpus: Optional[FrozenSet[int]]):
 
 
 def cpu_seconds(pid: int) -> Optional[float]:
-    """CPU time [s] process ``pid`` has used so far (user and system, all its threads), from
-    ``/proc/PID/stat``; None when it is gone (or on a system without ``/proc``).
+    """CPU time [s] process ``pid`` has used so far (user and system, all its threads); None
+    when it is gone.
     """
+    import psutil
+
     try:
-        with open(f"/proc/{pid}/stat") as fh:
-            fields_ = fh.read().rsplit(")", 1)[1].split()
-    except (OSError, IndexError):
+        t = psutil.Process(pid).cpu_times()
+    except psutil.Error:
         return None
-    return (int(fields_[11]) + int(fields_[12])) / os.sysconf("SC_CLK_TCK")
+    return t.user + t.system
 
 
 if __name__ == "__main__":

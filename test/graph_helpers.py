@@ -1,5 +1,6 @@
 """Helpers of the tests that start real node graphs."""
 
+import os
 import signal
 import threading
 import time
@@ -35,18 +36,19 @@ def hung_report(res):
 
 
 def thread_cpus(pid):
-    """The set of CPUs each thread of process ``pid`` may run on, from /proc (empty once gone)."""
+    """The set of CPUs each thread of process ``pid`` may run on (empty once gone)."""
+    import psutil
+
     out = []
-    for status in Path(f"/proc/{pid}/task").glob("*/status"):
+    try:
+        threads = psutil.Process(int(pid)).threads()
+    except psutil.Error:
+        return out
+    for t in threads:
         try:
-            line = next(ln for ln in status.read_text().splitlines() if ln.startswith("Cpus_allowed_list:"))
-        except (OSError, StopIteration):
-            continue
-        cpus = set()
-        for part in line.split(":", 1)[1].strip().split(","):
-            lo, _, hi = part.partition("-")
-            cpus.update(range(int(lo), int(hi or lo) + 1))
-        out.append(frozenset(cpus))
+            out.append(frozenset(os.sched_getaffinity(t.id)))
+        except OSError:
+            continue   # a thread that ended meanwhile
     return out
 
 

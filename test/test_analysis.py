@@ -613,6 +613,40 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
         {"fo_quad.test": "kept"}
 
 
+def test_rosbags_is_pinned_to_the_minor_version_whose_internals_the_recorder_uses(tmp_path):
+    # The recorder's writer reads and rebinds names inside rosbags' MCAP writer
+    # (bagio.ROSBAGS_INTERNALS): each must exist on a real writer of the installed rosbags, the
+    # fast path must be the one taken, and the package must pin rosbags to that minor version.
+    import importlib.metadata as md
+    from collections import defaultdict
+    from io import BytesIO
+
+    from packaging.requirements import Requirement
+
+    from fo_quad_sim.offline.bagio import ROSBAGS_INTERNALS, compress_chunks, message_writer, open_writer
+
+    (req,) = [Requirement(r) for r in md.requires("fo_quad") if r.startswith("rosbags")]
+    installed = md.version("rosbags")
+    assert req.specifier.contains(installed), (str(req), installed)
+    major, minor = (int(p) for p in installed.split(".")[:2])
+    assert not req.specifier.contains(f"{major}.{minor + 1}.0"), f"{req}: not pinned to {major}.{minor}"
+    w, ts = open_writer(tmp_path / "bag")
+    try:
+        w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts, serialization_format="cdr")
+        storage = w.storage
+        assert type(storage).__name__ == "McapWriter"
+        for where, obj in (("writer", w), ("storage", storage), ("chunk", storage.chunk)):
+            missing = [n for n in ROSBAGS_INTERNALS[where] if not hasattr(obj, n)]
+            assert not missing, f"rosbags {installed}: {where} has no {missing}"
+        # the chunk closer builds the next chunk as rosbags does: (start, end, buffer, indexes)
+        fresh = type(storage.chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))
+        assert (fresh.message_start_time, fresh.message_end_time, fresh.msgs) == (2**63 - 1, 0, {})
+        assert compress_chunks(w, "zstd") is not None
+        assert message_writer(w) != w.write
+    finally:
+        w.close()
+
+
 @pytest.mark.parametrize("compression", ["zstd", "none"])
 def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression):
     # message_writer (and its chunk closer) must leave the file and metadata.yaml that rosbags'
@@ -684,7 +718,7 @@ def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path,
     from mcap.stream_reader import StreamReader
     from rosbags.rosbag2 import Reader
 
-    from fo_quad_sim.offline import bagio
+    from fo_quad_sim.offline import mcapfile
     from fo_quad_sim.offline.bagio import (compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
                                            seal_mcap, track_data_crc)
 
@@ -733,7 +767,7 @@ def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path,
         def __exit__(self, *exc):
             self.fh.close()
 
-    monkeypatch.setattr(bagio, "open", lambda *a, **k: Counted(builtins.open(*a, **k)), raising=False)
+    monkeypatch.setattr(mcapfile, "open", lambda *a, **k: Counted(builtins.open(*a, **k)), raising=False)
     assert seal_mcap(f, compression, crcs, tracker)
     monkeypatch.undo()
     data = f.read_bytes()

@@ -308,7 +308,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
     from std_msgs.msg import String
 
     from fo_quad_control.contract import diagnostics_layout
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from fo_quad_msgs.ros.qos import profile
 
     sc = Scenario(controller="lqr", duration=25.0, tau=0.0, payload=0.0)
@@ -589,11 +589,11 @@ def test_bench_graph_realtime_compares_with_lockstep_at_the_measured_delay(ros_d
 def test_the_rclpy_floor_is_measured_with_the_graphs_types(ros_domain):
     # bench-graph's reference: a real two-process ping-pong (Odometry out, WrenchStamped back)
     # and a one-process one; both must move messages and give consistent step floors.
-    from fo_quad_sim.ros.pingpong import floor
+    from fo_quad_sim.bench.ros.pingpong import floor
 
     fl = floor(seconds=0.5, control_dt=0.001)
     assert fl["round_trips_per_s"] > 20 and fl["message_cost_us"] > 0
-    from fo_quad_sim.ros.pingpong import graph_shaped_floor
+    from fo_quad_sim.bench.ros.pingpong import graph_shaped_floor
     stats = {}
     rate = graph_shaped_floor(seconds=1.0, stats=stats)
     assert rate > 20   # five processes forwarding stamps: steps complete
@@ -619,23 +619,21 @@ def _children_thread_cpus(seen, stop):
     """Sample, until ``stop``, the CPUs of every thread of this process's children running our
     ping-pong module: ``seen[pid]`` = (role argument, the thread sets of the most threads seen).
     """
-    me = os.getpid()
+    import psutil
+
+    me = psutil.Process()
     while not stop.is_set():
-        for entry in Path("/proc").iterdir():
-            if not entry.name.isdigit():
-                continue
+        for child in me.children():
             try:
-                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) != me:
-                    continue
-                argv = (entry / "cmdline").read_bytes().split(b"\0")
-            except (OSError, IndexError, ValueError):
+                argv = child.cmdline()
+            except psutil.Error:
                 continue
-            if b"fo_quad_sim.ros.pingpong" not in argv:
+            if "fo_quad_sim.bench.ros.pingpong" not in argv:
                 continue
-            threads = thread_cpus(entry.name)
-            role = [x for x in argv[argv.index(b"fo_quad_sim.ros.pingpong") + 1:] if x]
-            if len(threads) > len(seen.get(entry.name, (None, ()))[1]):
-                seen[entry.name] = (b" ".join(role).decode(), threads)
+            threads = thread_cpus(child.pid)
+            role = [x for x in argv[argv.index("fo_quad_sim.bench.ros.pingpong") + 1:] if x]
+            if len(threads) > len(seen.get(str(child.pid), (None, ()))[1]):
+                seen[str(child.pid)] = (" ".join(role), threads)
         stop.wait(0.05)
 
 
@@ -644,7 +642,7 @@ def test_placed_floors_run_each_process_where_it_was_placed(ros_domain):
     # bench-graph places its floors as it places the graph: the ping-pong's two sides a CPU
     # each, the shaped floor's stand-ins their nodes' CPUs; the calling thread is given back
     # its own placement after each
-    from fo_quad_sim.ros.pingpong import graph_shaped_floor, two_process_round_trips
+    from fo_quad_sim.bench.ros.pingpong import graph_shaped_floor, two_process_round_trips
 
     allowed = os.sched_getaffinity(0)
     a, b = sorted(allowed)[:2]
@@ -688,7 +686,7 @@ def test_a_released_context_leaves_no_reader_behind(ros_domain):
     from rclpy.context import Context
     from std_msgs.msg import String
 
-    from fo_quad_msgs.ros.node import make_executor, release_context
+    from fo_quad_msgs.ros.runtime import make_executor, release_context
     from fo_quad_msgs.ros.qos import profile
 
     gc.disable()   # what keeps a leaked context alive is a reference cycle

@@ -50,8 +50,10 @@ def _wait_running(logs, timeout=60.0, after=0):
 
 
 def _niceness(pid):
-    """The nice value of a running process (field 19 of /proc/PID/stat)."""
-    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])
+    """The nice value of a running process."""
+    import psutil
+
+    return psutil.Process(pid).nice()
 
 
 def _wait_all(procs, logs, timeout):
@@ -201,7 +203,7 @@ def test_a_node_writes_its_stacks_on_sigusr1_and_carries_on(tmp_path, ros_domain
     # stacks go to its log (from a handler that needs no interpreter lock), and it runs on.
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
@@ -250,7 +252,7 @@ def test_a_plant_that_stops_stepping_but_stays_on_the_graph_is_given_up_on(tmp_p
 
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -553,7 +555,7 @@ def test_a_killed_plant_ends_the_hand_started_graph_and_the_bag_is_closed(tmp_pa
 def test_a_hand_started_node_takes_the_shipped_profile_unless_one_is_named(tmp_path):
     import xml.etree.ElementTree as ET
 
-    code = ("import os; from fo_quad_msgs.ros.node import prepare_environment; prepare_environment(); "
+    code = ("import os; from fo_quad_msgs.ros.environment import prepare_environment; prepare_environment(); "
             "print(os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE'), os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE'))")
     base = {k: v for k, v in os.environ.items() if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE",
                                                               "FASTDDS_DEFAULT_PROFILES_FILE")}
@@ -575,8 +577,8 @@ def test_a_hand_started_node_takes_the_shipped_profile_unless_one_is_named(tmp_p
 #: threads (``dds.ev.*``) while it runs, per message this process sent.
 _EVENT_THREAD_PROBE = r"""
 import json, os
-import fo_quad_sim.ros.pingpong as pp
-from fo_quad_sim.cli.graph import thread_switches
+import fo_quad_sim.bench.ros.pingpong as pp
+from fo_quad_sim.bench.procstat import thread_switches
 
 def switches():
     def event_thread(tid):
@@ -608,7 +610,7 @@ def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample
     import json
     import xml.etree.ElementTree as ET
 
-    from fo_quad_msgs.ros.node import shipped_profile
+    from fo_quad_msgs.ros.environment import shipped_profile
 
     shipped = shipped_profile()
     uri = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"

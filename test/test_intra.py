@@ -36,7 +36,7 @@ def _bus_nodes(*names):
     """
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -50,7 +50,7 @@ def _bus_nodes(*names):
     try:
         with IntraProcessBus(ctx) as bus:
             nodes = _nodes(ctx, *names)
-            pub = nodes[0].create_publisher(Odometry, "odom", profile("control"))
+            pub = nodes[0].streams.publisher(Odometry, "odom", profile("control"))
             ex = EventsExecutor(context=ctx)
             yield bus, nodes, pub, ex
     finally:
@@ -86,12 +86,16 @@ def test_the_bus_delivers_after_the_callback_in_publish_order(ros_domain):
                 depth[0] -= 1
             return f
 
-        sub_b = b.create_subscription(Odometry, "odom", cb("b"), profile("control"), raw=True)
-        sub_a = a.create_subscription(Odometry, "odom", cb("a"), profile("control"), raw=True)
-        # a latched topic and a non-raw subscription stay DDS entities
+        sub_b = b.streams.subscription(Odometry, "odom", cb("b"), profile("control"))
+        sub_a = a.streams.subscription(Odometry, "odom", cb("a"), profile("control"))
+        # a latched topic, and any endpoint not made through the node's streams, stays a DDS entity
         status = b.create_subscription(String, "status/plant", lambda m: None, profile("latched"))
         assert isinstance(pub, BusPublisher) and isinstance(sub_b, BusSubscription)
         assert isinstance(status, Subscription)
+        # rclpy's own methods are the node's, not the bus's: only ``node.streams`` routes
+        plain = a.create_publisher(Odometry, "odom", profile("control"))
+        assert not isinstance(plain, BusPublisher) and plain.get_subscription_count() == 0
+        a.destroy_publisher(plain)
         assert pub.get_subscription_count() == 2 and sub_b.get_publisher_count() == 1
         assert pub.topic_name == "/odom"                     # the DDS publisher's own attributes
         assert a.count_subscribers("/odom") == 0             # no DDS reader: the bus's are not
@@ -106,7 +110,7 @@ def test_the_bus_delivers_after_the_callback_in_publish_order(ros_domain):
                        ("a", _odom_bytes(2)), ("b", _odom_bytes(3)), ("a", _odom_bytes(3))]
         assert bus.delivered == 6
 
-        assert a.destroy_subscription(sub_a)
+        assert a.streams.destroy(sub_a)
         assert pub.get_subscription_count() == 1
         pub.publish(_odom_bytes(4))
         assert _spin_until(ex, lambda: len(got) == 7)
@@ -117,7 +121,7 @@ def test_the_bus_delivers_after_the_callback_in_publish_order(ros_domain):
         def boom(data):
             raise ValueError("boom in a bus callback")
 
-        b.create_subscription(Odometry, "odom", boom, profile("control"), raw=True)
+        b.streams.subscription(Odometry, "odom", boom, profile("control"))
         pub.publish(_odom_bytes(5))
         with pytest.raises(ValueError, match="boom in a bus callback"):
             _spin_until(ex, lambda: False, timeout=2.0)
@@ -127,7 +131,7 @@ def test_the_bus_delivers_after_the_callback_in_publish_order(ros_domain):
 def test_a_reader_outside_the_process_hears_a_bus_stream(ros_domain):
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -143,7 +147,7 @@ def test_a_reader_outside_the_process_hears_a_bus_stream(ros_domain):
     try:
         with IntraProcessBus(inside):
             (a,) = _nodes(inside, "bus_pub")
-            pub = a.create_publisher(Odometry, "odom", profile("control"))
+            pub = a.streams.publisher(Odometry, "odom", profile("control"))
             ext = Node("outside_reader", context=outside)
             heard = []
             ext.create_subscription(Odometry, "odom", lambda m: heard.append((m.header.stamp.sec, m.header.frame_id)),
@@ -194,7 +198,7 @@ def test_the_executors_timers_keep_their_turn_while_the_bus_runs(ros_domain):
                 pass
             pub.publish(msg)
 
-        a.create_subscription(Odometry, "odom", step, profile("control"), raw=True)
+        a.streams.subscription(Odometry, "odom", step, profile("control"))
         ticks = []
         a.create_timer(0.02, lambda: ticks.append(time.monotonic()), clock=Clock(clock_type=ClockType.STEADY_TIME))
         ex.add_node(a)

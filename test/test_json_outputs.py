@@ -143,7 +143,7 @@ def test_thread_switches_read_each_thread_of_a_process():
     # while it is still there, by its id, against its own status file and the main thread's.
     import threading
 
-    from fo_quad_sim.cli.graph import thread_switches
+    from fo_quad_sim.bench.procstat import thread_switches
 
     slept, done = threading.Event(), threading.Event()
 
@@ -172,7 +172,7 @@ def test_stepping_switches_keep_what_a_thread_that_ended_had_made(monkeypatch, t
     # The readings of one process's threads, as a node tearing down gives them: thread 2 ends
     # after the first reading and thread 3 starts. The sum over the threads still there falls
     # from 150 to 130 and ends at 160; the counted switches add each thread's own increase.
-    import fo_quad_sim.cli.graph as graph
+    import fo_quad_sim.bench.procstat as procstat
 
     log = tmp_path / "plant.log"
     log.write_text("[plant]: starting: 1 s in lockstep mode\n")
@@ -192,9 +192,9 @@ def test_stepping_switches_keep_what_a_thread_that_ended_had_made(monkeypatch, t
         def poll(self):
             return None
 
-    monkeypatch.setattr(graph, "thread_switches", thread_switches)
-    monkeypatch.setattr(graph, "SWITCHES_EVERY_S", 0.0)
-    cpu = graph.SteppingCpu(str(tmp_path))
+    monkeypatch.setattr(procstat, "thread_switches", thread_switches)
+    monkeypatch.setattr(procstat, "SWITCHES_EVERY_S", 0.0)
+    cpu = procstat.SteppingCpu(str(tmp_path))
     cpu._watch({"plant": Proc()})
     (t0, a), (t1, b) = cpu.switch_marks
     assert a == {"plant": 0} and b == {"plant": 60}        # 30, then 20 + 10
@@ -202,7 +202,7 @@ def test_stepping_switches_keep_what_a_thread_that_ended_had_made(monkeypatch, t
 
 
 def test_bench_graph_medians_keep_a_key_only_some_rounds_have():
-    from fo_quad_sim.cli.graph import _median_round
+    from fo_quad_sim.bench.graph import _median_round
 
     rounds = [{"x": 1.0, "cpu": {"plant": 40.0, "total": 100.0}}, {"x": 3.0},
               {"x": 2.0, "cpu": {"plant": 50.0, "total": 120.0}}]
@@ -210,7 +210,7 @@ def test_bench_graph_medians_keep_a_key_only_some_rounds_have():
 
 
 def test_bench_graph_medians_take_each_ratio_within_its_round():
-    from fo_quad_sim.cli.graph import _median_round
+    from fo_quad_sim.bench.graph import _median_round
 
     rounds = [{"processes_real_time_factor": 1.0, "processes_of_floor": 0.5, "floor": {"round_trips_per_s": 3000.0}},
               {"processes_real_time_factor": 2.0, "processes_of_floor": 0.9, "floor": {"round_trips_per_s": 2000.0}},
@@ -229,10 +229,10 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     # floor of the run over processes is taken on both sides of it.
     import types
 
-    import fo_quad_sim.cli.graph as graph
+    import fo_quad_sim.bench.graph as graph
     import fo_quad_sim.launch.bringup as bringup
     import fo_quad_sim.offline.analysis as analysis
-    import fo_quad_sim.ros.pingpong as pingpong
+    import fo_quad_sim.bench.ros.pingpong as pingpong
 
     calls, pings, placed = [], iter([3000.0, 1500.0]), []
 
@@ -307,8 +307,8 @@ def test_bench_graph_measures_the_ping_pong_right_before_and_after_the_run_over_
     # the printed summary says the floor moved across the run
     pings = iter([3000.0, 1500.0])
     monkeypatch.setattr(pingpong, "two_process_round_trips", lambda seconds, cpus=None: next(pings))
-    graph.cmd_bench_graph(types.SimpleNamespace(duration=2.0, no_floor=False, controller="lqr", sets=None,
-                                                foxglove=None, realtime=None, repeat=1, json=False))
+    graph.bench_graph(types.SimpleNamespace(duration=2.0, no_floor=False, controller="lqr", sets=None,
+                                            foxglove=None, realtime=None, repeat=1, json=False))
     text = capsys.readouterr().out
     assert "the mean of 3000 right before and 1500 right after the run over processes" in text
     assert "the ping-pong after it ran 0.50x the one before" in text
@@ -332,10 +332,10 @@ def test_bench_graph_places_its_floors_as_it_places_the_graph(monkeypatch):
     # and each stand-in of the shaped floor its node's CPUs (stand-ins that log their calls).
     import types
 
-    import fo_quad_sim.cli.graph as graph
+    import fo_quad_sim.bench.graph as graph
     import fo_quad_sim.launch.bringup as bringup
     import fo_quad_sim.offline.analysis as analysis
-    import fo_quad_sim.ros.pingpong as pingpong
+    import fo_quad_sim.bench.ros.pingpong as pingpong
 
     a, b = sorted(os.sched_getaffinity(0))[:2]
     placed = []
@@ -358,7 +358,7 @@ def test_bench_graph_places_its_floors_as_it_places_the_graph(monkeypatch):
 
 
 def test_bench_graph_says_which_targets_each_round_met():
-    from fo_quad_sim.cli.graph import _median_round, _targets
+    from fo_quad_sim.bench.graph import _median_round, _targets
 
     rounds = [{"processes_real_time_factor": 1.6, "processes_of_floor": 0.65, "composed_real_time_factor": 2.4},
               {"processes_real_time_factor": 1.4, "processes_of_floor": 0.75, "composed_real_time_factor": 2.6},

@@ -1,6 +1,7 @@
 """The import-layer check (``.importlinter``, run by ``make test``) passes on the tree and
 fails on each kind of import that runs back up."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -64,7 +65,7 @@ def test_package_xml_lists_every_run_time_dependency():
             "mcap": ("python3-mcap-ros2-support-pip",), "zstandard": ("python3-zstandard",),
             "lz4": ("python3-lz4",), "matplotlib": ("python3-matplotlib",),
             "dask": ("python3-dask", "python3-distributed"), "tqdm": ("python3-tqdm",),
-            "foxglove-sdk": ("python3-foxglove-sdk-pip",)}
+            "foxglove-sdk": ("python3-foxglove-sdk-pip",), "psutil": ("python3-psutil",)}
     tree = ast.parse((ROOT / "setup.py").read_text())
     call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
     reqs = next(ast.literal_eval(k.value) for k in call.keywords if k.arg == "install_requires")
@@ -77,3 +78,38 @@ def test_package_xml_lists_every_run_time_dependency():
     for ros_pkg in ("rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "trajectory_msgs", "rosgraph_msgs",
                     "rcl_interfaces", "visualization_msgs", "tf2_msgs", "diagnostic_msgs", "launch", "launch_ros"):
         assert ros_pkg in deps
+
+
+def _layout_sections():
+    """The layout block of docs/architecture.md: top-level folder -> the text of its entry."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    block = text.split("## Layout", 1)[1].split("```", 2)[1]
+    sections, top = {}, None
+    for line in block.splitlines():
+        head = re.match(r"^([\w.]+/)", line)
+        if head:
+            top = head.group(1)
+        if top:
+            sections[top] = sections.get(top, "") + line + "\n"
+    return sections
+
+
+def test_the_architecture_layout_names_every_module():
+    # The page's layout is written by hand: every module of the three packages must be named in
+    # its package's entry (with its sub-package), and every file the entry names must exist.
+    sections = _layout_sections()
+    missing, stale = [], []
+    for pkg in ("fo_quad_msgs", "fo_quad_control", "fo_quad_sim"):
+        text = sections.get(pkg + "/", "")
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            if path.name == "__init__.py":
+                continue
+            rel = path.relative_to(ROOT / pkg)
+            words = [p + "/" for p in rel.parts[:-1]] + [path.stem]
+            if not all(re.search(r"(?<!\w)" + re.escape(w) + r"(?![\w])", text) for w in words):
+                missing.append(str(path.relative_to(ROOT)))
+        for name in re.findall(r"\b(\w+)\.py\b", text):
+            if not any((ROOT / pkg).rglob(name + ".py")):
+                stale.append(f"{pkg}: {name}.py")
+    assert not missing, f"docs/architecture.md's layout does not name {missing}"
+    assert not stale, f"docs/architecture.md's layout names files that are not there: {stale}"

@@ -16,7 +16,7 @@ import pytest
 from fo_quad_msgs.convert import odometry_to_state
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.offline.bagio import typestore
-from fo_quad_sim.offline.foxglove_client import LiveClient
+from fo_quad_sim.bench.foxglove_client import LiveClient
 from fo_quad_sim.ros.live import LiveView
 from fo_quad_sim.run.runner import simulate
 

@@ -116,7 +116,7 @@ def test_one_error_family():
 
 def test_ros_descriptors_come_from_the_specs():
     pytest.importorskip("rcl_interfaces")
-    from fo_quad_msgs.ros.node import descriptor
+    from fo_quad_msgs.ros.parameters import descriptor
 
     d = descriptor("fopid.lam", 0.6861, spec=spec_of(FOPIDConfig, "lam"))
     assert [(r.from_value, r.to_value) for r in d.floating_point_range] == [(0.0, 2.0)]

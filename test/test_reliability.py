@@ -157,7 +157,7 @@ def test_two_graphs_at_once_are_isolated(tmp_path):
 def test_rejected_parameter_keeps_old_value(ros_domain):
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -196,7 +196,7 @@ def test_parameters_read_at_start_refuse_a_set_and_keep_their_value(ros_domain, 
     # report a change that never happens.  The timeouts are read when used: they take a set.
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
@@ -233,7 +233,7 @@ def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain)
     # build on the accepted ones before it, or the law would run without the earlier ones.
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
@@ -272,14 +272,15 @@ def test_non_atomic_and_atomic_parameter_sets_apply_what_they_report(ros_domain)
 
 
 def _tagged_pids(tag):
+    import psutil
+
     pids = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if f"FO_QUAD_TEST_TAG={tag}".encode() in (d / "environ").read_bytes():
-                    pids.append(int(d.name))
-            except OSError:
-                pass
+    for p in psutil.process_iter():
+        try:
+            if p.environ().get("FO_QUAD_TEST_TAG") == tag:
+                pids.append(p.pid)
+        except psutil.Error:
+            pass
     return pids
 
 
@@ -288,12 +289,13 @@ def _alive(pid: int) -> bool:
     threads have all gone (a multi-threaded process's main thread turns zombie while its other
     threads, which share its descriptors, may still be exiting).
     """
+    import psutil
+
     try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-        threads = len(os.listdir(f"/proc/{pid}/task"))
-    except OSError:
+        p = psutil.Process(pid)
+        return p.status() != psutil.STATUS_ZOMBIE or p.num_threads() > 1
+    except psutil.Error:
         return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z" or threads > 1
 
 
 def test_a_killed_bringup_keeps_its_domain_until_its_nodes_leave(tmp_path):
@@ -396,13 +398,13 @@ def test_the_teardown_guards_cover_the_dds_participant_destruction(ros_domain):
 def test_the_teardown_exit_guard_keeps_the_code_while_a_c_call_holds_the_interpreter_lock():
     # The livelock the guard is for holds the interpreter lock: a Python timer could not run,
     # and faulthandler's own exit says 1.  ctypes.PyDLL keeps the lock through libc's sleep.
-    held = ("from fo_quad_msgs.ros.node import exit_later; import ctypes; "
+    held = ("from fo_quad_msgs.ros.exits import exit_later; import ctypes; "
             "exit_later(0.5, 7); ctypes.PyDLL(None).sleep(30)")
     t0 = time.monotonic()
     out = subprocess.run([sys.executable, "-c", held], capture_output=True, text=True, timeout=60)
     assert out.returncode == 7, out.stderr
     assert time.monotonic() - t0 < 20
-    cancelled = ("from fo_quad_msgs.ros.node import exit_later; import time; "
+    cancelled = ("from fo_quad_msgs.ros.exits import exit_later; import time; "
                  "g = exit_later(0.3, 7); g.cancel(); time.sleep(0.8)")
     assert subprocess.run([sys.executable, "-c", cancelled], timeout=60).returncode == 0
 
@@ -417,7 +419,8 @@ def test_a_plant_whose_run_is_stopped_waits_only_the_stop_window(ros_domain, end
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from fo_quad_msgs.ros.node import FLUSH_AT_STOP, release_context
+    from fo_quad_msgs.ros.readiness import FLUSH_AT_STOP
+    from fo_quad_msgs.ros.runtime import release_context
     from fo_quad_sim.ros.plant import PlantNode
 
     assert FLUSH_AT_STOP <= 1.5
@@ -449,7 +452,8 @@ def test_an_in_process_teardown_is_guarded_while_it_destroys_the_dds_participant
     script = ("import rclpy\n"
               "from rclpy.context import Context\n"
               "from std_msgs.msg import String\n"
-              "from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context\n"
+              "from fo_quad_msgs.ros.runtime import make_executor, release_context\n"
+              "from fo_quad_msgs.ros.environment import prepare_environment\n"
               "prepare_environment()\n"
               "ctx = Context(); rclpy.init(context=ctx)\n"
               "node = rclpy.create_node('fo_quad_release_probe', context=ctx)\n"
@@ -481,7 +485,7 @@ def test_an_in_process_teardown_that_hangs_ends_the_process_with_the_stacks(ros_
     # through libc's sleep), with the guards shortened: the stacks, then exit 70, not a wait.
     script = ("import ctypes, rclpy\n"
               "from rclpy.context import Context\n"
-              "import fo_quad_msgs.ros.node as n\n"
+              "import fo_quad_msgs.ros.runtime as n\n"
               "n.RELEASE_S, n.RELEASE_DUMP_S = 2.0, 1.0\n"
               "n.prepare_environment()\n"
               "ctx = Context(); rclpy.init(context=ctx)\n"

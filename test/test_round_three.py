@@ -161,14 +161,15 @@ def test_report_paths_of_the_wrong_kind_are_refused_before_the_runs(tmp_path, ca
 def _session(sid):
     import os
 
+    import psutil
+
     out = []
-    for name in os.listdir("/proc"):
-        if name.isdigit():
-            try:
-                if os.getsid(int(name)) == sid:
-                    out.append(int(name))
-            except OSError:
-                pass
+    for pid in psutil.pids():
+        try:
+            if os.getsid(pid) == sid:
+                out.append(pid)
+        except OSError:
+            pass
     return out
 
 

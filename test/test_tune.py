@@ -346,7 +346,7 @@ def test_cli_tune_on_samples_names_them_and_its_file_flies_each_vehicle_again(tm
 def test_a_controller_node_loads_the_gains_file(tmp_path, ros_domain):
     import rclpy
 
-    from fo_quad_msgs.ros.node import release_context
+    from fo_quad_msgs.ros.runtime import release_context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter_client import AsyncParameterClient
 

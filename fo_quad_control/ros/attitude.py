@@ -47,8 +47,8 @@ class AttitudeControllerNode(ControllerNodeMixin, Node):
                                           spec=spec_of(RBFADFOBCConfig, "beta"))}
 
         self.setup_controller(graph, extra)
-        self.pub_torque = self.create_publisher(WrenchStamped, "cmd/torque", profile("control"))
-        self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/attitude", profile("control"))
+        self.pub_torque = self.streams.publisher(WrenchStamped, "cmd/torque", profile("control"))
+        self.pub_diag = self.streams.publisher(Float64MultiArray, "diagnostics/attitude", profile("control"))
         self._diag = FixedLayoutPublisher(self.pub_diag, self._layout)
         self.watch_ready("cmd/torque", self.pub_torque)
         self.watch_ready("diagnostics/attitude", self.pub_diag)

@@ -266,10 +266,10 @@ class ControllerNodeMixin(FoQuadNode):
         second_type, second_topic, second_qos = self._second
         keep = [s for s in self._input_subs[1:] if second_qos is not None]
         for sub in self._input_subs[:1] + ([] if keep else self._input_subs[1:]):
-            self.destroy_subscription(sub)
-        odom = self.create_subscription(Odometry, "odom", self._make_cb("odom"), profile(qos), raw=True)
-        second = keep or [self.create_subscription(second_type, second_topic, self._make_cb(second_topic),
-                                                   profile(second_qos or qos), raw=True)]
+            self.streams.destroy(sub)
+        odom = self.streams.subscription(Odometry, "odom", self._make_cb("odom"), profile(qos))
+        second = keep or [self.streams.subscription(second_type, second_topic, self._make_cb(second_topic),
+                                                    profile(second_qos or qos))]
         self._input_subs = [odom] + second
         self._watch_sub = [(t, s) for t, s in self._watch_sub if t not in ("odom", second_topic)]
         self.watch_subscription("odom", self._input_subs[0])

@@ -58,9 +58,9 @@ class PositionControllerNode(ControllerNodeMixin, Node):
             }
 
         self.setup_controller(graph, extra)
-        self.pub_thrust = self.create_publisher(WrenchStamped, "cmd/thrust", profile("control"))
-        self.pub_att = self.create_publisher(Vector3Stamped, "cmd/attitude", profile("control"))
-        self.pub_diag = self.create_publisher(Float64MultiArray, "diagnostics/position", profile("control"))
+        self.pub_thrust = self.streams.publisher(WrenchStamped, "cmd/thrust", profile("control"))
+        self.pub_att = self.streams.publisher(Vector3Stamped, "cmd/attitude", profile("control"))
+        self.pub_diag = self.streams.publisher(Float64MultiArray, "diagnostics/position", profile("control"))
         self._diag = FixedLayoutPublisher(self.pub_diag, self._layout)
         for t, p in (("cmd/thrust", self.pub_thrust), ("cmd/attitude", self.pub_att),
                      ("diagnostics/position", self.pub_diag)):

@@ -11,6 +11,7 @@ from typing import Any, Dict
 
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.cli.common import strict_json
+from fo_quad_sim.bench.bags import bench_bag_reading, bench_bag_writing
 from fo_quad_sim.cli.graph import cmd_bench_graph
 
 
@@ -19,7 +20,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     (a) controller step cost, (b) in-process steps per second single-run and batched,
     (c) wall time of the paper's grids, (d) the node graph's real-time factor, (e) reading a
-    bag's odometry as columns against decoding each message.
+    bag's odometry as columns against decoding each message, (f) writing a bag's messages.
     """
     from fo_quad_msgs.codec import observe_state
     from fo_quad_sim.model.scenario import Scenario
@@ -85,6 +86,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                                foxglove=0, realtime=0, control_dt=0.004))
         out["graph"] = json.loads(buf.getvalue())
     out["bag_reading"] = bench_bag_reading(n_steps)
+    out["bag_writing"] = bench_bag_writing(max(n_steps, 20_000))
     if args.json:
         print(strict_json(out))
         return 0
@@ -111,47 +113,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     br = out["bag_reading"]
     print(f"(e) a bag's odometry, {br['messages']} messages (what analyze reads): as columns {br['columns_ms']:.1f} ms,"
           f" decoded one by one {br['decoded_ms']:.1f} ms ({br['speedup']:.1f}x)")
+    bw = out["bag_writing"]
+    print(f"(f) writing {bw['messages']} messages of {bw['message_bytes']} bytes to MCAP (zstd chunks): the "
+          f"recorder's writer {bw['ours_us']:.2f} us a message, rosbags' Writer.write {bw['rosbags_us']:.2f} us, "
+          f"the mcap package's Writer {bw['mcap_us']:.2f} us ({bw['mcap_over_ours']:.2f}x ours)")
     return 0
-
-
-def bench_bag_reading(n: int) -> Dict[str, Any]:
-    """Time ``read_columns`` against rosbags' decode of each message, on ``n`` serialized
-    Odometry messages of one layout (every number different), for the 15 numbers ``analyze``
-    reads of each; both must give the same columns.
-    """
-    import numpy as np
-
-    from fo_quad_sim.offline.analysis import ODOMETRY_FIELDS, STAMP_FIELDS
-    from fo_quad_sim.offline.bagio import typestore
-    from fo_quad_sim.offline.columns import get_path, read_columns, set_path
-
-    ts = typestore()
-    typ = "nav_msgs/msg/Odometry"
-    T = ts.types
-    v3 = lambda: T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)   # noqa: E731
-    pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
-                                       orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
-    msg = T[typ](header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0),
-                                                 frame_id="world"),
-                 child_frame_id="base_link",
-                 pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
-                 twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                     twist=T["geometry_msgs/msg/Twist"](linear=v3(), angular=v3()), covariance=np.zeros(36)))
-    paths = STAMP_FIELDS + ODOMETRY_FIELDS
-    rng = np.random.default_rng(0)
-    raws = []
-    for k in range(n):
-        for p, v in zip(ODOMETRY_FIELDS, rng.normal(size=len(ODOMETRY_FIELDS))):
-            set_path(msg, p, float(v))
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
-        raws.append(bytes(ts.serialize_cdr(msg, typ)))
-    t0 = time.perf_counter()
-    cols = read_columns(raws, typ, paths, ts)
-    t_cols = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    decoded = [[get_path(m, p) for p in paths] for m in (ts.deserialize_cdr(r, typ) for r in raws)]
-    t_dec = time.perf_counter() - t0
-    if not np.array_equal(np.column_stack([cols[p] for p in paths]), np.array(decoded, dtype=float)):
-        raise RuntimeError("bench: the columns differ from the decoded messages")
-    return {"messages": n, "columns_ms": round(t_cols * 1e3, 2), "decoded_ms": round(t_dec * 1e3, 2),
-            "speedup": round(t_dec / t_cols, 1)}

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.cli.common import check_output, strict_json
-from fo_quad_sim.cli.progress import Bar, wanted
+from fo_quad_sim.progress import Bar, wanted
 
 
 #: What a report folder holds that ``fo-quad paper`` wrote (cleared before a new report).

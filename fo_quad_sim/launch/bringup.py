@@ -58,22 +58,15 @@ def stale_shm_files(shm_dir: str = "/dev/shm") -> List[Path]:
     files = [p for p in root.glob("fastrtps*")] if root.is_dir() else []
     if not files:
         return []
+    import psutil
+
     used = set()
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
+    for proc in psutil.process_iter():
         try:
-            for line in (proc / "maps").read_text().splitlines():
-                if shm_dir in line:
-                    used.add(line.rsplit(" ", 1)[-1].replace(" (deleted)", ""))
-            for fd in (proc / "fd").iterdir():
-                try:
-                    target = os.readlink(fd)
-                except OSError:
-                    continue
-                if target.startswith(shm_dir):
-                    used.add(target)
-        except OSError:
+            used.update(m.path.replace(" (deleted)", "") for m in proc.memory_maps(grouped=False)
+                        if m.path.startswith(shm_dir))
+            used.update(f.path for f in proc.open_files() if f.path.startswith(shm_dir))
+        except psutil.Error:
             continue
     return [p for p in files if str(p) not in used]
 

@@ -61,9 +61,8 @@ class FoxgloveNode(FoQuadNode, Node):
         self.derived_names = {t: self.resolve_topic_name(t) for t in DERIVED}
         for spec in specs:
             qos = profile(spec.qos) if spec.qos == "latched" else VIEWER_QOS
-            self.create_subscription(msg_class(spec.type), spec.name,
-                                     self.clock.tap(spec.type, self._sink(spec.name, names[spec.name])), qos,
-                                     raw=True)
+            self.streams.subscription(msg_class(spec.type), spec.name,
+                                      self.clock.tap(spec.type, self._sink(spec.name, names[spec.name])), qos)
         self.create_subscription(String, "scenario", self._on_scenario, profile("latched"))
         self.publish_status(ready=True, foxglove=self.live.url)
         self.wall_timer(0.05, lambda: self.live.tick(self.clock.last_ns))

@@ -123,16 +123,16 @@ class PlantNode(FoQuadNode, Node):
         self.every = int(round(self.sc.control_dt / self.sc.dt))
         self.n_steps = int(round(self.sc.duration / self.sc.dt))
         self.setup_common("plant", graph)
-        self.pub_clock = self.create_publisher(Clock, "/clock", profile("clock")) if self.publish_clock else None
-        self.pub_odom = self.create_publisher(Odometry, "odom", profile("control"))
+        self.pub_clock = self.streams.publisher(Clock, "/clock", profile("clock")) if self.publish_clock else None
+        self.pub_odom = self.streams.publisher(Odometry, "odom", profile("control"))
         self.pub_scn = self.create_publisher(String, "scenario", profile("latched"))
         if self.pub_clock is not None:
             self.watch_ready("/clock", self.pub_clock)
         self.watch_ready("odom", self.pub_odom)
         self.watch_ready("scenario", self.pub_scn)
-        self.pub_rt = self.create_publisher(Float64MultiArray, "diagnostics/plant", profile("control"))
+        self.pub_rt = self.streams.publisher(Float64MultiArray, "diagnostics/plant", profile("control"))
         # With measurement noise, odom carries what the sensors report and this the true state.
-        self.pub_truth = self.create_publisher(Odometry, "ground_truth/odom", profile("control"))
+        self.pub_truth = self.streams.publisher(Odometry, "ground_truth/odom", profile("control"))
         self.noise = MeasurementNoise(self.sc) if self.sc.noise_sigma() is not None else None
         if self.noise is not None:
             self.watch_ready("ground_truth/odom", self.pub_truth)
@@ -142,8 +142,8 @@ class PlantNode(FoQuadNode, Node):
         self.torque: Dict[int, tuple] = {}
         # Commands arrive as bytes, read where they sit (no per-step message conversion).
         self._read_thrust, self._read_torque = thrust_codec.reader(), torque_codec.reader()
-        subs = (self.create_subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control"), raw=True),
-                self.create_subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control"), raw=True))
+        subs = (self.streams.subscription(WrenchStamped, "cmd/thrust", self._on_thrust, profile("control")),
+                self.streams.subscription(WrenchStamped, "cmd/torque", self._on_torque, profile("control")))
         self.watch_subscription("cmd/thrust", subs[0])
         self.watch_subscription("cmd/torque", subs[1])
         self.ready_nodes: Dict[str, bool] = {}

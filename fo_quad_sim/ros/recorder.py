@@ -161,9 +161,9 @@ class RecorderNode(FoQuadNode, Node):
             self.counts[spec.name] = 0
             if spec.per_step:
                 self.stream.append(spec.name)
-            sub = self.create_subscription(msg_class(spec.type), spec.name,
-                                           self.clock.tap(spec.type, self._sink(spec.name, name, conn)),
-                                           profile(spec.qos), raw=True)
+            sub = self.streams.subscription(msg_class(spec.type), spec.name,
+                                            self.clock.tap(spec.type, self._sink(spec.name, name, conn)),
+                                            profile(spec.qos))
             self.watch_subscription(spec.name, sub)
         # Derived topics (bag only): reference path and markers, pose, tf, flown path.
         self.deriver = Deriver(ts)

@@ -11,7 +11,7 @@ executor (as a composed graph runs): seconds per message delivered.  A composed 
 seven messages (eight until the reference sent its samples in segments), so its floor is one
 over seven times that.
 
-Run as a module, ``pong`` is the answering side (``python -m fo_quad_sim.ros.pingpong pong``).
+Run as a module, ``pong`` is the answering side (``python -m fo_quad_sim.bench.ros.pingpong pong``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from rclpy.task import Future
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
-from fo_quad_msgs.ros.node import make_executor, prepare_environment, release_context
+from fo_quad_msgs.ros.environment import prepare_environment
+from fo_quad_msgs.ros.runtime import make_executor, release_context
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.spawn import cpu_seconds, module_argv, pin_to, running_on
 
@@ -123,7 +124,7 @@ def _two_process_round_trips(seconds, executor, pong_cpus) -> float:
     env = dict(os.environ)
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
-    pong = subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["pong"], env=env,
+    pong = subprocess.Popen(module_argv("fo_quad_sim.bench.ros.pingpong", env) + ["pong"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             preexec_fn=functools.partial(pin_to, pong_cpus) if pong_cpus else None)
     ctx = rclpy.context.Context()
@@ -302,7 +303,7 @@ def _graph_shaped_floor(seconds, executor, timeout, stats, cpus) -> float:
     if executor:
         env["FO_QUAD_EXECUTOR"] = executor
     roles = ("reference", "position", "attitude", "recorder")
-    helpers = [subprocess.Popen(module_argv("fo_quad_sim.ros.pingpong", env) + ["shape", role], env=env,
+    helpers = [subprocess.Popen(module_argv("fo_quad_sim.bench.ros.pingpong", env) + ["shape", role], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 preexec_fn=functools.partial(pin_to, cpus[role]) if cpus.get(role) else None)
                for role in roles]

@@ -1,0 +1,1 @@
+"""The benchmarks that speak rclpy themselves: the ping-pong floors."""
