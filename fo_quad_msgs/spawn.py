@@ -32,10 +32,9 @@ __all__ = ["cpu_seconds", "package_root", "module_argv", "cpu_plan", "allowed_cp
 #: share the first CPU, the second group's the second.  The plant and the position loop take
 #: turns on a step's critical path (odometry out, the position loop's work, the plant waiting),
 #: so they share a CPU; the attitude loop's work overlaps the position loop's, next to the
-#: recorder and the reference.  Lockstep over separate processes ran 9-36 % faster so than with
-#: the placement left to the scheduler (four paired runs; 4-15 % at the medians of three paired
-#: sets, least on the slowest hour: docs/node_graph.md, *CPU placement*).  With any other
-#: number of CPUs ``auto`` places nothing: it was measured on two only.
+#: recorder and the reference (what it gains against the scheduler's placement:
+#: docs/node_graph.md, *CPU placement*).  With any other number of CPUs ``auto`` places
+#: nothing: the placement is for two.
 TWO_CPU_GROUPS: Tuple[Tuple[str, ...], ...] = (("plant", "position_controller"),
                                                 ("attitude_controller", "recorder", "reference"))
 #: What a ``pin`` value may be (for error messages and help texts).

@@ -415,7 +415,7 @@ def test_damaged_bytes_mid_file_lose_only_their_chunk(tmp_path, capsys):
 def test_replay_of_a_damaged_bag_publishes_the_intact_chunks_and_says_so(tmp_path, ros_domain):
     # Before: an exception from the MCAP reader part-way through publishing.  Now the bag is read
     # through first, and the intact chunks before and after the damage are what goes out.
-    from fo_quad_sim.offline.analysis import _salvage
+    from fo_quad_sim.offline.bagread import salvage as _salvage
     from fo_quad_sim.ros.replay import replay
 
     good, bad, _ = _damaged_bag(tmp_path)
@@ -602,7 +602,7 @@ def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compressi
     assert crc == zlib.crc32(data[start:len(data) - 8 - 4])
     if compression != "none":
         assert len(data) < 0.5 * next((tmp_path / "copy").glob("*.mcap")).stat().st_size
-    # rosbags reads the bag through metadata.yaml and the summary, as before
+    # rosbags reads the bag through metadata.yaml and the summary
     with Reader(bag) as r:
         assert r.message_count == 6000
         got = [(c.topic, t, raw) for c, t, raw in r.messages()]

@@ -6,7 +6,7 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from fo_quad_sim.offline import columns
-from fo_quad_sim.offline.analysis import _diagnostics_columns
+from fo_quad_sim.offline.rundata import _diagnostics_columns
 from fo_quad_sim.offline.columns import get_path, read_columns
 
 TS = get_typestore(Stores.ROS2_JAZZY)

@@ -261,7 +261,7 @@ def _set(node, ex, target, name, value):
     from rclpy.parameter_client import AsyncParameterClient
 
     # One client per target for the whole test: a new client's first answer waits for its reply
-    # path to be discovered, which made four back-to-back sets outlast a 1 s swap lead in CI.
+    # path to be discovered, which can make back-to-back sets outlast a 1 s swap lead.
     clients = node.__dict__.setdefault("_test_param_clients", {})
     if target not in clients:
         clients[target] = AsyncParameterClient(node, target)
@@ -320,7 +320,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         node.create_subscription(String, "status/plant", lambda m: state.update(json.loads(m.data)),
                                  profile("latched"))
         # the newest odometry only: through the graph's deep reliable queue, this node's clock
-        # fell 14 s behind the graph on a loaded machine, and the run ended before step 3
+        # can fall far behind the graph on a loaded machine, and the run end before step 3
         node.create_subscription(Odometry, "odom", lambda m: clock.update(
             t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), profile("latest"))
         t_end = time.monotonic() + 60
@@ -441,7 +441,7 @@ def test_killed_controller_ends_run_with_clear_error(tmp_path, ros_domain):
     # every step whose commands the recorder heard. SIGKILL can land while the dying node's
     # last torque is on its way to the plant and the recorder, which are delivered one after
     # the other: it may have reached only the plant (the bag lacks step steps - 1) or only the
-    # recorder (the bag has step steps, which the plant never took: CI saw 1016 of 1015).
+    # recorder (the bag has step steps, which the plant never took).
     assert steps - 1 <= len(run.t) <= steps + 1
     assert np.array_equal(np.round(run.t / sc.dt), np.arange(len(run.t)))   # no gap before it
     assert analyze(bag)["stable"] is False
@@ -679,7 +679,7 @@ def test_a_released_context_leaves_no_reader_behind(ros_domain):
     # The floors and the composed graph build one context after another in one process. A
     # context that is only shut down keeps its DDS participant until the garbage collector
     # runs, and its readers stay matched: a later publisher on the same topic delivers to them
-    # too (five ping-pongs in a row fell from 2 800 to 720 round trips/s).
+    # too.
     import gc
 
     import rclpy

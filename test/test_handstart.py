@@ -429,7 +429,7 @@ def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
 
 def test_ctrl_c_on_the_plant_with_a_late_recorder_ends_the_graph_within_2_s(tmp_path, ros_domain):
     # A recorder that joins after the start never gets the first steps: the nodes, which
-    # stay until it has taken their last messages, took 5 s to leave (its finish_grace).
+    # stay until it has taken their last messages, must not wait out its finish_grace.
     procs, logs = _start_recorder_late(tmp_path, duration=60.0)
     try:
         t_end = time.monotonic() + 60

@@ -175,9 +175,8 @@ def test_the_foxglove_node_serves_a_graph_and_leaves_with_it(tmp_path, ros_domai
     assert client.error is None, client.error
     steps = _assert_states(client, simulate(sc), sc.control_dt)
     # The viewer is not in the graph: nobody waits for its readers to match the graph's writers,
-    # so it can miss the first steps (38 in one CI run, 248 in another, the graph then running
-    # at about 1.6x real time); from its first step on it is best effort: a viewer starved of
-    # CPU skips (it got 1670 of the 1962 steps after its first in one CI run, 85 %).
+    # so it can miss the first steps; from its first step on it is best effort: a viewer
+    # starved of CPU skips some.
     first = min(steps)
     assert first < 1000, first
     assert len(steps) > 0.5 * (2000 - first), (first, len(steps))

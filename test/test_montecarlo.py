@@ -12,7 +12,8 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_sim.model.scenario import load_scenario
 from fo_quad_sim.run.runner import simulate
 from fo_quad_sim.study.montecarlo import (FACTORS, MonteCarloConfig, run_montecarlo, sample_factors, scenarios,
-                                          summarize, write_report)
+                                          summarize)
+from fo_quad_sim.study.montecarlo_report import write_report
 
 FO_QUAD = Path(sys.prefix) / "bin" / "fo-quad"
 SMALL = dict(samples=5, duration=1.5, laws=("lqr", "fopid"), payload=(0.0, 6.0), tau=(0.0, 0.15), gust=1.0,

@@ -178,7 +178,7 @@ def test_every_per_step_message_from_its_template_equals_the_filled_message():
 
     from fo_quad_msgs.convert import fill_reference, ns_to_stamp, state_to_odometry
     from fo_quad_msgs.reference import RefSample
-    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, reference_packer, stamped_packer
+    from fo_quad_msgs.ros.codecs import clock_packer, odometry_packer, reference_packer, stamped_packer
 
     def same(raw, msg):
         # compare through a second serialization of both (padding bytes aside, the same message)
@@ -228,8 +228,8 @@ def test_every_per_step_message_from_its_template_equals_the_filled_message():
 def _readers():
     """(name, reader, packer, values of a random message) for each per-step message a node reads."""
     from fo_quad_msgs.codec import encode_state
-    from fo_quad_msgs.ros.raw import (attitude_codec, odometry_packer, odometry_reader, reference_packer,
-                                      reference_reader, thrust_codec, torque_codec)
+    from fo_quad_msgs.ros.codecs import (attitude_codec, odometry_packer, odometry_reader, reference_packer,
+                                        reference_reader, thrust_codec, torque_codec)
     from fo_quad_msgs.reference import RefSample
 
     def odom_vals(rng):
@@ -328,7 +328,7 @@ def test_a_reference_with_more_points_reads_its_first_point():
     pytest.importorskip("rclpy")
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from fo_quad_msgs.ros.raw import reference_packer, reference_reader
+    from fo_quad_msgs.ros.codecs import reference_packer, reference_reader
 
     read, pack = reference_reader(), reference_packer()
     from fo_quad_sim.model.trajectories import make_trajectory
@@ -363,7 +363,7 @@ def test_a_reference_segment_is_the_message_fill_segment_builds_and_reads_back_p
 
     from fo_quad_msgs.codec import euler_to_quat
     from fo_quad_msgs.convert import fill_segment, reference_from_values
-    from fo_quad_msgs.ros.raw import segment_packer, segment_reader
+    from fo_quad_msgs.ros.codecs import segment_packer, segment_reader
 
     rng = np.random.default_rng(5)
     pack, read = segment_packer(points, step_ns), segment_reader(points, step_ns)
@@ -392,7 +392,7 @@ def test_the_segment_reader_reads_a_one_point_reference_at_its_stamp():
     # A reference from another publisher (one point a message, as this node once sent it)
     # reads as one sample at its stamp.
     pytest.importorskip("rclpy")
-    from fo_quad_msgs.ros.raw import reference_packer, reference_reader, segment_reader
+    from fo_quad_msgs.ros.codecs import reference_packer, reference_reader, segment_reader
 
     rng = np.random.default_rng(8)
     r = _random_refs(rng, 1)[0]
@@ -403,7 +403,7 @@ def test_the_segment_reader_reads_a_one_point_reference_at_its_stamp():
 
 def test_a_segment_of_no_points_is_refused():
     pytest.importorskip("rclpy")
-    from fo_quad_msgs.ros.raw import segment_packer
+    from fo_quad_msgs.ros.codecs import segment_packer
 
     with pytest.raises(ValueError, match="at least one point"):
         segment_packer(0, 1_000_000)

@@ -111,7 +111,7 @@ def test_a_vehicle_spun_up_by_runaway_torque_is_diverged(axis):
 
 
 def test_the_scenario_seed_seeds_the_gusts_without_their_own():
-    # Scenario.seed used to be read by nothing: a gust without a seed was seed 0 whatever it said.
+    # A gust without a seed of its own takes the scenario's, not seed 0.
     from fo_quad_sim.model.disturbances import make_disturbance
     from fo_quad_sim.model.plant import Plant
     from fo_quad_sim.model.scenario import Scenario

@@ -377,10 +377,10 @@ def test_a_paused_plant_resumes_without_blaming_the_others(tmp_path, ros_domain)
 @pytest.mark.skipif(__import__("shutil").which("gdb") is None, reason="needs gdb")
 def test_the_teardown_guards_cover_the_dds_participant_destruction(ros_domain):
     # rcl finalizes a node, and so destroys its DDS participant, only once the executor
-    # releases the node's handles.  That destruction can deadlock inside Fast DDS (seen in CI:
-    # a controller stuck in DomainParticipant::set_listener, a discovery thread waiting on its
+    # releases the node's handles.  That destruction can deadlock inside Fast DDS (a
+    # controller stuck in DomainParticipant::set_listener, a discovery thread waiting on its
     # lock).  So it must happen while the teardown's exit guards are armed, not after they are
-    # cancelled (it happened when run_node returned and freed the executor).
+    # cancelled (not when run_node returns and frees the executor).
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     out = subprocess.run(
         ["gdb", "-batch", "-nx", "-ex", "set breakpoint pending on", "-ex", "set pagination off",

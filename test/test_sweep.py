@@ -7,7 +7,8 @@ import math
 import pytest
 
 from fo_quad_sim import cli
-from fo_quad_sim.study.sweep import delay_margin, grid_runs, run_specs
+from fo_quad_sim.study.margins import delay_margin
+from fo_quad_sim.study.sweep import grid_runs, run_specs
 
 
 def test_grids_have_the_papers_run_counts():
@@ -133,7 +134,7 @@ def test_scan_margin_finds_the_first_failure_where_bisection_skips_it():
     # Fails on [0.074, 0.080], recovers, fails again from 0.2: the batched bisection's probes
     # (about 22 ms apart) step over the first window and report 0.199; the scan stops at the
     # first and lists both.
-    from fo_quad_sim.study.sweep import scan_margin
+    from fo_quad_sim.study.margins import scan_margin
 
     def ok(t):
         return not (0.074 - 1e-12 <= t <= 0.080 + 1e-12 or t >= 0.2 - 1e-12)

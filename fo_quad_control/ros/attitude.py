@@ -28,7 +28,7 @@ from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import attitude_codec, torque_codec
+from fo_quad_msgs.ros.codecs import attitude_codec, torque_codec
 
 __all__ = ["AttitudeControllerNode", "main"]
 

@@ -28,7 +28,7 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, declare_dataclass, param_value
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import odometry_reader
+from fo_quad_msgs.ros.codecs import odometry_reader
 
 __all__ = ["ControllerNodeMixin"]
 

@@ -31,7 +31,7 @@ from fo_quad_msgs.reference import RefSample
 from fo_quad_msgs.ros.layout import FixedLayoutPublisher
 from fo_quad_msgs.ros.node import declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import attitude_codec, segment_reader, thrust_codec
+from fo_quad_msgs.ros.codecs import attitude_codec, segment_reader, thrust_codec
 
 __all__ = ["PositionControllerNode", "main"]
 

@@ -39,8 +39,8 @@ _PROCESS = {"own": False, "niced": False}
 
 def exit_process(code: int) -> None:
     """End a node's process with ``code`` once ``run_node`` returned (its bag closed, its DDS
-    participant gone): stdio is flushed and Python's finalization, which takes 0.3-1 s on a
-    busy machine and does nothing a node needs, is skipped.
+    participant gone): stdio is flushed and Python's finalization, which takes its time and
+    does nothing a node needs, is skipped.
     """
     for stream in (sys.stdout, sys.stderr):
         try:

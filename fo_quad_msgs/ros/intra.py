@@ -1,8 +1,8 @@
 """Intra-process delivery of the per-step streams between nodes of one process (``--compose``).
 
 In a composed graph the five nodes share one process and one executor.  Over DDS each message
-still goes writer -> reader history -> executor event -> take -> callback, about 35 us a
-delivery here, and a step makes twelve deliveries.  Like rclcpp's intra-process
+still goes writer -> reader history -> executor event -> take -> callback, and a step makes
+twelve deliveries (their cost: docs/node_graph.md).  Like rclcpp's intra-process
 communication, the bus hands the very bytes a node publishes to the callbacks of the
 subscriptions of the same process, in publish order, through a queue the executor drains:
 
@@ -23,8 +23,8 @@ own hidden topic (``/_fo_quad_intra_<pid>_<n>/wake``, heard by this process alon
 callback runs the queue and, after :data:`BUDGET_S`, sends the next wake and hands the
 executor back, so timers, parameter services and status messages keep their turn: the
 executor runs its events in order, and a wake waits behind them.  (A zero-period timer
-re-armed each time starved the plant's 20 ms timer for up to 1.2 s: the events executor's
-timers are not served in order of their due time.)  A slow timer (:data:`SAFETY_S`) sends
+re-armed each time would starve the plant's own timers: the events executor's timers are not
+served in order of their due time.)  A slow timer (:data:`SAFETY_S`) sends
 a wake again when the queue has waited that long (a wake sent before its subscription matched
 is lost).  A callback's exception leaves the executor's spin as any
 callback's does.
@@ -205,8 +205,8 @@ class IntraProcessBus:
         self._drain()
 
     def _on_safety(self) -> None:
-        # (It only sends a wake: a timer callback that ran the queue itself starved the
-        # executor's other timers much as the zero-period timer did.)
+        # (It only sends a wake: a timer callback that ran the queue itself would starve the
+        # executor's other timers much as a zero-period timer would.)
         if self._queue and time.monotonic() - self._drained_at > SAFETY_S:
             self._arm()
 

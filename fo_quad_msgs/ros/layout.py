@@ -2,8 +2,8 @@
 
 The diagnostics streams carry their labels in every message (``layout.dim[i].label`` names
 ``data[i]``), so a bag explains itself.  Built as a Python message, those 50-60 labelled
-dimensions cost about 80 us a message to convert and serialize, every control step, for a
-layout that never changes.  Here the message is serialized once with its layout; each step
+dimensions would be converted and serialized again every control step, for a layout that
+never changes.  Here the message is serialized once with its layout; each step
 appends only the values to the serialized layout and publishes the bytes (rclpy's raw
 publish), so subscribers and bags see exactly the message the slow path would send.
 """

@@ -7,8 +7,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = ["profile"]
 
 #: Depth of the stream topics: 10 s of backlog at 1 kHz before a slow reader (the
-#: recorder) could lose a sample.  A depth of 100 lost about 0.1 % of the messages of a
-#: 30 s run at the recorder.
+#: recorder) could lose a sample.
 STREAM_DEPTH = 10_000
 
 _PROFILES = {

@@ -55,12 +55,11 @@ def release_context(ctx, ex=None, nodes=()) -> None:
     matched readers) until the garbage collector breaks the cycles that keep the context object
     alive (an executor and its nodes refer to each other).  Until then its readers stay matched:
     a process that builds contexts one after the other (``bench-graph``, the floors, a test
-    session) had every later publisher on the same topics deliver to every earlier reader
-    (five ping-pongs in a row fell from 2 800 to 720 round trips/s).
+    session) has every later publisher on the same topics deliver to every earlier reader.
 
     The DDS participant is destroyed in here (once the executor lets go of the nodes), and
-    that destruction can deadlock inside Fast DDS while holding the interpreter lock (seen in
-    a node process, see ``run_node``).  So the same two guards, which need no interpreter
+    that destruction can deadlock inside Fast DDS while holding the interpreter lock (see
+    ``run_node``).  So the same two guards, which need no interpreter
     lock, are armed meanwhile: every thread's stack to stderr after RELEASE_DUMP_S, then exit
     RELEASE_EXIT after RELEASE_S, rather than a process (a CLI command, a test session) that
     never ends.
@@ -112,8 +111,8 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
         code = 2
     finally:
         # The node's work is done (its bag closed, its last messages acknowledged); a DDS
-        # teardown that hangs (a Fast DDS livelock in the participant's destruction, seen in CI;
-        # it holds the interpreter lock) must not keep the process, and every wait on it, alive.
+        # teardown that hangs (a Fast DDS livelock in the participant's destruction, which
+        # holds the interpreter lock) must not keep the process, and every wait on it, alive.
         # (The guards start after close(): a recorder compressing a long bag takes its time.)
         # Neither needs the interpreter lock: faulthandler writes every thread's stack to the
         # log, then a C timer exits with the node's own code.
@@ -127,7 +126,7 @@ def run_node(factory: Callable[..., Any], args: Optional[List[str]] = None,
                 # The executor holds the node's handles in use, and rcl finalizes the node, and
                 # with it the DDS participant, only once they are released: so the executor goes
                 # here, inside the guards, not when this function returns (a teardown that
-                # deadlocked there, in Fast DDS's participant destruction, hung the process for good).
+                # deadlocks there, in Fast DDS's participant destruction, would hang the process).
                 ex = None
                 rclpy.try_shutdown()
                 # the DDS participant goes now (its shared-memory files with it), not at exit
@@ -148,8 +147,8 @@ def spin(ex, *nodes) -> None:
     """Spin ``ex`` until every node in ``nodes`` has finished (or the context shuts down).
 
     Each node's ``done_future`` ends the wait: the EventsExecutor then runs every message and
-    timer in C++ without coming back to Python between them (one ``spin_once`` a message cost
-    the recorder about a seventh of its time).  The timeout only bounds how long a context
+    timer in C++ without coming back to Python between them (a ``spin_once`` a message would
+    cost the recorder a Python round trip each).  The timeout only bounds how long a context
     shut down from outside goes unseen.
     """
     ctx = ex.context

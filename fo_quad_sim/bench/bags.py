@@ -21,7 +21,7 @@ def bench_bag_reading(n: int) -> Dict[str, Any]:
     """
     import numpy as np
 
-    from fo_quad_sim.offline.analysis import ODOMETRY_FIELDS, STAMP_FIELDS
+    from fo_quad_sim.offline.rundata import ODOMETRY_FIELDS, STAMP_FIELDS
     from fo_quad_sim.offline.bagio import typestore
     from fo_quad_sim.offline.columns import get_path, read_columns, set_path
 

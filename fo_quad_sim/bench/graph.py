@@ -39,14 +39,14 @@ def _bench_round(args: argparse.Namespace, sc) -> Dict[str, Any]:
             two_process_round_trips
     out: Dict[str, Any] = {}
     # The floors are placed as the graph is: when its node processes are pinned, the ping-pong's
-    # two processes each get a CPU of their own (the fastest two processes can go; unplaced, it
-    # measured about a tenth slower here) and the shaped floor's stand-ins the CPUs of their nodes.
+    # two processes each get a CPU of their own (the fastest two processes can go) and the
+    # shaped floor's stand-ins the CPUs of their nodes.
     plan = cpu_plan(pin_of(args), NODES)
     cpus = allowed_cpus()
     pair = (frozenset({cpus[0]}), frozenset({cpus[1]})) if plan and len(cpus) >= 2 else None
     round_trips = [two_process_round_trips(3.0, cpus=pair)] if floors else []
     # composed: streams intra-process (what --compose does); composed_dds: the same one
-    # process with every message over DDS, as before the bus
+    # process with every message over DDS (FO_QUAD_INTRA_PROCESS=0)
     for label, compose, intra in (("processes", False, None), ("composed", True, True),
                                   ("composed_dds", True, False)):
         tmp = tempfile.mkdtemp(prefix="fo_quad_bench_")

@@ -156,7 +156,7 @@ MAX_PROBES = 256
 
 def cmd_margin(args: argparse.Namespace) -> int:
     """``fo-quad margin``."""
-    from fo_quad_sim.study.sweep import controller_margin
+    from fo_quad_sim.study.margins import controller_margin
 
     if not 1 <= args.probes <= MAX_PROBES:
         raise ConfigError(f"--probes must be in 1..{MAX_PROBES}, got {args.probes}")
@@ -200,7 +200,8 @@ def cmd_margin(args: argparse.Namespace) -> int:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """``fo-quad montecarlo``: the study, its report and worst cases."""
-    from fo_quad_sim.study.montecarlo import MonteCarloConfig, check_report_paths, journal, run_montecarlo, write_report
+    from fo_quad_sim.study.montecarlo import MonteCarloConfig, journal, run_montecarlo
+    from fo_quad_sim.study.montecarlo_report import check_report_paths, write_report
     from fo_quad_sim.study.outdir import OutputLock
 
     data = _config_mapping(args.config, "montecarlo") if args.config else {}

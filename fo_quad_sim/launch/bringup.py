@@ -9,14 +9,9 @@ Every child gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, the shipped Fast D
 profile (loopback UDP and shared memory, no multicast) and a ``ROS_DOMAIN_ID`` taken
 for this run (held by a lock file, so two runs at once never share one).
 """
-
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import functools
-import json
-import math
 import os
 import shutil
 import signal
@@ -24,19 +19,22 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Union
+from typing import Callable, Dict, List, Optional, Union
 
-import yaml
 
 from fo_quad_msgs.contract import LOOP_OUTPUTS
 from fo_quad_msgs.errors import GraphError
 from fo_quad_msgs.spawn import cpu_plan, module_argv, pin_to
 from fo_quad_sim.model.scenario import Scenario
+from fo_quad_sim.launch.domain import (DomainLease, clean_stale_shm, graph_env, graph_of_this_shell, profile_path,
+                                      shell_record, stale_shm_files)
+from fo_quad_sim.launch.node_params import START_ORDER, gain_as_declared, node_parameters, write_params
 
-__all__ = ["stale_shm_files", "clean_stale_shm",
-           "node_parameters", "write_params", "DomainLease", "profile_path", "graph_env", "run_graph",
+
+__all__ = ["stale_shm_files", "clean_stale_shm", "node_parameters", "write_params", "gain_as_declared",
+           "DomainLease", "profile_path", "graph_env", "shell_record", "graph_of_this_shell", "run_graph",
            "GraphResult", "NODE_MODULES"]
 
 NODE_MODULES: Dict[str, str] = {
@@ -46,235 +44,6 @@ NODE_MODULES: Dict[str, str] = {
     "attitude_controller": "fo_quad_control.ros.attitude",
     "plant": "fo_quad_sim.ros.plant",
 }
-START_ORDER = ("recorder", "reference", "position_controller", "attitude_controller", "plant")
-
-
-def stale_shm_files(shm_dir: str = "/dev/shm") -> List[Path]:
-    """Fast DDS shared-memory files that no running process has open or mapped.
-
-    A process killed with SIGKILL cannot remove its segments; these are they.
-    """
-    root = Path(shm_dir)
-    files = [p for p in root.glob("fastrtps*")] if root.is_dir() else []
-    if not files:
-        return []
-    import psutil
-
-    used = set()
-    for proc in psutil.process_iter():
-        try:
-            used.update(m.path.replace(" (deleted)", "") for m in proc.memory_maps(grouped=False)
-                        if m.path.startswith(shm_dir))
-            used.update(f.path for f in proc.open_files() if f.path.startswith(shm_dir))
-        except psutil.Error:
-            continue
-    return [p for p in files if str(p) not in used]
-
-
-def clean_stale_shm(shm_dir: str = "/dev/shm") -> int:
-    """Remove stale Fast DDS shared-memory files (see :func:`stale_shm_files`); return how many."""
-    n = 0
-    for p in stale_shm_files(shm_dir):
-        try:
-            p.unlink()
-            n += 1
-        except OSError:
-            pass
-    return n
-
-
-def profile_path() -> str:
-    """Path of the shipped Fast DDS loopback profile (installed share, else the source tree)."""
-    from fo_quad_msgs.ros.node import shipped_profile
-
-    prof = shipped_profile()
-    if prof is not None:
-        return prof
-    raise FileNotFoundError("fastdds_loopback.xml not found; is fo_quad installed?")
-
-
-class DomainLease:
-    """A ROS_DOMAIN_ID (1..101) held for this process by an exclusive lock file."""
-
-    def __init__(self, preferred: Optional[int] = None):
-        env = os.environ.get("ROS_DOMAIN_ID", "").strip()
-        asked = preferred if preferred is not None else (int(env) if env.isdigit() else None)
-        #: Why the domain is not the one asked for (the exported ROS_DOMAIN_ID), or "".
-        self.moved = ""
-        lock_dir = Path(tempfile.gettempdir()) / "fo_quad_domains"
-        lock_dir.mkdir(exist_ok=True)
-        if asked is not None and 0 <= asked <= 101:
-            fh = self._take(lock_dir, asked)
-            if fh is not None:
-                self.domain, self._fh = asked, fh
-                return
-            self.moved = f"ROS_DOMAIN_ID {asked} is in use by another fo_quad graph"
-        elif asked is not None:
-            self.moved = f"ROS_DOMAIN_ID {asked} is outside the 0..101 the graphs use"
-        start = asked if asked is not None and 1 <= asked <= 101 else os.getpid() % 101 + 1
-        for i in range(101):
-            dom = (start - 1 + i) % 101 + 1
-            fh = self._take(lock_dir, dom)
-            if fh is not None:
-                self.domain, self._fh = dom, fh
-                return
-        raise GraphError("no free ROS_DOMAIN_ID in 1..101")
-
-    @staticmethod
-    def _take(lock_dir: Path, dom: int):
-        fh = open(lock_dir / f"{dom}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            return None
-        return fh
-
-    def fileno(self) -> int:
-        """The lock file's descriptor (a child that inherits it holds the lock as well)."""
-        return self._fh.fileno()
-
-    def release(self) -> None:
-        """Give the domain back."""
-        if self._fh:
-            fcntl.flock(self._fh, fcntl.LOCK_UN)
-            self._fh.close()
-            self._fh = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.release()
-
-
-def _shell_record() -> Path:
-    # keyed by the shell that started us: fo-quad run and fo-quad swap typed into one shell share it
-    return Path(tempfile.gettempdir()) / "fo_quad_domains" / f"shell-{os.getuid()}-{os.getppid()}.json"
-
-
-@contextlib.contextmanager
-def shell_record(domain: int, bag: Optional[str]):
-    """While a graph runs: where a ``fo-quad swap`` started from the same shell finds it."""
-    path = _shell_record()
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps({"domain": domain, "pid": os.getpid(), "bag": bag}))
-    try:
-        yield path
-    finally:
-        try:
-            if json.loads(path.read_text()).get("pid") == os.getpid():
-                path.unlink()
-        except (OSError, ValueError):
-            pass
-
-
-def graph_of_this_shell() -> Optional[Dict[str, Any]]:
-    """The graph a ``fo-quad run`` started from this shell is running (``{"domain", "pid",
-    "bag"}``), or None.
-    """
-    try:
-        rec = json.loads(_shell_record().read_text())
-        os.kill(int(rec["pid"]), 0)
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return rec
-
-
-def graph_env(domain: int, base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
-    """Environment of a graph process: loopback DDS, the shipped profile, the domain."""
-    env = dict(os.environ if base is None else base)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(domain)
-    prof = profile_path()
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = prof   # read by the Fast DDS 2.x of Jazzy
-    env["FASTDDS_DEFAULT_PROFILES_FILE"] = prof    # the name newer Fast DDS reads
-    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
-    return env
-
-
-def _inf(v: Optional[float], sign: float) -> float:
-    return sign * math.inf if v is None else float(v)
-
-
-def gain_as_declared(law: str, name: str, value: object) -> object:
-    """Gain ``law.name``'s ``value`` in the ROS type the controller nodes declare it with: a
-    whole number for a float gain (``r: 1`` in YAML) as 1.0, else rcl refuses its type; a
-    mapping gain (``per_channel``) as JSON text.  A name the law lacks is left to the node,
-    which refuses it by name.
-    """
-    from fo_quad_control.contract import get_spec
-
-    f = next((f for f in fields(get_spec(law).config_type) if f.name == name), None)
-    default = None if f is None else f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
-
-    def one(d, v):
-        return float(v) if isinstance(d, float) and isinstance(v, int) and not isinstance(v, bool) else v
-
-    if isinstance(value, dict):
-        return json.dumps(value)
-    if isinstance(value, (list, tuple)):
-        ref = default[0] if isinstance(default, (list, tuple)) and default else None
-        return [one(ref, v) for v in value]
-    return one(default, value)
-
-
-def node_parameters(sc: Scenario, *, bag: Optional[str], mode: str = "lockstep",
-                    timeout: float = 5.0, foxglove: Optional[int] = None) -> Dict[str, Dict[str, object]]:
-    """The ROS parameters of each node for scenario ``sc``.
-
-    ``foxglove``: a port on which the recorder also serves the graph live (Foxglove WebSocket).
-    """
-    graph = [n for n in START_ORDER if n != "recorder" or bag]
-    from fo_quad_control.contract import get_spec
-
-    spec = get_spec(sc.controller)
-    own = dict(sc.gains)
-    # The law's beta (a gain override wins over the scenario's, as in-process) is the nodes' "beta".
-    beta = own.pop("beta", sc.beta) if spec.takes_beta() else sc.beta
-    gains = {f"{sc.controller}.{k}": gain_as_declared(sc.controller, k, v) for k, v in own.items()}
-    plant = {
-        "mode": mode, "timeout": float(timeout), "graph_nodes": graph,
-        "payload": float(sc.payload), "tau": float(sc.tau), "delay_channels": list(sc.delay_channels),
-        "duration": float(sc.duration), "dt": float(sc.dt), "control_dt": float(sc.control_dt),
-        "initial_position": [float(v) for v in sc.initial_position], "initial_yaw": float(sc.initial_yaw),
-        "divergence_bound": float(sc.divergence_bound), "seed": int(sc.seed),
-        "disturbances": json.dumps(list(sc.disturbances)),
-        "jitter": float(sc.jitter), "tau_schedule": json.dumps([list(e) for e in sc.tau_schedule]),
-        "noise": json.dumps(dict(sc.noise)),
-        "scenario_json": json.dumps(sc.to_dict()),
-    }
-    for k, v in sc.plant.items():
-        plant[f"plant.{k}"] = float(v)
-    common = {"controller": sc.controller, "control_dt": float(sc.control_dt), "graph_nodes": graph,
-              "beta": float(beta), **gains}
-    params = {
-        "plant": plant,
-        "reference": {"trajectory": sc.trajectory, "trajectory_params": json.dumps(sc.trajectory_params),
-                      "dt": float(sc.dt), "control_dt": float(sc.control_dt), "duration": float(sc.duration),
-                      "graph_nodes": graph},
-        "position_controller": {**common, "yaw_source": sc.yaw_source, "max_tilt": float(sc.max_tilt),
-                                "u1_min": _inf(sc.u1_min, -1.0), "u1_max": _inf(sc.u1_max, 1.0)},
-        "attitude_controller": dict(common),
-    }
-    if bag:
-        params["recorder"] = {"bag": str(bag), "graph_nodes": graph}
-        if foxglove is not None:
-            params["recorder"]["foxglove_port"] = int(foxglove)
-    elif foxglove is not None:
-        raise GraphError("the live view is served by the recorder: it needs a bag")
-    return params
-
-
-def write_params(params: Dict[str, Dict[str, object]], path: Path) -> Path:
-    """Write a ROS 2 parameter file (``node: ros__parameters: ...``)."""
-    class _NoAlias(yaml.SafeDumper):
-        def ignore_aliases(self, data):
-            return True
-
-    doc = {node: {"ros__parameters": p} for node, p in params.items()}
-    path.write_text(yaml.dump(doc, Dumper=_NoAlias, sort_keys=False))
-    return path
 
 
 @dataclass

@@ -67,7 +67,9 @@ class Scenario:
     control_dt : float
         Control period [s]; a multiple of ``dt``.
     trajectory : str
-        ``helix`` (the paper's), ``hover`` or ``figure8``; ``trajectory_params`` passes options.
+        ``helix`` (the paper's), ``hover`` or ``figure8``.
+    trajectory_params : dict
+        The trajectory's own fields by name (the helix's ``radius``, ``omega``, ``climb``, ``yaw``).
     initial_position : tuple of 3 floats
         Start position [m]; the vehicle starts at rest, level.
     initial_yaw : float
@@ -324,8 +326,8 @@ class Scenario:
 
 
 #: Control steps a run may have: a run keeps its log in memory, about :data:`BYTES_PER_STEP`
-#: a step (time, state, reference, inputs; measured: `fo-quad sim --duration 70` peaks 14.4 MB
-#: above `--duration 10`), so 2e7 steps (5.6 h at 1 kHz) need about 4.5 GiB.
+#: a step (time, state, reference, inputs; docs/benchmarks.md, *Memory of a run*), so 2e7 steps
+#: (5.6 h at 1 kHz) need about 4.5 GiB.
 MAX_CONTROL_STEPS = 20_000_000
 #: Disturbances a scenario may list.
 MAX_DISTURBANCES = 1000

@@ -29,10 +29,8 @@ DEFAULT_PORT = 8765
 
 #: How long :meth:`LiveView.close` lets the server send what it queued for its clients
 #: (counted from the last message logged to one) before stopping it: the server drops its
-#: clients' queues on stop, and on a loaded machine a client was seen 141 odometry messages
-#: behind at the end of a run with the default backlog; with :data:`BACKLOG_MESSAGES` one was
-#: 537 steps behind 1 s after the last message (one busy core beside the run).  Only a run
-#: with a client connected waits.
+#: clients' queues on stop, and on a loaded machine a client can be hundreds of odometry
+#: messages behind at the end of a run.  Only a run with a client connected waits.
 CLOSE_LINGER_S = 3.0
 
 #: Messages the server holds for each client before it drops the oldest (foxglove-sdk's

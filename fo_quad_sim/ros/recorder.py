@@ -138,10 +138,9 @@ class RecorderNode(FoQuadNode, Node):
                                                    for s in specs])
         os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
         self.writer, ts = open_writer(self.bag)
-        # Each chunk is compressed, with its CRC, as it is written (about 1 % of a core in a
-        # run), and the file's CRC is kept as its bytes go out, so closing the bag writes the
-        # data section's and the summary's CRCs and reads nothing back: a Ctrl-C is over fast,
-        # however long the run.
+        # Each chunk is compressed, with its CRC, as it is written, and the file's CRC is kept as
+        # its bytes go out, so closing the bag writes the data section's and the summary's CRCs
+        # and reads nothing back: a Ctrl-C is over fast, however long the run.
         self.chunk_crcs = compress_chunks(self.writer, self.compression)
         self.crc_tracker = track_data_crc(self.writer)
         self._write = message_writer(self.writer)   # writer.write's bytes, for less CPU a message

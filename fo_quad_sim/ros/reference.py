@@ -27,7 +27,7 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.params import ParamSpec, spec_of
 from fo_quad_msgs.ros.node import FoQuadNode, declare, exit_process, run_node
 from fo_quad_msgs.ros.qos import profile
-from fo_quad_msgs.ros.raw import segment_packer
+from fo_quad_msgs.ros.codecs import segment_packer
 from fo_quad_sim.model.plant import dt_ns
 from fo_quad_sim.model.scenario import Scenario
 from fo_quad_sim.model.trajectories import make_trajectory

@@ -21,7 +21,8 @@ from fo_quad_msgs.errors import GraphError
 from fo_quad_msgs.ros.node import prepare_environment, release_context
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.analysis import BagError, _open_reader, _salvage
+from fo_quad_msgs.errors import BagError
+from fo_quad_sim.offline.bagread import open_reader, salvage
 from fo_quad_sim.offline.derived import DERIVED
 
 __all__ = ["replay"]
@@ -90,13 +91,13 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
     path = Path(bag)
     reader, salvaged = None, None
     try:
-        reader = _open_reader(path)
+        reader = open_reader(path)
     except BagError:
         unclosed = path.suffix == ".mcap" if path.is_file() else path.is_dir() and any(path.glob("*.mcap"))
         if not unclosed:
             raise
         # no (readable) metadata.yaml: a recorder killed before it closed the bag
-        msgs, _des, warning = _salvage(path, timed=True)
+        msgs, _des, warning = salvage(path, timed=True)
         salvaged = msgs
         log(f"replay: warning: {warning}")
     if reader is not None:
@@ -129,7 +130,7 @@ def replay(bag: str | Path, *, rate: float = 1.0, topics: Optional[Sequence[str]
         conns = [c for c in reader.connections if c.topic in wanted]
         damage = _damage(reader, conns)
         if damage is not None:
-            msgs, _des, warning = _salvage(path, timed=True)
+            msgs, _des, warning = salvage(path, timed=True)
             salvaged = msgs
             log(f"replay: warning: bytes that do not decode ({damage[:200]}): {warning}")
     if salvaged is not None:

@@ -107,7 +107,29 @@ def _build_group(scs: Sequence[Scenario], inv: InversionConfig):
 
 def simulate_batch(scenarios: Sequence[Scenario], *,
                    progress: Optional[Callable[[int, int], None]] = None) -> List[SimLog]:
-    """Run scenarios that share :data:`SHARED` together; one :class:`SimLog` per scenario."""
+    """Run scenarios that share :data:`SHARED` together, stepped as one batch.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Runs of one law with a batched path that agree on every field of :data:`SHARED`
+        (:func:`batch_key` tells which can share a batch); each keeps its own payload,
+        delay, gains, start and plant.
+    progress : callable, optional
+        ``progress(done, total)`` with the run-steps done so far.
+
+    Returns
+    -------
+    list of SimLog
+        One log per scenario, in order, the numbers :func:`~fo_quad_sim.run.runner.simulate`
+        gives for each alone.
+
+    Raises
+    ------
+    BatchError
+        When the scenarios cannot share a batch (they differ in a shared field, or the law
+        has no batched path).
+    """
     scs = list(scenarios)
     if not scs:
         return []
@@ -257,6 +279,20 @@ def simulate_many(scenarios: Sequence[Scenario], *, max_batch: Optional[int] = N
                   progress: Optional[Callable[[int, int], None]] = None) -> List[SimLog]:
     """Logs of ``scenarios`` (in order), batching every group that can share a batch; a law
     without a batched form (a plugin's) is flown one run at a time, said once per law on stderr.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Any runs: they are grouped by :func:`batch_key`.
+    max_batch : int, optional
+        Most runs one batch steps at once (default: all of a group).
+    progress : callable, optional
+        ``progress(done, total)`` with the run-steps done so far, over every group.
+
+    Returns
+    -------
+    list of SimLog
+        One log per scenario, in the order given.
     """
     scs = list(scenarios)
     out: List[Optional[SimLog]] = [None] * len(scs)

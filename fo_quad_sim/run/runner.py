@@ -58,6 +58,16 @@ def _variant_of(sc: Scenario) -> Dict[str, Any]:
 def control_rows(sc: Scenario) -> slice:
     """The rows of a run's plant-step arrays that fall on its control steps (every
     ``control_dt / dt``-th, from t = 0): the one grid every figure of merit is computed on.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run's scenario (its ``dt`` and ``control_dt``).
+
+    Returns
+    -------
+    slice
+        The rows of ``SimLog.t``, ``x``, ``ref`` and ``u`` on the control grid.
     """
     return slice(None, None, max(1, int(round(sc.control_dt / sc.dt))))
 
@@ -105,7 +115,19 @@ class SimLog:
 
 
 def build_controllers(sc: Scenario):
-    """The position and attitude loops of the scenario, on the nominal model."""
+    """The position and attitude loops of the scenario, on the nominal model.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run: its ``controller`` (or the two loops' own laws), ``beta`` and ``gains``.
+
+    Returns
+    -------
+    tuple
+        ``(position, attitude)``: a :class:`~fo_quad_control.contract.PositionController` and
+        an :class:`~fo_quad_control.contract.AttitudeController`, both reset.
+    """
     inv = InversionConfig(max_tilt=sc.max_tilt, u1_max=sc.u1_max, yaw_source=sc.yaw_source, u1_min=sc.u1_min)
     overrides = get_spec(sc.controller).overrides(sc.gains, sc.beta)
     return make_controllers(sc.controller, params=NOMINAL, dt=sc.control_dt, inversion=inv,
@@ -113,7 +135,20 @@ def build_controllers(sc: Scenario):
 
 
 def simulate(sc: Scenario) -> SimLog:
-    """Run one scenario in-process and return its log (see module docstring)."""
+    """Run one scenario in-process and return its log (see the module docstring).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run: law, gains, payload, delay, duration and the rest of its fields.
+
+    Returns
+    -------
+    SimLog
+        Time, state, reference, commanded inputs and attitude setpoint of every plant step,
+        how the run ended (``stable``, ``cause``, ``fail_step``), and ``summary()``: RMSE and
+        control RMS on the metrics window.
+    """
     plant = Plant(sc)
     traj = make_trajectory(sc.trajectory, **sc.trajectory_params)
     pos, att = build_controllers(sc)

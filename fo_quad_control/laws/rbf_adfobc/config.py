@@ -16,6 +16,11 @@ __all__ = ["RBFADFOBCConfig"]
 class RBFADFOBCConfig:
     """Parameters of RBF-ADFOBC (Table 2 defaults, the same in every channel).
 
+    The fields from ``k_pos`` on are the ``predictor`` variant's own (see
+    :mod:`fo_quad_control.laws.rbf_adfobc.predictor`).  Of the fields before them it also uses
+    ``beta``, ``r``, ``fo_*``, ``rbf_*``, ``tau_hat`` (its initial delay estimate),
+    ``estimate_bounds`` (bounds of the mass and inertia estimates) and ``tilt_limit``.
+
     Attributes
     ----------
     a1, a2, b1, b2, c1, c2 : float
@@ -69,11 +74,54 @@ class RBFADFOBCConfig:
         Overrides per channel, e.g. ``{"z": {"c1": 3.0}, "roll": {"beta": 0.1}}``; keys
         ``x, y, z, roll, pitch, yaw``, values any of the fields above (Table 2 per channel;
         ``paper`` and ``stable`` only).
-    k_pos ... frac_gain
-        The ``predictor`` variant's own parameters (see
-        :mod:`fo_quad_control.laws.rbf_adfobc.predictor`).  Of the fields above it also uses
-        ``beta``, ``r``, ``fo_*``, ``rbf_*``, ``tau_hat`` (its initial delay estimate),
-        ``estimate_bounds`` (bounds of the mass and inertia estimates) and ``tilt_limit``.
+    k_pos : float
+        Backstepping gain, position [1/s]; > 0 (default 4.0).
+    k_att : float
+        Backstepping gain, attitude [1/s]; > 0 (default 20.0).
+    filter_pos : float
+        Command filter of the position virtual controls [rad/s]; > 0 (default 40.0).
+    filter_att : float
+        Command filter of the roll and pitch setpoints [rad/s]; > 0 (default 60.0).
+    filter_rate : float
+        Command filter of the attitude loop's virtual rates [rad/s]; > 0 (default 150.0).
+    filter_yaw : float
+        Command filter of the yaw setpoint (the heading turns smoothly) [rad/s]; > 0 (default 2.0).
+    filter_zeta : float
+        Damping ratio of the command filters; > 0 (default 1.0).
+    tau_hat_torque : float
+        Delay assumed on u2..u4 (0: torques not delayed) [s]; in [0, 1] (default 0.0).
+    tau_estimation : bool
+        Estimate the thrust delay online, starting from tau_hat (default True).
+    tau_max : float
+        Largest delay estimate [s]; in (0, 2] (default 0.6).
+    tau_candidates : int
+        Delay models compared, evenly on [0, tau_max]; in [2, 200] (default 61).
+    tau_rate : float
+        Speed of the delay estimate [1/s]; > 0 (default 4.0).
+    tau_memory : float
+        Memory of the delay models' residual energy [s]; > 0 (default 1.0).
+    tau_contrast : float
+        Residual contrast below which the delay estimate holds; in (0, 1) (default 0.3).
+    observer_pos : float
+        Velocity-observer gain [1/s]; > 0 (default 20.0).
+    observer_att : float
+        Rate-observer gain [1/s]; > 0 (default 50.0).
+    learn_pos : float
+        Learning rate of the position networks; >= 0 (default 20.0).
+    learn_att : float
+        Learning rate of the attitude networks; >= 0 (default 50.0).
+    weight_radius : float
+        Radius of the weight ball (projection); > 0 (default 15.0).
+    gamma_mass : float
+        Adaptation gain of the mass estimate; >= 0 (default 0.0).
+    gamma_inertia : float
+        Adaptation gain of the inertia estimates; >= 0 (default 0.0).
+    yaw_correction : bool
+        Hand Eq. 15 forces rotated for the measured yaw (default True).
+    exact_inversion : bool
+        Eq. 15 divides by the attitude that makes the force (false: by the measured one, the paper's) (default True).
+    frac_gain : float
+        Gain h of the fractional term (0: off); >= 0 (default 0.0).
     """
 
     CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -207,7 +207,7 @@ def _shape_bytes() -> Dict[str, Any]:
     """One message per topic, serialized as the nodes send it (their templates and layouts)."""
     from fo_quad_control.contract import diagnostics_layout
     from fo_quad_msgs.ros.layout import FixedLayoutPublisher
-    from fo_quad_msgs.ros.raw import clock_packer, odometry_packer, stamped_packer
+    from fo_quad_msgs.ros.codecs import clock_packer, odometry_packer, stamped_packer
 
     w, a = WrenchStamped(), Vector3Stamped()
     diag = {loop: FixedLayoutPublisher(None, diagnostics_layout(loop)) for loop in ("position", "attitude")}
