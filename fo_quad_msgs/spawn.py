@@ -151,6 +151,10 @@ def running_on(cpus: Optional[FrozenSet[int]]):
         os.sched_setaffinity(0, before)
 
 
+#: The psutil handles :func:`cpu_seconds` has made, by pid (one read a call, not two).
+_PROCESSES: Dict[int, object] = {}
+
+
 def cpu_seconds(pid: int) -> Optional[float]:
     """CPU time [s] process ``pid`` has used so far (user and system, all its threads); None
     when it is gone.
@@ -158,8 +162,12 @@ def cpu_seconds(pid: int) -> Optional[float]:
     import psutil
 
     try:
-        t = psutil.Process(pid).cpu_times()
+        proc = _PROCESSES.get(pid)
+        if proc is None:
+            proc = _PROCESSES[pid] = psutil.Process(pid)
+        t = proc.cpu_times()
     except psutil.Error:
+        _PROCESSES.pop(pid, None)
         return None
     return t.user + t.system
 
