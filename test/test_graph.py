@@ -350,7 +350,7 @@ def test_controller_swap_on_running_graph(tmp_path, ros_domain):
         # 2. both loops at one step the ros2 param way: swap_at on both, then the law on both
         for _ in range(5):
             ex.spin_once(timeout_sec=0.05)
-        t_both = round(clock["t"] + 3.0, 3)   # four sets: 1.5 s of lead was once too little under load
+        t_both = round(clock["t"] + 3.0, 3)   # lead enough for four sets on a loaded machine
         for name, value in (("swap_at", t_both), ("controller", "lqr")):
             for target in ("position_controller", "attitude_controller"):
                 ok = _set(node, ex, target, name, value)
@@ -476,10 +476,10 @@ def test_realtime_run_records_what_the_plant_applied_and_how_old_it_was(tmp_path
     # Realtime at 250 Hz: simulated time follows the wall clock and the plant records, per step,
     # the commands it applied, their age and its lateness; analyze turns them into the effective
     # delay.  What this test checks is that bookkeeping, not a law's delay margin, and the
-    # graph's latency depends on the machine's load (a slow CI machine delayed torque commands
-    # by up to 56 ms, beyond the 20 ms our variant holds and the one period Table 18's LQR
-    # holds at 250 Hz: docs/node_graph.md).  So it flies an LQR detuned to R = 3e5, which holds
-    # 0.2 s of delay on all four inputs in lockstep (checked first).
+    # graph's latency depends on the machine's load (on a slow machine the torque commands can
+    # arrive later than our variant or Table 18's LQR holds at 250 Hz: docs/node_graph.md).  So
+    # it flies an LQR detuned to R = 3e5, which holds 0.2 s of delay on all four inputs in
+    # lockstep (checked first).
     sc = Scenario(controller="lqr", gains={"r": 3e5}, duration=5.0, tau=0.05, payload=2.0,
                   initial_yaw=np.pi, control_dt=0.004)
     margin = simulate(dataclasses.replace(sc, tau=0.2, delay_channels=(1, 2, 3, 4)))

@@ -112,8 +112,7 @@ def test_ctrl_c_on_any_node_ends_the_graph_and_closes_the_bag(tmp_path, ros_doma
         _wait_running(logs)
         t0 = time.monotonic()
         procs[victim].send_signal(signal.SIGINT)
-        # The whole graph, the recorder with its bag closed, is gone within 2 s (0.29-0.45 s
-        # measured here, three tries of each victim).
+        # The whole graph, the recorder with its bag closed, is gone within 2 s.
         gone = {}
         while len(gone) < len(procs) and time.monotonic() - t0 < 30:
             for n, p in procs.items():
@@ -408,8 +407,8 @@ def test_a_plant_without_graph_nodes_holds_the_start_for_a_recorder_still_coming
 
 
 def test_a_recorder_started_late_says_what_it_missed(tmp_path, ros_domain):
-    # 15 s simulated: a 6 s run (under 3 s of wall time) once ended, on a loaded machine,
-    # before the late recorder's readers had matched any writer but the plant's /clock.
+    # 15 s simulated: a short run can end, on a loaded machine, before the late recorder's
+    # readers have matched any writer but the plant's /clock.
     procs, logs = _start_recorder_late(tmp_path, duration=15.0)
     try:
         _wait_all(procs, logs, 120)

@@ -183,7 +183,7 @@ def test_the_bus_serves_lockstep_composed_runs_only():
 @pytest.mark.ros
 def test_the_executors_timers_keep_their_turn_while_the_bus_runs(ros_domain):
     # A chain that never runs dry (each delivery publishes the next, as lockstep does) must
-    # leave the executor to a 20 ms timer: a zero-period drain timer starved it (1.2 s seen).
+    # leave the executor to a 20 ms timer, which a zero-period drain timer would starve.
     from nav_msgs.msg import Odometry
     from rclpy.clock import Clock, ClockType
 

@@ -15,6 +15,10 @@ from fo_quad_sim.bench.bags import bench_bag_reading, bench_bag_writing
 from fo_quad_sim.cli.graph import cmd_bench_graph
 
 
+#: Runs of one law that bench (b) steps as one batch, at least.
+BENCH_BATCH = 64
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Where the time goes, measured now on this machine.
 
@@ -53,13 +57,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
             att.step(t, x, cmd.setpoint)
         per = (time.perf_counter() - t0) / len(states) * 1e6
         runs = [g.scenario(duration=secs, window=(0.0, secs)) for g in unique.values() if g.controller == name]
+        # at least BENCH_BATCH runs a law: its grid runs, then its first run at other payloads and delays
+        more = [runs[0].with_(payload=6.0 * i / 7, tau=0.01 * j) for j in range(8) for i in range(8)]
+        runs += more[:max(0, BENCH_BATCH - len(runs))]
         simulate_batch([r.with_(duration=0.05, window=(0.0, 0.05)) for r in runs[:2]])   # warm caches, compile
         t0 = time.perf_counter()
-        simulate(runs[0])
-        single = n_steps / (time.perf_counter() - t0)
+        one = simulate(runs[0])
+        single = len(one.t) / (time.perf_counter() - t0)
         t0 = time.perf_counter()
-        simulate_batch(runs)
-        batched = len(runs) * n_steps / (time.perf_counter() - t0)
+        logs = simulate_batch(runs)
+        batched = sum(len(lg.t) for lg in logs) / (time.perf_counter() - t0)   # the steps each run took
         out["controllers"][name] = {"step_us": round(per, 1), "single_steps_per_s": round(single),
                                     "single_real_time_factor": round(single * 1e-3, 2),
                                     "batch_runs": len(runs), "batched_run_steps_per_s": round(batched),
