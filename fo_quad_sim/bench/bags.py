@@ -72,9 +72,8 @@ def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
     data = os.urandom(size)
     stamps = [k * 1_000_000 for k in range(n)]
 
-    def rosbags_way(fast: bool) -> tuple:
-        d = tempfile.mkdtemp(prefix="fo_quad_bench_w_")
-        w, ts = open_writer(Path(d) / "bag")
+    def rosbags_way(d: Path, fast: bool) -> float:
+        w, ts = open_writer(d / "bag")
         c = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts, serialization_format="cdr")
         if fast:
             compress_chunks(w, "zstd")
@@ -84,11 +83,10 @@ def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
         for t in stamps:
             write(c, t, data)
         w.close()
-        return time.perf_counter() - t0, next(Path(d).glob("bag/*.mcap"))
+        return time.perf_counter() - t0
 
-    def mcap_way() -> tuple:
-        path = Path(tempfile.mkdtemp(prefix="fo_quad_bench_w_")) / "bag.mcap"
-        with open(path, "wb") as fh:
+    def mcap_way(d: Path) -> float:
+        with open(d / "bag" / "bag.mcap", "wb") as fh:
             w = Writer(fh, compression=CompressionType.ZSTD, chunk_size=1 << 20)
             w.start(profile="ros2", library="fo_quad bench")
             cid = w.register_channel("/odom", "cdr", w.register_schema("nav_msgs/msg/Odometry", "ros2msg", b""))
@@ -96,15 +94,20 @@ def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
             for t in stamps:
                 w.add_message(cid, t, data, t)
             w.finish()
-            return time.perf_counter() - t0, path
+            return time.perf_counter() - t0
 
-    rosbags_way(True)   # warm the imports and the compressor
+    ways = (("ours", lambda d: rosbags_way(d, True)), ("rosbags", lambda d: rosbags_way(d, False)),
+            ("mcap", mcap_way))
     times = {}
-    for key, run in (("ours", lambda: rosbags_way(True)), ("rosbags", lambda: rosbags_way(False)),
-                     ("mcap", mcap_way)):
-        secs, path = run()
-        with open(path, "rb") as fh:
-            got = sum(1 for _s, _c, m in make_reader(fh).iter_messages() if m.data == data)
+    for key, run in (("warm-up", ways[0][1]),) + ways:   # the first warms the imports and the compressor
+        with tempfile.TemporaryDirectory(prefix="fo_quad_bench_w_") as tmp:
+            d = Path(tmp)
+            if key == "mcap":
+                (d / "bag").mkdir()
+            secs = run(d)
+            (path,) = (d / "bag").glob("*.mcap")
+            with open(path, "rb") as fh:
+                got = sum(1 for _s, _c, m in make_reader(fh).iter_messages() if m.data == data)
         if got != n:
             raise RuntimeError(f"bench: the {key} writer's file holds {got} of {n} messages")
         times[key] = secs / n * 1e6
