@@ -26,9 +26,11 @@ __all__ = ["run_node", "spin", "make_executor", "release_context", "SPIN_CHECK_S
 SPIN_CHECK_S = 0.1
 #: Seconds the teardown (destroy, shutdown) may take before the process exits anyway, with the
 #: node's own exit code (its work is done by then: bag closed, last messages acknowledged).
-TEARDOWN_S = 3.0
+#: Short enough that a graph stopped by one Ctrl-C is gone within 2 s even when a teardown
+#: hangs; docs/node_graph.md has what healthy teardowns take.
+TEARDOWN_S = 1.0
 #: Seconds into the teardown at which a teardown still running writes every thread's stack to the log.
-TEARDOWN_DUMP_S = TEARDOWN_S - 0.5
+TEARDOWN_DUMP_S = TEARDOWN_S - 0.3
 #: Seconds an in-process teardown (``release_context``: a composed graph, ``fo-quad swap``,
 #: ``replay``, the floors) may take before the process exits with RELEASE_EXIT; one that works
 #: takes well under a second.  Every thread's stack goes to stderr RELEASE_DUMP_S into it.
