@@ -3,7 +3,6 @@
 import json
 import math
 import struct
-from io import BytesIO
 import subprocess
 import sys
 from pathlib import Path
@@ -23,7 +22,7 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
     """A bag written here with rosbags: p = p_ref + offset, u1 constant, u2 = amp sin
     (the topics in ``skip`` left out, as a bag from another tool might); ``on_step(k, writer)``
     runs after each step's messages; ``final``: the plant's last status (default done);
-    ``compression``: chunks compressed as they are written, as the recorder's are;
+    ``compression``: written by the recorder's BagWriter instead, chunks so compressed;
     ``segment``: reference points a message (point i at the stamp plus i ms, as the reference
     node sends them; the last message holds what is left).
     """
@@ -45,12 +44,15 @@ def _write_known_bag(path: Path, offset=(0.3, 0.4, 0.0), u1=5.0, amp=2.0, contro
     Dur = T["builtin_interfaces/msg/Duration"]
     Str = T["std_msgs/msg/String"]
     cov = np.zeros(36)
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        if compression is not None:
-            from fo_quad_sim.offline.bagio import compress_chunks
+    if compression is None:
+        bag = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    else:
+        from fo_quad_sim.offline.bagwriter import BagWriter
 
-            assert compress_chunks(w, compression) is not None
-        c = {name: w.add_connection(name, typ, typestore=ts) for name, typ in (
+        bag = BagWriter(path, compression)
+    with bag as w:
+        c = {name: (w.add_connection(name, typ, typestore=ts) if compression is None else w.add_connection(name, typ))
+             for name, typ in (
             ("/odom", "nav_msgs/msg/Odometry"), ("/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
             ("/cmd/thrust", "geometry_msgs/msg/WrenchStamped"), ("/cmd/torque", "geometry_msgs/msg/WrenchStamped"),
             ("/scenario", "std_msgs/msg/String"), ("/status/plant", "std_msgs/msg/String"))}
@@ -262,18 +264,19 @@ def test_truncated_bag_is_read_up_to_last_complete_chunk(tmp_path, capsys):
     assert "warning" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("compression", [None, "zstd", "lz4"])
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
 def test_a_recorder_killed_outright_keeps_every_message_it_flushed(tmp_path, compression):
     # What a SIGKILLed recorder leaves: the file as it stands on disk, no metadata.yaml, no
-    # summary.  Without flush_pending, rosbags holds the first 1 MiB in memory (about 1500
-    # steps here), so a recorder killed before that left a bag with nothing in it.
-    from fo_quad_sim.offline.bagio import flush_pending
-
+    # summary.  Without a flush the writer holds up to 1 MiB of messages in memory (about 1500
+    # steps here), so a recorder killed before that would leave a bag with nothing in it.
     killed = {}
 
     def on_step(k, w):
         if k == 299:
-            assert flush_pending(w) and not flush_pending(w)   # a chunk; then nothing pending
+            w.flush()
+            size = next((tmp_path / "bag").glob("*.mcap")).stat().st_size
+            w.flush()   # nothing pending: nothing written
+            assert next((tmp_path / "bag").glob("*.mcap")).stat().st_size == size
         if k in (299, 399):   # the bytes on disk now (399: 100 steps written since the flush)
             d = tmp_path / f"killed{k}"
             d.mkdir()
@@ -526,23 +529,6 @@ def test_layout_preview_draws_the_layout_paths_from_the_bag(tmp_path):
     assert axes["3D!flight"].get_legend() is None
 
 
-def _raw_bag(path, n=6000):
-    """A bag as the recorder writes it (rosbags, uncompressed chunks, zero CRCs): three topics,
-    messages of different sizes, enough for several chunks."""
-    from fo_quad_sim.offline.bagio import open_writer, rosbags_qos
-
-    w, ts = open_writer(path)
-    conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
-             for t in ("/a", "/b", "/c")]
-    w.set_custom_data("fo_quad.test", "kept")
-    String = ts.types["std_msgs/msg/String"]
-    rng = np.random.default_rng(3)
-    for k in range(n):
-        text = "x" * int(rng.integers(0, 1200)) + str(k)
-        w.write(conns[k % 3], 1_000_000 * k, ts.serialize_cdr(String(data=text), "std_msgs/msg/String"))
-    w.close()
-
-
 def _decompressed(chunk) -> bytes:
     """The records of an MCAP chunk (as the mcap library's StreamReader emits it), uncompressed."""
     if chunk.compression == "zstd":
@@ -567,279 +553,129 @@ def _mcap_records(f):
         return msgs, meta, r.get_summary()
 
 
-@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
-def test_finalized_bag_holds_the_same_records_with_every_crc(tmp_path, compression):
-    import shutil
-    import zlib
+def _two_ways(tmp_path, compression):
+    """The same messages written by the recorder's BagWriter and by rosbags' own Writer: three
+    topics plus one added late, out of time order, payloads that compress, chunks closed by
+    size and by flushes.  Returns the two bag directories and the messages sent.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from mcap.stream_reader import StreamReader
-    from rosbags.rosbag2 import Reader
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-    from fo_quad_sim.offline.bagio import finalize_bag
+    from fo_quad_msgs.ros.qos import profile
+    from fo_quad_sim.offline.bagio import typestore
+    from fo_quad_sim.offline.bagwriter import BagWriter
+    from fo_quad_sim.ros.recorder import offered_qos
 
-    bag = tmp_path / "bag"
-    _raw_bag(bag)
-    f = next(bag.glob("*.mcap"))
-    before, meta_before, _ = _mcap_records(f)
-    raw_chunks = [r for r in StreamReader(open(f, "rb"), emit_chunks=True).records if type(r).__name__ == "Chunk"]
-    assert len(raw_chunks) >= 3 and all(c.compression == "" and c.uncompressed_crc == 0 for c in raw_chunks)
-    shutil.copytree(bag, tmp_path / "copy")
-    finalize_bag(bag, compression)
-    after, meta_after, summary = _mcap_records(f)   # every chunk CRC checked on the way
-    assert after == before and meta_after == meta_before and len(before) == 6000
-    recs = list(StreamReader(open(f, "rb"), emit_chunks=True).records)
-    chunks = [r for r in recs if type(r).__name__ == "Chunk"]
-    assert len(chunks) == len(raw_chunks)
-    assert all(c.compression == ("" if compression == "none" else compression) for c in chunks)
-    assert [c.uncompressed_crc for c in chunks] == [zlib.crc32(c.data) for c in raw_chunks]
-    # the summary's chunk indexes point at those chunks; its CRCs are those of the bytes
-    assert [(i.chunk_start_offset, i.compressed_size) for i in summary.chunk_indexes] == \
-        [(i.chunk_start_offset, len(c.data)) for i, c in zip(summary.chunk_indexes, chunks)]
-    data = f.read_bytes()
-    start, offsets, crc = __import__("struct").unpack_from("<QQI", data, len(data) - 8 - 20)
-    data_end = next(r for r in recs if type(r).__name__ == "DataEnd")
-    assert data_end.data_section_crc == zlib.crc32(data[:start - 13])
-    assert crc == zlib.crc32(data[start:len(data) - 8 - 4])
-    if compression != "none":
-        assert len(data) < 0.5 * next((tmp_path / "copy").glob("*.mcap")).stat().st_size
-    # rosbags reads the bag through metadata.yaml and the summary
-    with Reader(bag) as r:
-        assert r.message_count == 6000
-        got = [(c.topic, t, raw) for c, t, raw in r.messages()]
-    assert got == [(t, lt, d) for t, lt, _pt, _s, d in sorted(before, key=lambda m: m[1])]
-    import yaml
+    def rosbags_qos(kind):   # the QoS the graph's publishers offer, as rosbags describes it
+        p = profile(kind)
 
-    assert yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"] == \
-        {"fo_quad.test": "kept"}
+        def span(d):
+            return QosTime(d.nanoseconds // 10**9, d.nanoseconds % 10**9)
+        return Qos(QosHistory[p.history.name], p.depth, QosReliability[p.reliability.name],
+                   QosDurability[p.durability.name], span(p.deadline), span(p.lifespan),
+                   QosLiveliness[p.liveliness.name], span(p.liveliness_lease_duration),
+                   p.avoid_ros_namespace_conventions)
 
-
-def test_rosbags_is_pinned_to_the_minor_version_whose_internals_the_recorder_uses(tmp_path):
-    # The recorder's writer reads and rebinds names inside rosbags' MCAP writer
-    # (bagio.ROSBAGS_INTERNALS): each must exist on a real writer of the installed rosbags, the
-    # fast path must be the one taken, and the package must pin rosbags to that minor version.
-    import importlib.metadata as md
-    from collections import defaultdict
-    from io import BytesIO
-
-    from packaging.requirements import Requirement
-
-    from fo_quad_sim.offline.bagio import ROSBAGS_INTERNALS, compress_chunks, message_writer, open_writer
-
-    (req,) = [Requirement(r) for r in md.requires("fo_quad") if r.startswith("rosbags")]
-    installed = md.version("rosbags")
-    assert req.specifier.contains(installed), (str(req), installed)
-    major, minor = (int(p) for p in installed.split(".")[:2])
-    assert not req.specifier.contains(f"{major}.{minor + 1}.0"), f"{req}: not pinned to {major}.{minor}"
-    w, ts = open_writer(tmp_path / "bag")
-    try:
-        w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts, serialization_format="cdr")
-        storage = w.storage
-        assert type(storage).__name__ == "McapWriter"
-        for where, obj in (("writer", w), ("storage", storage), ("chunk", storage.chunk)):
-            missing = [n for n in ROSBAGS_INTERNALS[where] if not hasattr(obj, n)]
-            assert not missing, f"rosbags {installed}: {where} has no {missing}"
-        # the chunk closer builds the next chunk as rosbags does: (start, end, buffer, indexes)
-        fresh = type(storage.chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))
-        assert (fresh.message_start_time, fresh.message_end_time, fresh.msgs) == (2**63 - 1, 0, {})
-        assert compress_chunks(w, "zstd") is not None
-        assert message_writer(w) != w.write
-    finally:
-        w.close()
-
-
-@pytest.mark.parametrize("compression", ["zstd", "none"])
-def test_the_recorders_message_writer_writes_rosbags_bytes(tmp_path, compression):
-    # message_writer (and its chunk closer) must leave the file and metadata.yaml that rosbags'
-    # own write and close_chunk leave, byte for byte, but for each chunk's CRC, which rosbags
-    # leaves 0: the same messages on several channels, out of time order, chunks closed by size
-    # and by flush, and a connection added late.
-    import functools
-    import zlib
-
-    from mcap.reader import make_reader
-    from mcap.stream_reader import StreamReader
-
-    from fo_quad_sim.offline.bagio import compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos
-
+    ts = typestore()
+    String = ts.types["std_msgs/msg/String"]
     rng = np.random.default_rng(11)
     plan = [(int(rng.integers(0, 3)), int(rng.integers(0, 10**9)),
-             rng.integers(0, 256, int(rng.integers(0, 3000)), dtype=np.uint8).tobytes()) for _ in range(3000)]
-    files = {}
-    for way in ("rosbags", "ours"):
-        bag = tmp_path / way / "bag"
-        bag.parent.mkdir()
-        w, ts = open_writer(bag)
-        crcs = compress_chunks(w, compression)
-        write = w.write
-        if way == "ours":
-            write = message_writer(w)
-            assert write != w.write and isinstance(w.storage.close_chunk, functools.partial)
-        conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
-                 for t in ("/a", "/b", "/c")]
+             bytes(ts.serialize_cdr(String(data="z" * int(rng.integers(0, 3000)) + str(k)), "std_msgs/msg/String")))
+            for k in range(3000)]
+    ours, theirs = BagWriter(tmp_path / "ours" / "bag", compression), \
+        Writer(tmp_path / "theirs" / "bag", version=9, storage_plugin=StoragePlugin.MCAP)
+    theirs.open()
+    add = {"ours": lambda t, q: ours.add_connection(t, "std_msgs/msg/String", offered_qos(profile(q))),
+           "theirs": lambda t, q: theirs.add_connection(t, "std_msgs/msg/String", typestore=ts,
+                                                        offered_qos_profiles=[rosbags_qos(q)])}
+    sent = []
+    for way, w in (("ours", ours), ("theirs", theirs)):
+        conns = [add[way](t, q) for t, q in (("/a", "control"), ("/b", "latest"), ("/c", "diagnostics"))]
         late = None
         for k, (c, t, raw) in enumerate(plan):
-            write(conns[c], t, raw)
+            w.write(conns[c], t, raw)
+            if way == "ours":
+                sent.append((("/a", "/b", "/c")[c], t, raw))
             if k == 1500:
-                late = w.add_connection("/late", "std_msgs/msg/String", typestore=ts,
-                                        offered_qos_profiles=[rosbags_qos("latched")])
+                late = add[way]("/late", "latched")
             if late is not None and k % 5 == 0:
-                write(late, t, raw[:10])
-            if k % 400 == 399:
-                flush_pending(w)
+                short = bytes(ts.serialize_cdr(String(data=f"late {k}"), "std_msgs/msg/String"))
+                w.write(late, t, short)
+                if way == "ours":
+                    sent.append(("/late", t, short))
+            if way == "ours" and k % 400 == 399:
+                w.flush()
+        w.set_custom_data("fo_quad.test", "kept")
         w.close()
-        files[way] = (next(bag.glob("*.mcap")).read_bytes(), (bag / "metadata.yaml").read_text(), list(crcs))
-    ours, theirs = files["ours"], files["rosbags"]
-    assert len(ours[0]) > 10**6 and ours[1] == theirs[1] and ours[2] == theirs[2]
-    chunks = make_reader(BytesIO(theirs[0])).get_summary().chunk_indexes
-    assert len(chunks) == len(ours[2]) > 5
-    expected = bytearray(theirs[0])
-    for ci, crc in zip(chunks, ours[2]):
-        assert struct.unpack_from("<I", expected, ci.chunk_start_offset + 9 + 24)[0] == 0
-        struct.pack_into("<I", expected, ci.chunk_start_offset + 9 + 24, crc)
-    assert ours[0] == bytes(expected)
-    # each CRC is that of its chunk's records, as the mcap library computes it
-    records = [r for r in StreamReader(BytesIO(ours[0]), emit_chunks=True).records if type(r).__name__ == "Chunk"]
-    assert [c.uncompressed_crc for c in records] == ours[2] and all(ours[2])
-    assert [zlib.crc32(_decompressed(c)) for c in records] == ours[2]
+    return tmp_path / "ours" / "bag", tmp_path / "theirs" / "bag", sent
 
 
-@pytest.mark.parametrize("closer", ["rosbags", "recorder"])
 @pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
-def test_a_bag_compressed_as_written_is_sealed_in_place_with_every_crc(tmp_path, monkeypatch, compression, closer):
-    # Chunks compressed as they are written (a chunk every flush), then the CRCs written into
-    # the closed file, which is not rewritten.  rosbags' own chunk closer leaves each chunk's
-    # CRC 0 for the seal to fill in, reading the file once for the data section's CRC; the
-    # recorder's way (message_writer's chunk closer, the file's CRC tracked as it is written)
-    # leaves nothing to fill in but the data-end and summary CRCs, and the seal reads only the
-    # summary and each chunk's head.
-    import builtins
-    import zlib
-
-    from mcap.stream_reader import StreamReader
+def test_the_recorders_bag_reads_as_the_bag_rosbags_writes(tmp_path, compression):
+    # The recorder writes with the mcap package's Writer and its own metadata.yaml; rosbags
+    # must read it as it reads a bag of its own writer: the same connections (type, message
+    # definition, type hash, offered QoS), messages, counts, times and custom data.
+    import yaml
     from rosbags.rosbag2 import Reader
 
-    from fo_quad_sim.offline import mcapfile
-    from fo_quad_sim.offline.bagio import (compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
-                                           seal_mcap, track_data_crc)
+    ours, theirs, sent = _two_ways(tmp_path, compression)
+    read = {}
+    for way, bag in (("ours", ours), ("theirs", theirs)):
+        with Reader(bag) as r:
+            read[way] = dict(
+                conns=[(c.topic, c.msgtype, c.msgdef, c.digest, c.msgcount, c.ext) for c in r.connections],
+                msgs=[(c.topic, t, bytes(raw)) for c, t, raw in r.messages()],
+                times=(r.message_count, r.start_time, r.end_time, r.duration))
+    assert read["ours"] == read["theirs"]
+    assert read["ours"]["msgs"] == sorted(sent, key=lambda m: m[1]) and len(sent) > 3000
+    meta = {way: yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            for way, bag in (("ours", ours), ("theirs", theirs))}
+    for m in meta.values():
+        m.pop("ros_distro")   # (the writer's name: "jazzy", "rosbags")
+    assert meta["ours"] == meta["theirs"] and meta["ours"]["custom_data"] == {"fo_quad.test": "kept"}
 
-    bag = tmp_path / "bag"
-    w, ts = open_writer(bag)
-    crcs = compress_chunks(w, compression)
-    tracker, write = None, w.write
-    if closer == "recorder":
-        tracker = track_data_crc(w)
-        write = message_writer(w)
-        assert tracker is not None and track_data_crc(w) is None   # not wrapped twice
-    conns = [w.add_connection(t, "std_msgs/msg/String", typestore=ts, offered_qos_profiles=[rosbags_qos("control")])
-             for t in ("/a", "/b")]
-    String = ts.types["std_msgs/msg/String"]
-    rng = np.random.default_rng(5)
-    sent = []
-    for k in range(4000):
-        raw = bytes(ts.serialize_cdr(String(data="y" * int(rng.integers(0, 900)) + str(k)), "std_msgs/msg/String"))
-        write(conns[k % 2], 1_000_000 * k, raw)
-        sent.append((("/a", "/b")[k % 2], 1_000_000 * k, raw))
-        if k % 700 == 699:
-            flush_pending(w)   # as the recorder does every 0.5 s
-    w.close()
-    f = next(bag.glob("*.mcap"))
-    size, ino = f.stat().st_size, f.stat().st_ino
-    chunks = [r for r in StreamReader(open(f, "rb"), emit_chunks=True).records if type(r).__name__ == "Chunk"]
-    assert len(chunks) == len(crcs) >= 6
-    assert [c.uncompressed_crc for c in chunks] == ([0] * len(crcs) if closer == "rosbags" else crcs)
-    read = []
 
-    class Counted:   # the seal's file, counting the bytes it reads
-        def __init__(self, fh):
-            self.fh = fh
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_the_recorders_bag_has_every_crc_and_every_reader_reads_it(tmp_path, compression):
+    # Each chunk compressed as asked, with the CRC of its records; the data section's and the
+    # summary's CRCs; the independent reader (mcap-ros2-support) decodes every message with
+    # every CRC checked, and the rosbag2 metadata record holds metadata.yaml's content.
+    import zlib
 
-        def read(self, n=-1):
-            b = self.fh.read(n)
-            read.append(len(b))
-            return b
+    import yaml
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader
+    from mcap_ros2.decoder import DecoderFactory
 
-        def __getattr__(self, name):
-            return getattr(self.fh, name)
+    from fo_quad_sim.offline.bagio import typestore
 
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            self.fh.close()
-
-    monkeypatch.setattr(mcapfile, "open", lambda *a, **k: Counted(builtins.open(*a, **k)), raising=False)
-    assert seal_mcap(f, compression, crcs, tracker)
-    monkeypatch.undo()
-    data = f.read_bytes()
-    start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]   # the footer's summary start
-    if closer == "recorder":
-        assert sum(read) < (size - start) + 64 * len(crcs)   # the footer, summary and chunk heads
-    else:
-        assert sum(read) > start
-    assert (f.stat().st_size, f.stat().st_ino) == (size, ino)   # in place
-    before = chunks
+    ours, theirs, sent = _two_ways(tmp_path, compression)
+    f = next(ours.glob("*.mcap"))
+    msgs, meta, summary = _mcap_records(f)   # every CRC checked on the way
+    assert sorted((t, lt, d) for t, lt, _pt, _s, d in msgs) == sorted(sent)
     recs = list(StreamReader(open(f, "rb"), emit_chunks=True).records)
     chunks = [r for r in recs if type(r).__name__ == "Chunk"]
+    assert len(chunks) == len(summary.chunk_indexes) > 7   # by size and by every flush
     assert all(c.compression == ("" if compression == "none" else compression) for c in chunks)
-    assert [c.data for c in chunks] == [c.data for c in before]
-    msgs, _meta, summary = _mcap_records(f)   # every CRC checked on the way
-    assert [(t, lt, d) for t, lt, _pt, _s, d in msgs] == sent
-    assert [c.uncompressed_crc for c in chunks] == crcs and all(crcs)
-    assert [zlib.crc32(_decompressed(c)) for c in chunks] == crcs
+    assert [c.uncompressed_crc for c in chunks] == [zlib.crc32(_decompressed(c)) for c in chunks]
+    assert all(c.uncompressed_crc for c in chunks)
+    data = f.read_bytes()
+    start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]   # the footer's summary start
     data_end = next(r for r in recs if type(r).__name__ == "DataEnd")
-    assert data_end.data_section_crc == zlib.crc32(data[:start - 13])
+    assert data_end.data_section_crc == zlib.crc32(data[:start - 13]) != 0
     assert struct.unpack_from("<I", data, len(data) - 12)[0] == zlib.crc32(data[start:len(data) - 12])
     if compression != "none":
-        assert size < 0.5 * sum(len(m[2]) for m in sent)
-    with Reader(bag) as r:
-        assert r.message_count == 4000 and [(c.topic, t, raw) for c, t, raw in r.messages()] == sent
-    # a file it does not recognise (CRCs for another number of chunks) is left as it was
-    assert not seal_mcap(f, compression, crcs[:-1]) and f.read_bytes() == data
-
-
-@pytest.mark.parametrize("source", ["lz4", "none"])
-def test_finalize_keeps_attachments_metadata_and_their_indexes(tmp_path, source):
-    # A file from another writer (the mcap library's): chunks compressed or not, an
-    # attachment and metadata between them.  finalize copies every record but the chunks as
-    # its bytes; the attachment and metadata indexes must point at the copies.
-    from mcap.reader import make_reader
-    from mcap.writer import CompressionType, Writer
-
-    from fo_quad_sim.offline.bagio import finalize_mcap
-
-    f = tmp_path / "other.mcap"
-    with open(f, "wb") as fh:
-        w = Writer(fh, chunk_size=4096, compression=getattr(CompressionType, source.upper()), enable_crcs=False)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
-        cid = w.register_channel("/a", "cdr", sid)
-        for k in range(500):
-            w.add_message(cid, 1000 * k, bytes([k % 256]) * (k % 97), 1000 * k, k)
-            if k == 250:
-                w.add_attachment(create_time=7, log_time=250_000, name="notes.txt", media_type="text/plain",
-                                 data=b"attached" * 100)
-                w.add_metadata("fo_quad.test", {"k": "250"})
-        w.finish()
+        assert len(data) < 0.5 * sum(len(m[2]) for m in sent)
     with open(f, "rb") as fh:
-        r = make_reader(fh)
-        before = [(m.log_time, m.sequence, m.data) for _s, _c, m in r.iter_messages()]
-    finalize_mcap(f, "zstd")
-    with open(f, "rb") as fh:
-        r = make_reader(fh, validate_crcs=True)
-        after = [(m.log_time, m.sequence, m.data) for _s, _c, m in r.iter_messages()]
-        atts = [(a.name, a.media_type, a.log_time, a.create_time, a.data) for a in r.iter_attachments()]
-        meta = [(m.name, m.metadata) for m in r.iter_metadata()]
-        summary = r.get_summary()
-    assert after == before and len(before) == 500
-    assert atts == [("notes.txt", "text/plain", 250_000, 7, b"attached" * 100)]
-    assert meta == [("fo_quad.test", {"k": "250"})]
-    assert len(summary.chunk_indexes) > 5 and all(i.compression == "zstd" for i in summary.chunk_indexes)
-    (idx,) = summary.attachment_indexes
-    assert (idx.name, idx.data_size, idx.log_time) == ("notes.txt", 800, 250_000)
-    data = f.read_bytes()
-    assert data[idx.offset] == 0x09 and int.from_bytes(data[idx.offset + 1:idx.offset + 9], "little") == idx.length - 9
-    (midx,) = summary.metadata_indexes
-    assert data[midx.offset] == 0x0C and midx.name == "fo_quad.test"
+        r = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        decoded = [(c.topic, m.log_time, d.data) for _s, c, m, d in r.iter_decoded_messages(log_time_order=False)]
+    ts = typestore()
+    assert sorted(decoded) == sorted((t, lt, ts.deserialize_cdr(raw, "std_msgs/msg/String").data)
+                                     for t, lt, raw in sent)
+    ((name, record),) = meta
+    info = yaml.safe_load((ours / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert name == "rosbag2" and yaml.safe_load(record["serialized_metadata"]) == info
 
 
 def test_diagnostics_read_from_their_bytes_equal_a_full_decode():

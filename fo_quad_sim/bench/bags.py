@@ -59,33 +59,47 @@ def bench_bag_reading(n: int) -> Dict[str, Any]:
 
 def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
     """Time writing ``n`` messages of ``size`` bytes (about an odometry's) to a zstd-chunked MCAP
-    file three ways: the recorder's :func:`~fo_quad_sim.offline.bagio.message_writer` on a rosbags
-    writer, rosbags' own ``Writer.write``, and the ``mcap`` package's ``Writer.add_message``.
-    Each is the wall time of the writes and the close, a message; the files must hold the same
-    messages.
+    file three ways: the recorder's :class:`~fo_quad_sim.offline.bagwriter.BagWriter` (the
+    ``mcap`` package's ``Writer`` and ``metadata.yaml``, a flush every 500 messages, as the
+    recorder's every 0.5 s at 1 kHz), rosbags' own ``Writer.write``, and the bare ``mcap``
+    ``Writer.add_message``.  Each is the wall time of the writes and the close, a message; the
+    files must hold the same messages.
     """
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as RosbagsWriter
 
-    from fo_quad_sim.offline.bagio import compress_chunks, message_writer, open_writer, track_data_crc
+    from fo_quad_sim.offline.bagio import typestore
+    from fo_quad_sim.offline.bagwriter import BagWriter
 
     data = os.urandom(size)
     stamps = [k * 1_000_000 for k in range(n)]
 
-    def rosbags_way(d: Path, fast: bool) -> float:
-        w, ts = open_writer(d / "bag")
-        c = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts, serialization_format="cdr")
-        if fast:
-            compress_chunks(w, "zstd")
-            track_data_crc(w)
-        write = message_writer(w) if fast else w.write
+    def recorder_way(d: Path) -> float:
+        w = BagWriter(d / "bag", "zstd")
+        c = w.add_connection("/odom", "nav_msgs/msg/Odometry")
+        write = w.write
+        t0 = time.perf_counter()
+        for k, t in enumerate(stamps):
+            write(c, t, data)
+            if k % 500 == 499:
+                w.flush()
+        w.close()
+        return time.perf_counter() - t0
+
+    def rosbags_way(d: Path) -> float:
+        w = RosbagsWriter(d / "bag", version=9, storage_plugin=StoragePlugin.MCAP)
+        w.open()
+        c = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=typestore(), serialization_format="cdr")
         t0 = time.perf_counter()
         for t in stamps:
-            write(c, t, data)
+            w.write(c, t, data)
         w.close()
         return time.perf_counter() - t0
 
     def mcap_way(d: Path) -> float:
+        (d / "bag").mkdir()
         with open(d / "bag" / "bag.mcap", "wb") as fh:
             w = Writer(fh, compression=CompressionType.ZSTD, chunk_size=1 << 20)
             w.start(profile="ros2", library="fo_quad bench")
@@ -96,14 +110,11 @@ def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
             w.finish()
             return time.perf_counter() - t0
 
-    ways = (("ours", lambda d: rosbags_way(d, True)), ("rosbags", lambda d: rosbags_way(d, False)),
-            ("mcap", mcap_way))
+    ways = (("recorder", recorder_way), ("rosbags", rosbags_way), ("mcap", mcap_way))
     times = {}
-    for key, run in (("warm-up", ways[0][1]),) + ways:   # the first warms the imports and the compressor
+    for key, run in (("warm-up", recorder_way),) + ways:   # the first warms the imports and the compressor
         with tempfile.TemporaryDirectory(prefix="fo_quad_bench_w_") as tmp:
             d = Path(tmp)
-            if key == "mcap":
-                (d / "bag").mkdir()
             secs = run(d)
             (path,) = (d / "bag").glob("*.mcap")
             with open(path, "rb") as fh:
@@ -111,6 +122,6 @@ def bench_bag_writing(n: int, size: int = 700) -> Dict[str, Any]:
         if got != n:
             raise RuntimeError(f"bench: the {key} writer's file holds {got} of {n} messages")
         times[key] = secs / n * 1e6
-    return {"messages": n, "message_bytes": size, "ours_us": round(times["ours"], 2),
+    return {"messages": n, "message_bytes": size, "recorder_us": round(times["recorder"], 2),
             "rosbags_us": round(times["rosbags"], 2), "mcap_us": round(times["mcap"], 2),
-            "mcap_over_ours": round(times["mcap"] / times["ours"], 2)}
+            "recorder_over_mcap": round(times["recorder"] / times["mcap"], 2)}

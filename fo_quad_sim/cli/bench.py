@@ -122,6 +122,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
           f" decoded one by one {br['decoded_ms']:.1f} ms ({br['speedup']:.1f}x)")
     bw = out["bag_writing"]
     print(f"(f) writing {bw['messages']} messages of {bw['message_bytes']} bytes to MCAP (zstd chunks): the "
-          f"recorder's writer {bw['ours_us']:.2f} us a message, rosbags' Writer.write {bw['rosbags_us']:.2f} us, "
-          f"the mcap package's Writer {bw['mcap_us']:.2f} us ({bw['mcap_over_ours']:.2f}x ours)")
+          f"recorder's BagWriter {bw['recorder_us']:.2f} us a message ({bw['recorder_over_mcap']:.2f}x the bare mcap "
+          f"Writer's {bw['mcap_us']:.2f} us), rosbags' Writer.write {bw['rosbags_us']:.2f} us")
     return 0

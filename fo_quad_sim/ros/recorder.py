@@ -34,16 +34,27 @@ from fo_quad_msgs.errors import ConfigError
 from fo_quad_msgs.ros.node import FINAL_STATES, FoQuadNode, declare, exit_process, lower_priority, run_node
 from fo_quad_msgs.ros.qos import profile
 from fo_quad_msgs.ros.types import msg_class
-from fo_quad_sim.offline.bagio import (CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns,
-                                       compress_chunks, flush_pending, message_writer, open_writer, rosbags_qos,
-                                       seal_bag, track_data_crc, typestore)
+from fo_quad_sim.offline.bagio import CHUNK_FLUSH_S, CUSTOM_SCENARIO_KEY, STAMPED_TYPES, cdr_stamp_ns, typestore
+from fo_quad_sim.offline.bagwriter import BagWriter
 from fo_quad_sim.offline.derived import CUSTOM_DERIVED_KEY, DERIVED, Deriver
 from fo_quad_sim.ros.live import LiveView, check_port
 
-__all__ = ["RecorderNode", "main", "CUSTOM_EXTERNAL_KEY"]
+__all__ = ["RecorderNode", "main", "offered_qos", "CUSTOM_EXTERNAL_KEY"]
 
 #: ``metadata.yaml`` custom data: the loops held by nodes of other projects (loop -> node), JSON.
 CUSTOM_EXTERNAL_KEY = "fo_quad.external_loops"
+
+
+def offered_qos(qos) -> list:
+    """An rclpy QoS profile as ``metadata.yaml`` records a topic's offered QoS (rosbag2's form)."""
+    def span(d) -> dict:
+        return {"sec": d.nanoseconds // 10**9, "nsec": d.nanoseconds % 10**9}
+
+    return [{"history": qos.history.name.lower(), "depth": qos.depth, "reliability": qos.reliability.name.lower(),
+             "durability": qos.durability.name.lower(), "deadline": span(qos.deadline),
+             "lifespan": span(qos.lifespan), "liveliness": qos.liveliness.name.lower(),
+             "liveliness_lease_duration": span(qos.liveliness_lease_duration),
+             "avoid_ros_namespace_conventions": qos.avoid_ros_namespace_conventions}]
 
 
 class SimClock:
@@ -137,13 +148,12 @@ class RecorderNode(FoQuadNode, Node):
         self.live = serve_live(self, typestore(), [(self.resolve_topic_name(s.name), s.type, s.qos == "latched")
                                                    for s in specs])
         os.makedirs(os.path.dirname(os.path.abspath(self.bag)), exist_ok=True)
-        self.writer, ts = open_writer(self.bag)
         # Each chunk is compressed, with its CRC, as it is written, and the file's CRC is kept as
-        # its bytes go out, so closing the bag writes the data section's and the summary's CRCs
-        # and reads nothing back: a Ctrl-C is over fast, however long the run.
-        self.chunk_crcs = compress_chunks(self.writer, self.compression)
-        self.crc_tracker = track_data_crc(self.writer)
-        self._write = message_writer(self.writer)   # writer.write's bytes, for less CPU a message
+        # its bytes go out, so closing the bag writes the summary and reads nothing back: a
+        # Ctrl-C is over fast, however long the run.
+        self.writer = BagWriter(self.bag, self.compression)
+        ts = typestore()
+        self._write = self.writer.write
         self.closed = False
         self.clock = SimClock()
         self.counts = {}
@@ -155,8 +165,7 @@ class RecorderNode(FoQuadNode, Node):
         self._external_noted = False
         for spec in specs:
             name = self.resolve_topic_name(spec.name)
-            conn = self.writer.add_connection(name, spec.type, typestore=ts,
-                                              offered_qos_profiles=[rosbags_qos(spec.qos)])
+            conn = self.writer.add_connection(name, spec.type, offered_qos(profile(spec.qos)))
             self.counts[spec.name] = 0
             if spec.per_step:
                 self.stream.append(spec.name)
@@ -170,8 +179,7 @@ class RecorderNode(FoQuadNode, Node):
         self.derived_names = {t: self.resolve_topic_name(t) for t in DERIVED}
         for topic, (typ, latched, _what) in DERIVED.items():
             self.derived_conns[topic] = self.writer.add_connection(
-                self.resolve_topic_name(topic), typ, typestore=ts,
-                offered_qos_profiles=[rosbags_qos("latched" if latched else "control")])
+                self.resolve_topic_name(topic), typ, offered_qos(profile("latched" if latched else "control")))
         self.writer.set_custom_data(CUSTOM_DERIVED_KEY, json.dumps(
             {self.resolve_topic_name(t): what for t, (_typ, _l, what) in DERIVED.items()}))
         self._reference_written = False
@@ -268,7 +276,7 @@ class RecorderNode(FoQuadNode, Node):
         if not self.closed and now - self._flushed_at >= CHUNK_FLUSH_S:
             # what came in is on disk within CHUNK_FLUSH_S: a recorder killed outright loses no more
             self._flushed_at = now
-            flush_pending(self.writer)
+            self.writer.flush()
         if not self._status.get("matched") and self.publishers_matched():
             # Its readers have matched their writers (a replay waits for this: nothing sent
             # from now on is lost), before "ready", which also wants the reference of step 0.
@@ -350,7 +358,7 @@ class RecorderNode(FoQuadNode, Node):
             self.finish(self._stop_code, flush=True)
 
     def close(self):
-        """Finish the bag (metadata.yaml), then compress it with chunk CRCs; safe to call twice."""
+        """Finish the bag (its summary, CRCs and metadata.yaml); safe to call twice."""
         if not self.closed:
             self._write_derived(self.deriver.final())
             self.closed = True
@@ -358,10 +366,6 @@ class RecorderNode(FoQuadNode, Node):
             # unread messages vanish with them), may leave.
             self.publish_status(done_recording=True)
             self.writer.close()
-            try:
-                seal_bag(self.bag, self.compression, self.chunk_crcs, self.crc_tracker)
-            except Exception as exc:  # the bag as rosbags closed it is complete and stays
-                self.get_logger().warning(f"bag left without CRCs: {exc!r}")
             self.get_logger().info(f"bag written: {self.bag} ({sum(self.counts.values())} messages, "
                                    f"{self.compression} chunks with CRCs)")
         if self.live is not None:
