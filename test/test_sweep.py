@@ -148,3 +148,61 @@ def test_scan_margin_finds_the_first_failure_where_bisection_skips_it():
     assert failing == [(0.075, 0.08), (0.2, 0.5)]
     assert scan_margin(lambda taus: [True] * len(taus), hi=0.3) == (0.3, [])
     assert scan_margin(lambda taus: [False] * len(taus))[0] is None
+
+
+@pytest.mark.parametrize("scan", [1e-3, 5e-3])
+def test_how_the_scan_is_grouped_never_changes_the_margin(scan):
+    # The scan hands ok_many its points `batch` at a time (a margin flies the whole 1 ms scan
+    # as batches of at most MAX_BATCH_RUNS runs); every point is judged alone, so the margin
+    # and the failing windows are the same for every grouping, and the bisection after a
+    # coarse scan still goes `probes` at a time.
+    from fo_quad_sim.study.margins import scan_margin
+
+    def ok(t):
+        return not (0.074 - 1e-12 <= t <= 0.080 + 1e-12 or 0.13 - 1e-12 <= t <= 0.131 + 1e-12 or t >= 0.2 - 1e-12)
+
+    answers = set()
+    for batch in (None, 1, 7, 100, 501):
+        asked = []
+
+        def ok_many(taus, asked=asked):
+            asked.append(len(taus))
+            return [ok(t) for t in taus]
+
+        m, failing = scan_margin(ok_many, resolution=1e-3, hi=0.5, scan=scan, probes=22, batch=batch)
+        answers.add((m, tuple(failing)))
+        n_scan = int(round(0.5 / scan)) + 1
+        step = batch or 22
+        scan_calls = -(-n_scan // step)
+        assert asked[:scan_calls] == [step] * (scan_calls - 1) + [n_scan - step * (scan_calls - 1)]
+        assert all(n <= 22 for n in asked[scan_calls:])
+    assert len(answers) == 1
+    m, failing = answers.pop()
+    assert m == pytest.approx(0.073, abs=1e-12)
+    assert failing[0][0] == pytest.approx(0.074 if scan == 1e-3 else 0.075) and failing[-1][1] == 0.5
+
+
+def test_a_margin_flies_its_scan_in_batches_of_at_most_max_batch_runs(monkeypatch):
+    # 500 delays after tau = 0: five batches of 100, not 23 of 22, each logged as it ends.
+    from fo_quad_sim.run import batch as batch_module
+    from fo_quad_sim.study import margins
+    from fo_quad_sim.study.sweep import MAX_BATCH_RUNS
+
+    sizes = []
+
+    class Log:
+        def __init__(self, tau):
+            self.tau = tau
+
+        def summary(self):
+            return {"stable": self.tau < 0.3, "rmse": 0.5 + self.tau}
+
+    def fake(scs, **kw):
+        sizes.append(len(scs))
+        return [Log(sc.tau) for sc in scs]
+
+    monkeypatch.setattr(batch_module, "simulate_many", fake)
+    lines = []
+    m, base, evals, failing = margins.controller_margin("lqr", log=lines.append)
+    assert sizes == [1] + [MAX_BATCH_RUNS] * 5 and len(lines) == 501
+    assert m == pytest.approx(0.299, abs=1e-12) and base == 0.5 and failing == [(0.3, 0.5)]

@@ -18,6 +18,8 @@ advanced by forward Euler at the control period.
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 from typing import Dict, Sequence, Tuple
 
@@ -75,10 +77,18 @@ class LQRConfig:
 def lqr_gain(inertia: float, q: Sequence[float] = (1000.0, 20.0, 100.0), r: float = 3.0) -> np.ndarray:
     """Gain row ``K = R^-1 B^T P`` of one channel with input gain ``1/inertia``."""
     check_positive("lqr", "inertia", inertia)
+    return np.array(_gain(float(inertia), tuple(float(v) for v in q), float(r)))
+
+
+@functools.lru_cache(maxsize=256)
+def _gain(inertia: float, q: tuple, r: float) -> tuple:
+    """:func:`lqr_gain`'s Riccati solution, solved once per distinct (inertia, q, r): the runs
+    of a batch mostly share their weights.
+    """
     a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
     b = np.array([[0.0], [1.0 / inertia], [0.0]])
     p = solve_continuous_are(a, b, np.diag(np.asarray(q, dtype=float)), np.array([[r]]))
-    return (b.T @ p / r).ravel()
+    return tuple((b.T @ p / r).ravel().tolist())
 
 
 #: Gains that may differ between the runs of one batch (one value per run).

@@ -174,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="delay step of the scan [s] (default 0.001: every delay; coarser is faster, may miss "
                          "narrow failures)")
     mg.add_argument("--probes", type=int, default=22,
-                    help="delays run together per round (1: plain bisection, one run at a time)")
+                    help="delays run together per round of the refinement after a coarse --scan (1: plain "
+                         "bisection); the scan itself flies in batches of at most 100 runs")
     mg.add_argument("--json", action="store_true")
     so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")

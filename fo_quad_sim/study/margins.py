@@ -65,7 +65,7 @@ def delay_margin(ok: Callable, *, resolution: float = 1e-3, hi: float = 0.5, pro
 
 
 def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5, scan: float = 1e-3,
-                probes: int = 22) -> Tuple[Optional[float], List[Tuple[float, float]]]:
+                probes: int = 22, batch: Optional[int] = None) -> Tuple[Optional[float], List[Tuple[float, float]]]:
     """Delay margin that does not assume stability is monotone in the delay.
 
     Every multiple of ``scan`` on [0, ``hi``] is tried; the margin is the largest delay, on the
@@ -85,7 +85,10 @@ def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5,
     scan : float
         Step of the scan [s].
     probes : int
-        Delays handed to ``ok_many`` at a time.
+        Delays handed to ``ok_many`` at a time in the bisection.
+    batch : int, optional
+        Scan points handed to ``ok_many`` at a time (default ``probes``).  Each point is
+        judged on its own, so this changes how the work is grouped, never the result.
 
     Returns
     -------
@@ -100,8 +103,9 @@ def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5,
     if grid[-1] != n_hi:
         grid.append(n_hi)
     good: Dict[int, bool] = {}
-    for i in range(0, len(grid), max(1, probes)):
-        chunk = grid[i:i + max(1, probes)]
+    step = max(1, batch or probes)
+    for i in range(0, len(grid), step):
+        chunk = grid[i:i + step]
         for k, g in zip(chunk, ok_many([k * resolution for k in chunk])):
             good[k] = bool(g)
     runs: List[List[int]] = []
@@ -131,7 +135,8 @@ def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5,
 
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
                       resolution: float = 1e-3, hi: float = 0.5, probes: int = 22, scan: float = 1e-3,
-                      log: Callable[[str], None] = lambda m: None, known_delay: bool = False):
+                      log: Callable[[str], None] = lambda m: None, known_delay: bool = False,
+                      batch: Optional[int] = None):
     """Delay margin of a controller: the largest thrust-path delay below which every run is
     stable with an RMSE within ``factor`` of the run at tau = 0, found by :func:`scan_margin`
     (stability is not monotone in the delay, so every delay on the scan is flown).
@@ -149,7 +154,10 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
     resolution, hi, scan : float
         As in :func:`scan_margin` [s].
     probes : int
-        Delays run per round, as one batch.
+        Delays run per round of the bisection, as one batch.
+    batch : int, optional
+        Scan points run together (default: the whole scan), stepped as batches of at most
+        ``MAX_BATCH_RUNS`` runs (the most whose logs one batch keeps in memory).
     log : callable
         Told of each round, a line at a time.
     known_delay : bool
@@ -163,6 +171,7 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         scan points.
     """
     from fo_quad_sim.run.batch import simulate_many
+    from fo_quad_sim.study.sweep import MAX_BATCH_RUNS
 
     evals: Dict[float, float] = {}
 
@@ -171,11 +180,16 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         def known(t):
             return {"gains": {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
                               "tau_max": max(0.6, t)}} if known_delay else {}
-        logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t)) for t in todo])
-        for tau, lg in zip(todo, logs):
-            r = lg.summary()
-            evals[tau] = r["rmse"] if r["stable"] else math.inf
-            log(f"  tau {tau:.3f} s: " + ("unstable" if not r["stable"] else f"RMSE {r['rmse']:.4f}"))
+        # batches of equal size, at most MAX_BATCH_RUNS each; each told as it ends
+        size = -(-len(todo) // max(1, -(-len(todo) // MAX_BATCH_RUNS)))
+        for j in range(0, len(todo), size):
+            part = todo[j:j + size]
+            logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t))
+                                  for t in part])
+            for tau, lg in zip(part, logs):
+                r = lg.summary()
+                evals[tau] = r["rmse"] if r["stable"] else math.inf
+                log(f"  tau {tau:.3f} s: " + ("unstable" if not r["stable"] else f"RMSE {r['rmse']:.4f}"))
 
     run([0.0])
     base = evals[0.0]
@@ -184,7 +198,8 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         run(list(taus))
         return [math.isfinite(evals[t]) and evals[t] <= factor * base for t in taus]
 
-    m, failing = scan_margin(ok_many, resolution=resolution, hi=hi, scan=scan, probes=probes)
+    n_scan = int(round(hi / scan)) + 1
+    m, failing = scan_margin(ok_many, resolution=resolution, hi=hi, scan=scan, probes=probes, batch=batch or n_scan)
     return m, base, evals, failing
 
 
