@@ -30,6 +30,7 @@ def _strict(text):
     (["margin", "--controller", "lqr", "--factor", "1"], "--factor must be a finite number > 1"),
     (["margin", "--controller", "lqr", "--factor", "-1"], "--factor must be a finite number > 1"),
     (["margin", "--controller", "lqr", "--probes", "1000000000"], "--probes must be in 1..256"),
+    (["margin", "--controller", "lqr", "--jobs", "0"], "--jobs must be >= 1"),
     (["margin", "--controller", "lqr", "--payload", "inf"], "--payload must be finite"),
     (["run", "--timeout", "nan"], "--timeout must be in (0, 3600] s"),
     (["run", "--timeout", "inf"], "--timeout must be in (0, 3600] s"),

@@ -176,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     mg.add_argument("--probes", type=int, default=22,
                     help="delays run together per round of the refinement after a coarse --scan (1: plain "
                          "bisection); the scan itself flies in batches of at most 100 runs")
+    mg.add_argument("--jobs", type=int, default=2, help="parallel worker processes the batches are spread over")
     mg.add_argument("--json", action="store_true")
     so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")

@@ -170,6 +170,8 @@ def cmd_margin(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scan must be a whole number of milliseconds in [0.001, 0.5] s, got {args.scan!r}")
     if args.known_delay and args.controller != "rbf_adfobc":
         raise ConfigError("--known-delay applies to rbf_adfobc (our variant) only")
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
     n_scan = int(round(0.5 / args.scan)) + 1
     with Bar(n_scan, f"margin {args.controller}", unit="delays run", enabled=wanted(args)) as bar:
         seen = []
@@ -181,7 +183,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
             bar.to(len(seen), m.strip())
         m, base, evals, failing = controller_margin(args.controller, beta=args.beta, payload=args.payload,
                                                     factor=args.factor, probes=args.probes, scan=args.scan,
-                                                    log=note, known_delay=args.known_delay)
+                                                    log=note, known_delay=args.known_delay, jobs=args.jobs)
         bar.finish()
     out = {"controller": args.controller, "known_delay": args.known_delay, "beta": args.beta,
            "payload": args.payload, "factor": args.factor,

@@ -133,10 +133,29 @@ def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5,
     return round(lo * resolution, 9), failing
 
 
+def _margin_runs(controller: str, beta: float, payload: float, taus: List[float], known_delay: bool,
+                 resolution: float) -> List[Tuple[float, bool, float]]:
+    """``(tau, stable, rmse)`` of a margin's runs at the delays ``taus``, flown as one batch (a
+    task of :func:`controller_margin`).
+    """
+    from fo_quad_sim.run.batch import simulate_many
+
+    def known(t):
+        return {"gains": {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
+                          "tau_max": max(0.6, t)}} if known_delay else {}
+
+    logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t)) for t in taus])
+    out = []
+    for tau, lg in zip(taus, logs):
+        r = lg.summary()
+        out.append((tau, bool(r["stable"]), r["rmse"]))
+    return out
+
+
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
                       resolution: float = 1e-3, hi: float = 0.5, probes: int = 22, scan: float = 1e-3,
                       log: Callable[[str], None] = lambda m: None, known_delay: bool = False,
-                      batch: Optional[int] = None):
+                      batch: Optional[int] = None, jobs: int = 1):
     """Delay margin of a controller: the largest thrust-path delay below which every run is
     stable with an RMSE within ``factor`` of the run at tau = 0, found by :func:`scan_margin`
     (stability is not monotone in the delay, so every delay on the scan is flown).
@@ -159,7 +178,10 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         Scan points run together (default: the whole scan), stepped as batches of at most
         ``MAX_BATCH_RUNS`` runs (the most whose logs one batch keeps in memory).
     log : callable
-        Told of each round, a line at a time.
+        Told of each run, a line at a time, as its batch ends.
+    jobs : int
+        Worker processes the batches are spread over (1: this process); the margin is the
+        same for any number.
     known_delay : bool
         Our RBF-ADFOBC variant only: each run's ``tau_hat`` is its true delay and the online
         estimate is off.
@@ -170,26 +192,27 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         ``(margin, rmse_at_zero, evaluations, failing)``, ``failing`` the intervals of failing
         scan points.
     """
-    from fo_quad_sim.run.batch import simulate_many
+    from fo_quad_sim.study.pool import run_tasks
     from fo_quad_sim.study.sweep import MAX_BATCH_RUNS
 
     evals: Dict[float, float] = {}
 
     def run(taus):
         todo = [t for t in taus if t not in evals]
-        def known(t):
-            return {"gains": {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
-                              "tau_max": max(0.6, t)}} if known_delay else {}
-        # batches of equal size, at most MAX_BATCH_RUNS each; each told as it ends
-        size = -(-len(todo) // max(1, -(-len(todo) // MAX_BATCH_RUNS)))
-        for j in range(0, len(todo), size):
-            part = todo[j:j + size]
-            logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t))
-                                  for t in part])
-            for tau, lg in zip(part, logs):
-                r = lg.summary()
-                evals[tau] = r["rmse"] if r["stable"] else math.inf
-                log(f"  tau {tau:.3f} s: " + ("unstable" if not r["stable"] else f"RMSE {r['rmse']:.4f}"))
+        if not todo:
+            return
+        # batches of equal size, at most MAX_BATCH_RUNS each, as many as a multiple of the
+        # workers (so they finish together); each batch told as it ends
+        parts = -(-len(todo) // MAX_BATCH_RUNS)
+        if jobs > 1:
+            parts = -(-max(parts, jobs) // jobs) * jobs
+        size = -(-len(todo) // min(parts, len(todo)))
+        tasks = [(_margin_runs, (controller, beta, payload, todo[j:j + size], known_delay, resolution))
+                 for j in range(0, len(todo), size)]
+        for _i, found in run_tasks(tasks, jobs=jobs, executor="local", scheduler=None):
+            for tau, stable, rmse in found:
+                evals[tau] = rmse if stable else math.inf
+                log(f"  tau {tau:.3f} s: " + ("unstable" if not stable else f"RMSE {rmse:.4f}"))
 
     run([0.0])
     base = evals[0.0]
