@@ -91,7 +91,6 @@ class BagWriter:
         self.custom_data: Dict[str, str] = {}
         self.min_ns, self.max_ns = 2**63 - 1, 0
         self.closed = False
-        self.write = self._write   # (bound once: the recorder calls it for every message)
 
     def add_connection(self, topic: str, msgtype: str, offered_qos: Sequence[dict] = ()) -> Connection:
         """Register ``topic`` of type ``msgtype``, whose publishers offer ``offered_qos`` (QoS
@@ -114,7 +113,7 @@ class BagWriter:
                              "offered_qos_profiles": profiles, "type_description_hash": ts.hash_rihs01(msgtype)})
         return conn
 
-    def _write(self, connection: Connection, timestamp: int, data) -> None:
+    def write(self, connection: Connection, timestamp: int, data) -> None:
         """Add one serialized (CDR) message of ``connection`` at ``timestamp`` [ns]."""
         cid = connection.id
         self._mcap.add_message(cid, timestamp, data, timestamp)

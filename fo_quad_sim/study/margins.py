@@ -155,7 +155,7 @@ def _margin_runs(controller: str, beta: float, payload: float, taus: List[float]
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
                       resolution: float = 1e-3, hi: float = 0.5, probes: int = 22, scan: float = 1e-3,
                       log: Callable[[str], None] = lambda m: None, known_delay: bool = False,
-                      batch: Optional[int] = None, jobs: int = 1):
+                      jobs: int = 1):
     """Delay margin of a controller: the largest thrust-path delay below which every run is
     stable with an RMSE within ``factor`` of the run at tau = 0, found by :func:`scan_margin`
     (stability is not monotone in the delay, so every delay on the scan is flown).
@@ -174,9 +174,6 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         As in :func:`scan_margin` [s].
     probes : int
         Delays run per round of the bisection, as one batch.
-    batch : int, optional
-        Scan points run together (default: the whole scan), stepped as batches of at most
-        ``MAX_BATCH_RUNS`` runs (the most whose logs one batch keeps in memory).
     log : callable
         Told of each run, a line at a time, as its batch ends.
     jobs : int
@@ -221,8 +218,10 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         run(list(taus))
         return [math.isfinite(evals[t]) and evals[t] <= factor * base for t in taus]
 
+    # The whole scan at once: run() splits it into batches of at most MAX_BATCH_RUNS runs (the
+    # most whose logs one batch keeps in memory).
     n_scan = int(round(hi / scan)) + 1
-    m, failing = scan_margin(ok_many, resolution=resolution, hi=hi, scan=scan, probes=probes, batch=batch or n_scan)
+    m, failing = scan_margin(ok_many, resolution=resolution, hi=hi, scan=scan, probes=probes, batch=n_scan)
     return m, base, evals, failing
 
 
