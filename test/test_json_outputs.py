@@ -36,6 +36,7 @@ PURE = {
     "paper": ["paper", "--grids", "A", "--duration", "0.1", "--no-margins", "--ensemble", "0",
               "--out", "{tmp}/report"],
     "tune": ["tune", "--config", "{tune}", "--out", "{tmp}/gains.yaml", "--jobs", "1"],
+    "variants": ["variants", "rl", "--duration", "0.05", "--jobs", "1"],
     "montecarlo": ["montecarlo", "--samples", "3", "--duration", "0.2", "--laws", "lqr,fopid", "--jobs", "1",
                    "--out", "{tmp}/mc"],
 }

@@ -17,9 +17,14 @@ from fo_quad_sim.cli.common import sigterm_as_interrupt
 from fo_quad_sim.cli.graph import cmd_bench_graph, cmd_run, cmd_soak
 from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay, cmd_swap
 from fo_quad_sim.cli.sim import cmd_controllers, cmd_sim
-from fo_quad_sim.cli.study import cmd_margin, cmd_montecarlo, cmd_paper, cmd_tune
+from fo_quad_sim.cli.study import cmd_margin, cmd_montecarlo, cmd_paper, cmd_tune, cmd_variants
 
 __all__ = ["main", "build_parser"]
+
+
+#: The tables of ``fo-quad variants`` (the keys of :data:`fo_quad_sim.study.variants.TABLES`,
+#: named here so that the parser does not import the studies).
+VARIANT_TABLES = ("ablation", "attempts", "fractional", "gusts", "mismatch", "rl", "torque_delay")
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -178,6 +183,15 @@ def build_parser() -> argparse.ArgumentParser:
                          "bisection); the scan itself flies in batches of at most 100 runs")
     mg.add_argument("--jobs", type=int, default=2, help="parallel worker processes the batches are spread over")
     mg.add_argument("--json", action="store_true")
+    mg.add_argument("--gains", metavar="YAML", default="{}",
+                    help="law parameters changed for every run, a YAML mapping, e.g. '{tau_estimation: false}'")
+    va = sub.add_parser("variants", help="a table of RBF-ADFOBC variants: rows change the law, columns the cell "
+                                         "(the tables of docs/rbf_adfobc_reproduction.md)")
+    va.add_argument("table", choices=VARIANT_TABLES, help="which table")
+    va.add_argument("--duration", type=float, help="simulated time of every run [s] (default 30)")
+    va.add_argument("--jobs", type=int, default=2, help="parallel worker processes")
+    va.add_argument("--out", metavar="FILE", help="also write the Markdown table to FILE")
+    va.add_argument("--json", action="store_true")
     so = sub.add_parser("soak", help="long lockstep run: memory of every process and dropped steps (benchmark)")
     so.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 10 min)")
     so.add_argument("--controller", default="lqr")
@@ -196,7 +210,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     commands = {"sim": cmd_sim, "run": cmd_run, "bench-graph": cmd_bench_graph, "bench": cmd_bench,
                 "soak": cmd_soak, "paper": cmd_paper, "margin": cmd_margin, "analyze": cmd_analyze,
                 "export": cmd_export, "replay": cmd_replay, "controllers": cmd_controllers, "swap": cmd_swap,
-                "montecarlo": cmd_montecarlo, "tune": cmd_tune}
+                "montecarlo": cmd_montecarlo, "tune": cmd_tune, "variants": cmd_variants}
     try:
         if args.command in commands:
             return commands[args.command](args)

@@ -134,15 +134,17 @@ def scan_margin(ok_many: Callable, *, resolution: float = 1e-3, hi: float = 0.5,
 
 
 def _margin_runs(controller: str, beta: float, payload: float, taus: List[float], known_delay: bool,
-                 resolution: float) -> List[Tuple[float, bool, float]]:
+                 resolution: float, gains: Optional[Dict[str, Any]] = None) -> List[Tuple[float, bool, float]]:
     """``(tau, stable, rmse)`` of a margin's runs at the delays ``taus``, flown as one batch (a
     task of :func:`controller_margin`).
     """
     from fo_quad_sim.run.batch import simulate_many
 
     def known(t):
-        return {"gains": {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
-                          "tau_max": max(0.6, t)}} if known_delay else {}
+        more = {"tau_hat": max(t, resolution / 10), "tau_estimation": False,
+                "tau_max": max(0.6, t)} if known_delay else {}
+        both = dict(gains or {}, **more)
+        return {"gains": both} if both else {}
 
     logs = simulate_many([RunSpec("margin", controller, beta, payload, t).scenario(**known(t)) for t in taus])
     out = []
@@ -155,7 +157,7 @@ def _margin_runs(controller: str, beta: float, payload: float, taus: List[float]
 def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.0, factor: float = 2.0,
                       resolution: float = 1e-3, hi: float = 0.5, probes: int = 22, scan: float = 1e-3,
                       log: Callable[[str], None] = lambda m: None, known_delay: bool = False,
-                      jobs: int = 1):
+                      jobs: int = 1, gains: Optional[Dict[str, Any]] = None):
     """Delay margin of a controller: the largest thrust-path delay below which every run is
     stable with an RMSE within ``factor`` of the run at tau = 0, found by :func:`scan_margin`
     (stability is not monotone in the delay, so every delay on the scan is flown).
@@ -182,6 +184,9 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
     known_delay : bool
         Our RBF-ADFOBC variant only: each run's ``tau_hat`` is its true delay and the online
         estimate is off.
+    gains : dict, optional
+        Law parameters changed for every run (merged over the label's own, e.g.
+        ``{"tau_estimation": False}``).
 
     Returns
     -------
@@ -204,7 +209,8 @@ def controller_margin(controller: str, *, beta: float = 0.5, payload: float = 2.
         if jobs > 1:
             parts = -(-max(parts, jobs) // jobs) * jobs
         size = -(-len(todo) // min(parts, len(todo)))
-        tasks = [(_margin_runs, (controller, beta, payload, todo[j:j + size], known_delay, resolution))
+        tasks = [(_margin_runs, (controller, beta, payload, todo[j:j + size], known_delay, resolution,
+                                         dict(gains or {})))
                  for j in range(0, len(todo), size)]
         for _i, found in run_tasks(tasks, jobs=jobs, executor="local", scheduler=None):
             for tau, stable, rmse in found:
