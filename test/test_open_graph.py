@@ -155,6 +155,24 @@ def test_fo_quad_run_flies_your_own_attitude_node(tmp_path, ros_domain, capsys):
 
 
 @pytest.mark.ros
+def test_your_node_dying_before_the_run_stops_the_graph_naming_its_error(tmp_path, ros_domain, capsys):
+    # A node that cannot start (here: it exits 1 with its own message) ends the run at once with
+    # its words, rather than leaving the plant to wait out its start-up timeout.
+    dies = f"{sys.executable} -c \"import sys; sys.exit('no module named rclpy here')\""
+    code = main(["run", "--duration", "1", "--bag", str(tmp_path / "bag"), "--pin", "off",
+                 "--logs", str(tmp_path / "logs"), "--attitude-node", dies, "--json"])
+    out, err = capsys.readouterr()
+    assert code == 1, (out, err)
+    res = json.loads(out)
+    assert res["died_early"] == ["attitude_controller"] and res["codes"]["attitude_controller"] == 1
+    assert "attitude_controller: exit code 1 -- no module named rclpy here" in res["error"]
+    assert "exited before the run began" in err
+    plant_log = (tmp_path / "logs" / "plant.log").read_text()
+    assert "starting:" not in plant_log and "startup timeout" not in plant_log
+    assert all(c is not None for c in res["codes"].values())
+
+
+@pytest.mark.ros
 def test_a_plant_alone_names_the_loops_nobody_holds(tmp_path, ros_domain):
     from test_handstart import LIB
 

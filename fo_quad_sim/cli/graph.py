@@ -112,6 +112,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"fo-quad run: the graph did not start, {' and '.join(res.refused)} refused "
               f"{'its' if len(res.refused) == 1 else 'their'} parameters: {res.error}", file=sys.stderr)
         return 2
+    if res.died_early:
+        # the run never began: the dead node's own words, not an analysis of an empty bag
+        if args.json:
+            print(strict_json({"bag": bag, "codes": res.codes, "error": res.error, "died_early": res.died_early}))
+        print(f"fo-quad run: the graph did not start, {' and '.join(res.died_early)} exited before the run "
+              f"began: {res.error}", file=sys.stderr)
+        return 1
     summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
                                "codes": res.codes, "error": res.error or None, "cpus": res.cpus}
     try:

@@ -62,6 +62,9 @@ class GraphResult:
     intra_process: Optional[int] = None
     #: Nodes that refused their parameters at start-up (exit 2): the graph was stopped at once.
     refused: List[str] = field(default_factory=list)
+    #: Nodes that died before the plant began its run: the graph was stopped at once (no plant
+    #: start-up timeout to wait out).
+    died_early: List[str] = field(default_factory=list)
     #: The CPUs each node process was placed on (``pin``); a node not listed ran where the
     #: scheduler put it (all of them in a composed run).
     cpus: Dict[str, List[int]] = field(default_factory=dict)
@@ -150,6 +153,15 @@ def _progress_line(log: Path) -> Optional[str]:
     return lines[-1].split("progress", 1)[1].strip(" :") if lines else None
 
 
+def _run_began(log: Path) -> bool:
+    """Whether the plant's log says its run began (its ``starting:`` line)."""
+    try:
+        with open(log, "rb") as fh:
+            return b"starting:" in fh.read()
+    except OSError:
+        return False
+
+
 def _progress_t(log: Path) -> float:
     """Simulated time [s] of the plant's last progress line (0 before the first)."""
     line = _progress_line(log) or ""
@@ -209,6 +221,9 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
                 if time.monotonic() - others_done_at > 10.0:
                     break
             dead = [n for n, p in procs.items() if n != "plant" and p.poll() not in (None, 0)]
+            if dead and not _run_began(logs / "plant.log"):
+                result.died_early = dead
+                break   # the run never began: the plant would only wait out its start-up timeout
             if dead:
                 # The plant's lockstep timeout names the silent topic; give it time to say so.
                 try:
@@ -228,6 +243,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
         refused = [n for n, p in procs.items() if p.poll() == BAD_PARAMETERS]
         if refused:
             result.refused = refused
+        if refused or result.died_early:
             for name, p in procs.items():
                 if p.poll() is None:
                     p.send_signal(signal.SIGINT)
@@ -272,7 +288,7 @@ def _run_processes(params, env, bag, log_dir, progress, timeout, on_start, durat
             clean_stale_shm()  # a killed node leaves its Fast DDS segments behind
     if not interrupted:
         bad = {n: c for n, c in result.codes.items()
-               if c != 0 and not (n in stopped and (n != "plant" or result.refused))}
+               if c != 0 and not (n in stopped and (n != "plant" or result.refused or result.died_early))}
         if bad:
             lines = []
             for n, c in bad.items():
