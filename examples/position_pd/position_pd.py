@@ -16,6 +16,7 @@ import json
 import math
 import os
 import sys
+import time
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")   # DDS on loopback
 
@@ -161,9 +162,14 @@ def main():
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():
+        # Ctrl-C can land inside a call into rclpy's C code, which then fails with an error of
+        # its own; rclpy's handler shuts the context down a moment later: wait for that
+        for _ in range(100):
+            if not rclpy.ok():
+                break
+            time.sleep(0.01)
+        else:
             raise
-        # (Ctrl-C: rclpy's own handler shut the context down under the wait)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
