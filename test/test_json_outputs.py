@@ -38,6 +38,7 @@ PURE = {
     "tune": ["tune", "--config", "{tune}", "--out", "{tmp}/gains.yaml", "--jobs", "1"],
     "variants": ["variants", "rl", "--duration", "0.05", "--jobs", "1"],
     "montecarlo": ["montecarlo", "--samples", "3", "--duration", "0.2", "--laws", "lqr,fopid", "--jobs", "1",
+                   "--explain-losses",
                    "--out", "{tmp}/mc"],
 }
 ROS = {

@@ -288,3 +288,24 @@ def test_an_interrupted_study_leaves_no_worker_running(tmp_path):
     while session() and time.monotonic() < t_end:
         time.sleep(0.2)
     assert session() == []
+
+
+def test_a_lost_run_is_saved_by_the_fixes_that_make_it_fly_and_by_no_other(tmp_path):
+    from fo_quad_sim.study.losses import FIXES, explain_losses, losses_lines
+    from fo_quad_sim.study.montecarlo import scenario_of
+
+    cfg = MonteCarloConfig(samples=2, seed=0, laws=("lqr",), duration=5.0)
+    nominal = {"m_scale": 1.0, "Ix_scale": 1.0, "Iy_scale": 1.0, "Iz_scale": 1.0, "payload": 2.0, "tau": 0.14,
+               "gust_x": 0.0, "gust_y": 0.0, "gust_z": 0.0, "jitter": 0.0, "noise_scale": 0.0}
+    lost = dict(nominal, run="lqr/0", law="lqr", sample=0, stable=False)
+    kept = dict(nominal, run="lqr/1", law="lqr", sample=1, stable=True, tau=0.05)
+    got = explain_losses(cfg, [lost, kept], jobs=1)
+    # the truth: each fix flown alone with the runner that flies one scenario
+    want = [name for name, fix in FIXES
+            if simulate(scenario_of(cfg, "lqr", 0, fix({k: lost[k] for k in FACTORS}))).stable]
+    assert not simulate(scenario_of(cfg, "lqr", 0, {k: lost[k] for k in FACTORS})).stable
+    assert "delay capped at 0.10 s" in want and "no gusts" not in want
+    assert got["lqr"]["runs"] == {"lqr/0": want} and got["lqr"]["lost"] == 1
+    assert got["lqr"]["saved_by"] == {name: int(name in want) for name, _ in FIXES}
+    row = next(ln for ln in losses_lines(got) if ln.startswith("| lqr |"))
+    assert row == "| lqr | 1 | " + " | ".join(str(int(n in want)) for n, _ in FIXES) + " |"

@@ -1,4 +1,4 @@
-# fo-quad montecarlo --config docs/tuning/montecarlo_tuned.yaml --out montecarlo_tuned
+# fo-quad montecarlo --config docs/tuning/montecarlo_tuned.yaml --explain-losses --out montecarlo_tuned
 # Each law's gains tuned on the four Table 19 cells (for RMSE alone, and for RMSE plus
 # 0.05 x mean control RMS), flown beside the published gains and our variant's defaults on the
 # 200 samples of the default study (config/montecarlo.yaml's distributions, seed 0): do gains

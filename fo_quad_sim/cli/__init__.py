@@ -151,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
     mc.add_argument("--out", default="montecarlo", help="report folder (report.md, results.json, runs.csv, "
                                                         "figures, worst/*.yaml)")
+    mc.add_argument("--explain-losses", action="store_true",
+                    help="fly each lost run again with one factor put back (nominal inertia, no gusts, the delay "
+                         "capped, ...) and report what saves it")
     mc.add_argument("--json", action="store_true", help="print the summary as JSON")
     tu = sub.add_parser("tune", help="tune a law's gains on scenarios (differential evolution or PSO); "
                                      "writes a gains file the controller nodes and sim --config load")

@@ -260,7 +260,23 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
                   f"the same command resumes the study from there", file=sys.stderr, flush=True)
             return 130
         wall = time.perf_counter() - t0
-        obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall)
+        losses = None
+        if args.explain_losses:
+            from fo_quad_sim.study.losses import FIXES, explain_losses
+
+            n_lost = sum(1 for r in rows if not r["stable"])
+            if not args.json:
+                print(f"explaining {n_lost} lost runs: each flown again with each of {len(FIXES)} changes",
+                      file=sys.stderr, flush=True)
+            try:
+                with Bar(1, "lost runs", unit="steps simulated", enabled=wanted(args)) as bar:
+                    losses = explain_losses(cfg, rows, jobs=args.jobs, executor=args.executor,
+                                            scheduler=args.scheduler, progress=bar.sweep_callback())
+            except KeyboardInterrupt:
+                print("\nfo-quad montecarlo: interrupted while explaining the lost runs; the study's runs are kept "
+                      f"in {held.csv} and the same command writes the report", file=sys.stderr, flush=True)
+                return 130
+        obj = write_report(cfg, summary, rows, by_name, args.out, wall_time=wall, losses=losses)
     if args.json:
         print(strict_json(obj))
         return 0
@@ -272,6 +288,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     for law, picked in obj["worst"].items():
         if picked:
             print(f"  worst {law}: fo-quad sim --config {shlex.quote(picked[0]['file'])}")
+    for law, v in (losses or {}).items():
+        saved = ", ".join(f"{n} {c}" for n, c in v["saved_by"].items() if c)
+        print(f"  {law}: {v['lost']} lost; saved by " + (saved or "none of the changes"))
     return 0
 
 

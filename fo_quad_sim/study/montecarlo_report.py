@@ -99,7 +99,8 @@ def check_report_paths(out_dir) -> None:
 
 
 def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[Dict[str, Any]],
-                 by_name: Mapping[str, Scenario], out_dir, *, wall_time: Optional[float] = None) -> Dict[str, Any]:
+                 by_name: Mapping[str, Scenario], out_dir, *, wall_time: Optional[float] = None,
+                 losses: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
     """Write the study's report into ``out_dir``.
 
     Parameters
@@ -113,6 +114,9 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
         ``worst/<law>_<k>.yaml`` (scenario files ``fo-quad sim --config`` replays exactly).
     wall_time : float, optional
         The study's wall time [s], for the report.
+    losses : dict, optional
+        :func:`~fo_quad_sim.study.losses.explain_losses`'s result: a section of the report and
+        ``losses`` in ``results.json``.
 
     Returns
     -------
@@ -146,6 +150,8 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
     figs = _figures(cfg, rows, out)
     fsync_write(out / "runs.csv", csv_rows(CSV_COLUMNS, [_flat(r) for r in rows], header=True))
     obj = dict(summary, worst=files, figures=figs, wall_time=None if wall_time is None else round(wall_time, 2))
+    if losses is not None:
+        obj["losses"] = dict(losses)
     (out / "results.json").write_text(strict_json(dict(obj, runs=list(rows)), indent=1))
     lines = [f"# Monte Carlo: {cfg.samples} samples, seed {cfg.seed}", "",
              f"Mass factor 1 ± {cfg.mass:g}, each inertia factor 1 ± {cfg.inertia:g}, payload "
@@ -174,5 +180,9 @@ def write_report(cfg: MonteCarloConfig, summary: Dict[str, Any], rows: Sequence[
         for f in picked:
             what = "unstable" if not f["stable"] else f"RMSE {f['rmse']:.4g} m"
             lines.append(f"- {law}: `worst/{Path(f['file']).name}` ({f['run']}, {what})")
+    if losses is not None:
+        from fo_quad_sim.study.losses import losses_lines
+
+        lines += [""] + losses_lines(losses)
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return obj
