@@ -17,7 +17,8 @@ from fo_quad_sim.cli.common import sigterm_as_interrupt
 from fo_quad_sim.cli.graph import cmd_bench_graph, cmd_run, cmd_soak
 from fo_quad_sim.cli.offline import cmd_analyze, cmd_export, cmd_replay, cmd_swap
 from fo_quad_sim.cli.sim import cmd_controllers, cmd_sim
-from fo_quad_sim.cli.study import cmd_margin, cmd_montecarlo, cmd_paper, cmd_tune, cmd_variants
+from fo_quad_sim.cli.margins import cmd_margin, cmd_variants
+from fo_quad_sim.cli.study import cmd_montecarlo, cmd_paper, cmd_tune
 
 __all__ = ["main", "build_parser"]
 
