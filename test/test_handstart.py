@@ -634,7 +634,8 @@ def test_the_shipped_profile_does_not_wake_the_dds_event_thread_for_every_sample
         out = json.loads(run.stdout.strip().splitlines()[-1])
         assert out["sent"] > 200, out
         per_sample[name] = out["switches"] / out["sent"]
-    # measured here: about 3 switches a sample with the default, 0.14 with the shipped profile
+    # the default wakes the event thread for about every sample, the shipped profile for few
+    # (docs/node_graph.md, *Fast DDS's event thread*, has the measured figures)
     assert per_sample["default"] > 1.0, per_sample
     assert per_sample["shipped"] < 0.5, per_sample
 

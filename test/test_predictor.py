@@ -219,7 +219,7 @@ def test_plant_mismatch_of_30_percent(factor):
     cells = [(2.0, 0.05), (4.0, 0.10)]
     logs = simulate_many([Scenario(controller=c, payload=d, tau=t, plant=plant)
                           for c in ("rbf_adfobc", "lqr") for d, t in cells])
-    # LQR diverges on the lighter vehicle at tau = 0.10 (measured; docs/rbf_adfobc_reproduction.md)
+    # LQR diverges on the lighter vehicle at tau = 0.10 (fo-quad variants mismatch)
     lqr_diverges = {(0.7, (4.0, 0.10))}
     for i, cell in enumerate(cells):
         ours, lqr = logs[i].summary(), logs[len(cells) + i].summary()
