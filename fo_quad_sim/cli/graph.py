@@ -105,20 +105,16 @@ def cmd_run(args: argparse.Namespace) -> int:
                 bar.to(sc.duration)
     if res.error and res.log_dir and not args.logs and not args.json:
         print(f"  node logs kept in {res.log_dir}", file=sys.stderr)
-    if res.refused:
-        # nothing ran: the node's own words, not an analysis of an empty bag
-        if args.json:
-            print(strict_json({"bag": bag, "codes": res.codes, "error": res.error, "refused": res.refused}))
-        print(f"fo-quad run: the graph did not start, {' and '.join(res.refused)} refused "
-              f"{'its' if len(res.refused) == 1 else 'their'} parameters: {res.error}", file=sys.stderr)
-        return 2
-    if res.died_early:
-        # the run never began: the dead node's own words, not an analysis of an empty bag
-        if args.json:
-            print(strict_json({"bag": bag, "codes": res.codes, "error": res.error, "died_early": res.died_early}))
-        print(f"fo-quad run: the graph did not start, {' and '.join(res.died_early)} exited before the run "
-              f"began: {res.error}", file=sys.stderr)
-        return 1
+    for key, names, code in (("refused", res.refused, 2), ("died_early", res.died_early, 1)):
+        if names:
+            # nothing ran: the nodes' own words, not an analysis of an empty bag
+            if args.json:
+                print(strict_json({"bag": bag, "codes": res.codes, "error": res.error, key: names}))
+            what = (f"refused {'its' if len(names) == 1 else 'their'} parameters" if key == "refused"
+                    else "exited before the run began")
+            print(f"fo-quad run: the graph did not start, {' and '.join(names)} {what}: {res.error}",
+                  file=sys.stderr)
+            return code
     summary: Dict[str, Any] = {"bag": bag, "wall_time": round(res.wall_time, 3),
                                "codes": res.codes, "error": res.error or None, "cpus": res.cpus}
     try:

@@ -83,7 +83,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
 
 def cmd_variants(args: argparse.Namespace) -> int:
     """``fo-quad variants TABLE``: one table of RBF-ADFOBC variants (docs/rbf_adfobc_reproduction.md)."""
-    from fo_quad_sim.study.variants import TABLES, markdown, run_table, table_scenarios
+    from fo_quad_sim.study.variants import TABLES, markdown, run_table
 
     table = TABLES[args.table]
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -92,7 +92,7 @@ def cmd_variants(args: argparse.Namespace) -> int:
         raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
     if args.out:
         check_output(args.out, "--out", folder=False)
-    runs = sum(len(c) for row in table_scenarios(table, args.duration) for c in row)
+    runs = len(table.rows) * len(table.columns) * max(1, len(table.over))
     if not args.json:
         print(f"fo-quad variants {args.table}: {len(table.rows)} rows x {len(table.columns)} columns, {runs} runs",
               file=sys.stderr, flush=True)
